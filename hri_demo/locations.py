@@ -1,0 +1,10 @@
+"""Where the project's data folders are: the repository root and the folders beside the package."""
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+URDF_DIR = ROOT / "robots" / "urdf"
+OBJECT_URDF_DIR = URDF_DIR / "objects"
+TASKS_DIR = ROOT / "tasks"
+POLICIES_DIR = ROOT / "policies"
+RUNS_DIR = ROOT / "runs"
