@@ -47,5 +47,5 @@ PLACE_SLOTS: tuple[tuple[float, float], ...] = (
 #: Storage shelf at the +x end of the counter, out of the camera's view: 3 x 3 slots (x, y), m.
 STORAGE_NAME = "storage"
 STORAGE_SLOTS: tuple[tuple[float, float], ...] = tuple(
-    (x, y) for x in (0.50, 0.58, 0.66) for y in (-0.08, 0.0, 0.08)
+    (x, y) for x in (0.52, 0.60, 0.68) for y in (-0.08, 0.0, 0.08)
 )

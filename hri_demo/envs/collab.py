@@ -1,0 +1,143 @@
+"""``hri_demo/Collab-v0``: one episode of a task as a gymnasium env.
+
+One ``step`` is one decision interval (default 0.5 s of simulation time). The observation holds
+the camera image after the interval and the utterances heard so far; the action is an id of
+:mod:`hri_demo.envs.actions`. ``info`` carries the interval's timeline events. Ground truth
+(``env.unwrapped.session``) is for the harness and the oracle only.
+"""
+
+from __future__ import annotations
+
+import string
+from dataclasses import asdict, replace
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from hri_demo.envs.actions import ACTIONS, decode
+from hri_demo.envs.session import Session, SessionConfig
+from hri_demo.evaluation.scoring import Intervention, StepTimes, score_episode
+from hri_demo.tasks.loader import load_tasks
+
+UTTERANCE_CHARSET = frozenset(string.ascii_letters + string.digits + string.punctuation + " ")
+MAX_UTTERANCE_CHARS = 2000
+REWARDS = {"correct": 1.0, "too_early": -0.5, "late": -0.5, "wrong": -1.0}
+
+
+def utterance_text(utterances) -> str:
+    """The words said so far as one string, sentences separated by a space (most recent last)."""
+    text = " ".join(u for _, u in utterances)
+    text = "".join(ch if ch in UTTERANCE_CHARSET else "?" for ch in text)
+    return text[-MAX_UTTERANCE_CHARS:]
+
+
+class CollabEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self,
+        task: str = "make_tea",
+        render_mode: str | None = None,
+        decision_interval: float = 0.5,
+        split: str = "train",
+        config: SessionConfig | None = None,
+        video_fps: float = 0.0,
+    ) -> None:
+        tasks = load_tasks()
+        if task not in tasks:
+            raise ValueError(f"unknown task {task!r}; known: {', '.join(tasks)}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
+        self.task = tasks[task]
+        self.render_mode = render_mode
+        self.decision_interval = decision_interval
+        self.config = replace(config or SessionConfig(), split=split)
+        self.video_fps = video_fps
+        cam = self.config.world.camera
+        self.observation_space = spaces.Dict(
+            {
+                "image": spaces.Box(0, 255, (cam.height, cam.width, 3), np.uint8),
+                "utterances": spaces.Text(
+                    MAX_UTTERANCE_CHARS, min_length=0, charset=UTTERANCE_CHARSET
+                ),
+            }
+        )
+        self.action_space = spaces.Discrete(len(ACTIONS))
+        self.session: Session | None = None
+        self.frames: list[np.ndarray] = []  # video frames not yet taken by the caller
+        self._image: np.ndarray | None = None
+
+    # --- gymnasium API --------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if self.session is not None:
+            self.session.close()
+        self.session = Session(self.task, self.np_random, self.config)
+        self.frames = []
+        self._event_cursor = 0
+        obs = self._observe()
+        return obs, self._info([])
+
+    def step(self, action):
+        s = self.session
+        move = decode(action)
+        outcome = None
+        if move is not None and not s.robot.busy:
+            outcome = self._outcome_now(move)
+            s.start_intervention(move.object, move.destination)
+        self._advance()
+        obs = self._observe()
+        terminated = s.completed
+        truncated = not terminated and s.timed_out
+        if terminated or truncated:
+            s.finish()
+        reward = REWARDS.get(outcome, 0.0)
+        return obs, reward, terminated, truncated, self._info([outcome] if outcome else [])
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._image.copy()
+        return None
+
+    def close(self) -> None:
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+
+    # --- internals ------------------------------------------------------------------------------
+    def _advance(self) -> None:
+        s = self.session
+        if self.video_fps <= 0:
+            s.advance(self.decision_interval)
+            return
+        n = max(1, round(self.decision_interval * self.video_fps))
+        for i in range(n):
+            s.advance(self.decision_interval / n)
+            if i < n - 1 and not s.completed:
+                self.frames.append(s.world.render().rgb)
+
+    def _observe(self) -> dict:
+        self._image = self.session.world.render().rgb
+        if self.video_fps > 0:
+            self.frames.append(self._image)
+        return {"image": self._image, "utterances": utterance_text(self.session.utterances)}
+
+    def _outcome_now(self, move) -> str:
+        """Outcome of an intervention starting now, from what is known now (SPEC §6)."""
+        s = self.session
+        times = StepTimes(dict(s.started), dict(s.done), float("inf"))
+        new = Intervention(s.time, move.object, move.destination)
+        score = score_episode(s.step_specs(), times, [*s.interventions, new])
+        return score.interventions[-1].outcome
+
+    def _info(self, outcomes: list[str]) -> dict:
+        s = self.session
+        new = s.events[self._event_cursor :]
+        self._event_cursor = len(s.events)
+        return {
+            "time": s.time,
+            "events": [asdict(e) for e in new],
+            "robot_busy": s.robot.busy,
+            "intervention_outcomes": outcomes,
+        }

@@ -1,0 +1,166 @@
+"""One episode of a task in the kitchen: world, robot and person advanced together.
+
+The session is the ground truth the env, the policies' oracle and the scoring read. It records
+when each step was begun by the person and when it was completed, and every intervention.
+Times are simulation seconds since the episode started.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hri_demo.evaluation.scoring import Intervention, StepSpec, StepTimes
+from hri_demo.sim.catalog import STORAGE_SLOTS
+from hri_demo.sim.person import Person, PersonBody, PersonConfig, PersonPace, draw_plans
+from hri_demo.sim.robot import Robot, RobotConfig
+from hri_demo.sim.world import World, WorldConfig
+from hri_demo.tasks.schema import Step, Task
+
+DONE_CHECK_EVERY = 6  # physics ticks between checks of the task's end conditions
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    world: WorldConfig = field(default_factory=WorldConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    person: PersonConfig = field(default_factory=PersonConfig)
+    pace: PersonPace = field(default_factory=PersonPace)
+    split: str = "train"  # which utterance paraphrases the person uses: train or test
+
+
+@dataclass(frozen=True)
+class Event:
+    """One line of the timeline."""
+
+    t: float  # s
+    actor: str  # person, robot, task
+    kind: str
+    step: str | None = None
+    text: str = ""
+
+
+def draw_layout(task: Task, rng: np.random.Generator) -> dict[str, int]:
+    """Storage slot of each task object and distractor, a permutation drawn from the seed."""
+    names = list(task.objects) + list(task.distractors)
+    slots = rng.permutation(len(STORAGE_SLOTS))[: len(names)]
+    return {name: int(slot) for name, slot in zip(names, slots, strict=True)}
+
+
+class Session:
+    def __init__(self, task: Task, rng: np.random.Generator, config: SessionConfig = SessionConfig()):
+        self.task, self.config = task, config
+        layout_rng, person_rng = rng.spawn(2)
+        self.world = World(draw_layout(task, layout_rng), config.world)
+        self.robot = Robot(self.world, config.robot)
+        body = PersonBody(self.world, config.person)
+        plans = draw_plans(task.steps, person_rng, config.pace, self._utterances_of)
+        self.person = Person(body, task.steps, plans, self.is_done)
+        self.started: dict[str, float] = {}
+        self.done: dict[str, float] = {}
+        self.done_by: dict[str, str] = {}
+        self.interventions: list[Intervention] = []
+        self.utterances: list[tuple[float, str]] = []
+        self.events: list[Event] = []
+        self.completion_time: float | None = None
+        self._seen_person_events = 0
+        self.current_skill: tuple[float, str, str] | None = None  # (t, object, destination)
+
+    def _utterances_of(self, step: Step) -> tuple[str, ...]:
+        if self.config.split == "test" and step.test_utterances:
+            return step.test_utterances
+        return step.utterances
+
+    # --- state ----------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.world.sim.time
+
+    def is_done(self, step: Step) -> bool:
+        """The step's end condition: its object rests at its destination."""
+        return self.world.location(step.object) == step.destination
+
+    @property
+    def completed(self) -> bool:
+        return self.completion_time is not None
+
+    @property
+    def timed_out(self) -> bool:
+        return self.time >= self.task.time_limit_s
+
+    def step_specs(self) -> list[StepSpec]:
+        return [StepSpec(s.id, s.object, s.destination, s.helpable, s.ready_after) for s in self.task.steps]
+
+    def step_times(self) -> StepTimes:
+        return StepTimes(dict(self.started), dict(self.done), self.time)
+
+    # --- acting ---------------------------------------------------------------------------------
+    def start_intervention(self, obj: str, destination: str) -> bool:
+        """The robot starts ``move(obj, destination)`` of its own choosing; False if busy."""
+        if self.robot.busy:
+            return False
+        if obj not in self.world.objects:
+            self.interventions.append(Intervention(self.time, obj, destination, False))
+            self._log("robot", "decides", None, f"move({obj}, {destination}): no {obj} here")
+            return False
+        self.robot.start_move(obj, destination)
+        self.current_skill = (self.time, obj, destination)
+        self._log("robot", "decides", None, f"move({obj}, {destination})")
+        return True
+
+    def advance(self, duration: float) -> None:
+        """Run robot, person and physics for ``duration`` seconds (or until the task completes)."""
+        sim = self.world.sim
+        for _ in range(round(duration / sim.time_step)):
+            result = self.robot.tick()
+            if result is not None:
+                self._skill_finished(result)
+            self.person.tick()
+            sim.step()
+            self._collect_person_events()
+            if sim.steps % DONE_CHECK_EVERY == 0 and self._check_steps():
+                return
+
+    def _skill_finished(self, result) -> None:
+        t, obj, dest = self.current_skill
+        self.interventions.append(Intervention(t, obj, dest, result.ok))
+        self.current_skill = None
+        text = "succeeded" if result.ok else f"failed: {result.reason}"
+        self._log("robot", "skill", None, f"move({obj}, {dest}) {text}")
+
+    def finish(self) -> None:
+        """Record a skill still running at the episode's end as unfinished."""
+        if self.current_skill is not None:
+            t, obj, dest = self.current_skill
+            self.interventions.append(Intervention(t, obj, dest, None))
+            self.current_skill = None
+
+    def _collect_person_events(self) -> None:
+        events = self.person.events
+        for ev in events[self._seen_person_events :]:
+            if ev.kind == "started":
+                self.started.setdefault(ev.step, ev.t)
+                if ev.text:
+                    self.utterances.append((ev.t, ev.text))
+            self.events.append(Event(ev.t, "person", ev.kind, ev.step, ev.text))
+        self._seen_person_events = len(events)
+
+    def _check_steps(self) -> bool:
+        now_done = [s for s in self.task.steps if self.is_done(s)]
+        for s in now_done:
+            if s.id not in self.done:
+                self.done[s.id] = self.time
+                self.done_by[s.id] = self.world.last_placed_by.get(s.object, "person")
+                self._log("task", "step_done", s.id, f"by the {self.done_by[s.id]}")
+        if len(now_done) == len(self.task.steps) and self.completion_time is None:
+            self.completion_time = self.time
+            self._log("task", "completed", None, f"in {self.time:.2f} s")
+            return True
+        return False
+
+    def _log(self, actor: str, kind: str, step: str | None, text: str) -> None:
+        self.events.append(Event(self.time, actor, kind, step, text))
+
+    def close(self) -> None:
+        self.world.close()

@@ -1,0 +1,134 @@
+"""Run one episode of a task with a policy and turn it into the ``episode.json`` record (SPEC §6)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hri_demo.envs.actions import encode
+from hri_demo.envs.collab import CollabEnv
+from hri_demo.evaluation.scoring import decision_metrics, score_episode, speedup
+from hri_demo.evaluation.video import VideoWriter
+from hri_demo.policies.registry import make_policy
+
+POLICY_STREAM = 1  # spawn key of the policy's random stream under the episode seed
+
+
+@dataclass
+class EpisodeResult:
+    record: dict  # what episode.json holds
+    events: list = field(default_factory=list)  # the timeline, as Event dicts
+
+
+@dataclass(frozen=True)
+class DecisionLog:
+    t: float  # s
+    robot_busy: bool
+    move: str | None
+
+
+def policy_rng(seed: int) -> np.random.Generator:
+    """The policy's own stream, derived from the episode seed (independent of the env's)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(POLICY_STREAM,)))
+
+
+def run_episode(
+    task: str,
+    policy: str,
+    seed: int,
+    split: str = "train",
+    video: Path | None = None,
+    video_fps: float = 4.0,
+) -> EpisodeResult:
+    """Run ``policy`` on ``task`` with ``seed`` until completion or the time limit."""
+    env = CollabEnv(task=task, split=split, video_fps=video_fps if video else 0.0)
+    agent = make_policy(policy)
+    writer = None
+    try:
+        obs, info = env.reset(seed=seed)
+        agent.reset(env.task, policy_rng(seed))
+        if video:
+            cam = env.config.world.camera
+            writer = VideoWriter(video, video_fps, (cam.width, cam.height))
+        events, decisions = list(info["events"]), []
+        while True:
+            s = env.session
+            decision = agent.act(obs, s if agent.privileged else None)
+            decisions.append(DecisionLog(s.time, s.robot.busy, str(decision.move) if decision.move else None))
+            obs, _, terminated, truncated, info = env.step(encode(decision.move))
+            events += info["events"]
+            if writer:
+                _write_frames(writer, env, s)
+            if terminated or truncated:
+                break
+        record = _record(env, policy, seed, split, decisions)
+        return EpisodeResult(record, events)
+    finally:
+        if writer:
+            writer.close()
+        env.close()
+
+
+def _write_frames(writer: VideoWriter, env: CollabEnv, s) -> None:
+    said = s.utterances[-1][1] if s.utterances else ""
+    doing = f"robot: move({s.current_skill[1]}, {s.current_skill[2]})" if s.current_skill else "robot: -"
+    for frame in env.frames:
+        writer.write(frame, (f"t={s.time:5.1f}s  person: {said}", doing))
+    env.frames.clear()
+
+
+def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions) -> dict:
+    s = env.session
+    score = score_episode(s.step_specs(), s.step_times(), s.interventions)
+    metrics = decision_metrics(score.counts)
+    scored = score.to_json()
+    for opp in scored["opportunities"]:
+        if opp["outcome"] == "missed":
+            opp["why_missed"] = _why_missed(opp, decisions)
+    return {
+        "task": env.task.name,
+        "policy": policy,
+        "seed": seed,
+        "split": split,
+        "completed": s.completed,
+        "completion_time_s": s.completion_time,
+        "time_limit_s": env.task.time_limit_s,
+        "episode_time_s": s.time,
+        "interventions": scored["interventions"],
+        "opportunities": scored["opportunities"],
+        "counts": scored["counts"],
+        "captions": [],
+        "steps": [
+            {"step": st.id, "started": s.started.get(st.id), "done": s.done.get(st.id),
+             "done_by": s.done_by.get(st.id)}
+            for st in env.task.steps
+        ],
+        "metrics": {
+            "precision": metrics.precision,
+            "recall": metrics.recall,
+            "f1": metrics.f1,
+            "execution_success": metrics.execution_success,
+            "bleu4": None,
+            "intent_accuracy": None,
+            "speedup": None,
+        },
+    }
+
+
+def _why_missed(opp: dict, decisions) -> str:
+    """Why an opportunity was missed: the robot was busy for its whole window, or not."""
+    t_open = opp["t_open"] if opp["t_open"] is not None else float("inf")
+    inside = [d for d in decisions if t_open <= d.t < opp["t_close"]]
+    if not inside:
+        return "window shorter than one decision interval"
+    if all(d.robot_busy for d in inside):
+        return "robot busy with another move for the whole window (physically too slow)"
+    return "policy did not act in the window"
+
+
+def add_speedup(record: dict, alone: dict) -> None:
+    """Fill ``metrics.speedup`` from the same task and seed run with the ``none`` policy."""
+    record["alone_completion_time_s"] = alone["completion_time_s"]
+    record["metrics"]["speedup"] = speedup(alone["completion_time_s"], record["completion_time_s"])

@@ -1,0 +1,103 @@
+"""The kitchen: counter, named places, storage out of the camera's view, objects, robot, person.
+
+World frame: counter top is z = 0, +x along the counter (storage at the +x end), +y from the
+person's side to the robot's side. Metres, seconds (simulation time).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hri_demo.locations import OBJECT_URDF_DIR
+from hri_demo.sim.bullet import Sim
+from hri_demo.sim.camera import Camera, CameraConfig, Frame
+from hri_demo.sim.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
+
+COUNTER_HALF = (0.62, 0.25, 0.375)  # half extents of the counter block, m
+COUNTER_CENTRE = (0.12, 0.0, -0.375)
+STORAGE_X_MIN = 0.44  # objects with x beyond this lie in storage, m
+RESTING_HEIGHT = 0.03  # an object whose bottom is within this of the counter top rests on it, m
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    gui: bool = False
+    time_step: float = 1.0 / 120.0  # s
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    counter_rgba: tuple[float, float, float, float] = (0.78, 0.70, 0.58, 1.0)
+
+
+class World:
+    """Owns one :class:`Sim` with the scene loaded; objects start in the given storage slots."""
+
+    def __init__(self, objects: dict[str, int], config: WorldConfig = WorldConfig()) -> None:
+        """``objects`` maps object name -> storage slot index (0..8)."""
+        self.config = config
+        self.sim = Sim(gui=config.gui, time_step=config.time_step)
+        self._build_scene()
+        self.objects = tuple(objects)
+        self.heights: dict[str, float] = {}
+        for name, slot in objects.items():
+            self._load_object(name, STORAGE_SLOTS[slot])
+        self.camera = Camera(self.sim.client, config.camera)
+        self.holder: dict[str, str] = {}  # object -> "robot" / "person" while held
+        self.last_placed_by: dict[str, str] = {}  # object -> who put it down last
+        self.claimed_by_robot: str | None = None  # object the robot's current skill is handling
+
+    # --- construction ---------------------------------------------------------------------------
+    def _build_scene(self) -> None:
+        s = self.sim
+        s.load_urdf("floor", "plane.urdf", (0, 0, -0.75))
+        s.create_box("counter", COUNTER_HALF, COUNTER_CENTRE, self.config.counter_rgba)
+        for place in PLACES.values():
+            self._marker(place.name, (place.x, place.y), place.half_size, (0.9, 0.9, 0.88, 1))
+        self._marker(STORAGE_NAME, (0.60, 0.0), 0.13, (0.45, 0.32, 0.22, 1))
+
+    def _marker(self, name: str, xy, half: float, rgba) -> None:
+        c = self.sim.client
+        vis = c.createVisualShape(3, halfExtents=[half, half, 0.001], rgbaColor=list(rgba))
+        body = c.createMultiBody(0, -1, vis, basePosition=[xy[0], xy[1], 0.001])
+        self.sim.register(f"marker_{name}", body)
+
+    def _load_object(self, name: str, xy) -> None:
+        path = OBJECT_URDF_DIR / f"{name}.urdf"
+        self.sim.load_urdf(name, path, (xy[0], xy[1], 0.5))
+        lo, hi = self.sim.get_aabb(name)
+        self.heights[name] = float(hi[2] - lo[2])
+        self.sim.set_base_pose(name, (xy[0], xy[1], self.heights[name] / 2 + 1e-4))
+
+    # --- queries --------------------------------------------------------------------------------
+    def position(self, name: str) -> np.ndarray:
+        return self.sim.get_base_position(name)
+
+    def location(self, name: str) -> str | None:
+        """The place an object rests in, ``"storage"``, or None (held, moving, elsewhere)."""
+        if name in self.holder:
+            return None
+        pos = self.position(name)
+        if pos[2] - self.heights[name] / 2 > RESTING_HEIGHT:
+            return None
+        if pos[0] >= STORAGE_X_MIN and abs(pos[1]) < 0.2:
+            return STORAGE_NAME
+        for place in PLACES.values():
+            if abs(pos[0] - place.x) <= place.half_size and abs(pos[1] - place.y) <= place.half_size:
+                return place.name
+        return None
+
+    def free_slot(self, place: str, for_object: str) -> np.ndarray:
+        """Counter position (x, y) of the first slot of ``place`` no other object occupies."""
+        p = PLACES[place]
+        others = [self.position(o)[:2] for o in self.objects if o != for_object]
+        for dx, dy in PLACE_SLOTS:
+            xy = np.array([p.x + dx, p.y + dy])
+            if all(np.linalg.norm(xy - o) > 0.045 for o in others):
+                return xy
+        return np.array([p.x, p.y])
+
+    def render(self, depth: bool = False, segmentation: bool = False) -> Frame:
+        return self.camera.render(depth=depth, segmentation=segmentation)
+
+    def close(self) -> None:
+        self.sim.close()

@@ -1,0 +1,285 @@
+"""Load and validate task files (TOML, see ``tasks/README.md``); loading a task runs no code.
+
+The ``*.toml`` files in ``tasks/`` are the registry of tasks: :func:`load_tasks` lists the folder,
+so a new file shows up everywhere (CLI, env, evaluation, tests) with no code change. Every problem
+in a file is a :class:`TaskFileError` with one line naming the file, the step and the field, e.g.
+``tasks/foo.toml: step 'cup' (#2): field 'destination': unknown place 'shelf' (known: sink, ...)``.
+Steps are numbered from 1 in file order.
+"""
+
+import difflib
+import math
+import tomllib
+from collections import Counter
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from hri_demo import locations
+from hri_demo.sim import catalog
+from hri_demo.tasks.schema import Step, Task, TaskFileError
+
+TASK_REQUIRED = ("name", "intent", "objects", "time_limit_s", "steps")
+TASK_FIELDS = (*TASK_REQUIRED, "distractors")
+STEP_REQUIRED = ("id", "object", "destination", "helpable")
+STEP_FIELDS = (*STEP_REQUIRED, "utterances", "test_utterances", "ready_after", "request")
+
+_TOML_TYPES = {str: "string", bool: "boolean", int: "integer", float: "float", list: "array"}
+
+
+class _Where:
+    """Where in a task file a problem is: the file, and the step when there is one."""
+
+    def __init__(self, file: str, step: str | None = None):
+        self.file = file
+        self.step = step
+
+    def at_step(self, number: int, step_id: str | None = None) -> "_Where":
+        label = f"step {step_id!r} (#{number})" if step_id else f"step #{number}"
+        return _Where(self.file, label)
+
+    def error(self, field: str | None, message: str) -> TaskFileError:
+        parts = [self.file, self.step, f"field {field!r}" if field else None, message]
+        line = ": ".join(p for p in parts if p)
+        return TaskFileError(" ".join(line.split()))  # always one line
+
+
+# ---------------------------------------------------------------------------------- public API
+
+
+def load_tasks(tasks_dir: Path = locations.TASKS_DIR) -> dict[str, Task]:
+    """Every task in ``tasks_dir`` (each ``*.toml`` file), keyed by name, sorted by name."""
+    tasks = (load_task(path) for path in task_files(tasks_dir))
+    return {task.name: task for task in tasks}
+
+
+def task_files(tasks_dir: Path = locations.TASKS_DIR) -> tuple[Path, ...]:
+    """The task files in ``tasks_dir`` (``*.toml``), sorted by name; nothing is loaded."""
+    tasks_dir = Path(tasks_dir)
+    if not tasks_dir.is_dir():
+        raise TaskFileError(f"{_display(tasks_dir)}: tasks folder not found")
+    return tuple(sorted(tasks_dir.glob("*.toml")))
+
+
+def task_names(tasks_dir: Path = locations.TASKS_DIR) -> tuple[str, ...]:
+    """Names of the tasks in ``tasks_dir``, sorted (every file is loaded, so errors show here)."""
+    return tuple(load_tasks(tasks_dir))
+
+
+def load_task(path: Path) -> Task:
+    """Read and validate one task file; raises :class:`TaskFileError` on any problem."""
+    path = Path(path)
+    where = _Where(_display(path))
+    data = _read_toml(path, where)
+    _check_keys(data, TASK_FIELDS, TASK_REQUIRED, where)
+    name = _string(data["name"], where, "name")
+    if name != path.stem:
+        raise where.error("name", f"{name!r} must equal the file name {path.stem!r}")
+    objects = _catalog_names(data["objects"], where, "objects")
+    distractors = _catalog_names(data.get("distractors", []), where, "distractors")
+    task = Task(
+        name=name,
+        intent=_string(data["intent"], where, "intent"),
+        objects=objects,
+        distractors=distractors,
+        time_limit_s=_positive_number(data["time_limit_s"], where, "time_limit_s"),
+        steps=_parse_steps(data["steps"], objects, where),
+        path=path,
+    )
+    _check_storage(task, where)
+    _check_steps(task, where)
+    return task
+
+
+# ------------------------------------------------------------------------- reading and fields
+
+
+def _display(path: Path) -> str:
+    """The path as shown in messages: relative to the repository root when inside it."""
+    try:
+        return str(path.resolve().relative_to(locations.ROOT))
+    except ValueError:
+        return str(path)
+
+
+def _read_toml(path: Path, where: _Where) -> dict[str, Any]:
+    try:
+        with path.open("rb") as file:
+            return tomllib.load(file)
+    except tomllib.TOMLDecodeError as exc:
+        raise where.error(None, f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise where.error(None, f"not valid UTF-8 text: {exc}") from None
+    except OSError as exc:
+        raise where.error(None, f"cannot read the file: {exc.strerror}") from None
+
+
+def _check_keys(table: dict, known: tuple[str, ...], required: tuple[str, ...], where: _Where):
+    """Unknown keys (typos) and missing required keys are errors."""
+    for key in table:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise where.error(key, f"unknown key ({hint}known: {', '.join(known)})")
+    for key in required:
+        if key not in table:
+            raise where.error(key, "missing required field")
+
+
+def _describe(value: Any) -> str:
+    kind = _TOML_TYPES.get(
+        type(value), "table" if isinstance(value, dict) else type(value).__name__
+    )
+    return f"{kind} {value!r}" if isinstance(value, str | bool | int | float) else kind
+
+
+def _string(value: Any, where: _Where, field: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise where.error(field, f"expected a non-empty string, got {_describe(value)}")
+    return value
+
+
+def _strings(value: Any, where: _Where, field: str) -> tuple[str, ...]:
+    """A list of non-empty strings."""
+    if not isinstance(value, list):
+        raise where.error(field, f"expected a list of strings, got {_describe(value)}")
+    for item in value:
+        if not isinstance(item, str) or not item.strip():
+            raise where.error(field, f"expected a list of non-empty strings, got {_describe(item)}")
+    return tuple(value)
+
+
+def _bool(value: Any, where: _Where, field: str) -> bool:
+    if not isinstance(value, bool):
+        raise where.error(field, f"expected true or false, got {_describe(value)}")
+    return value
+
+
+def _positive_number(value: Any, where: _Where, field: str) -> float:
+    number_ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not number_ok or not math.isfinite(value) or value <= 0:
+        raise where.error(field, f"expected a positive number, got {_describe(value)}")
+    return float(value)
+
+
+def _known(name: str, known: Iterable[str], kind: str, where: _Where, field: str) -> str:
+    known = tuple(known)
+    if name not in known:
+        raise where.error(field, f"unknown {kind} {name!r} (known: {', '.join(known)})")
+    return name
+
+
+def _catalog_names(value: Any, where: _Where, field: str) -> tuple[str, ...]:
+    """A list of distinct object names from the catalogue."""
+    names = _strings(value, where, field)
+    for name in names:
+        _known(name, catalog.OBJECTS, "object", where, field)
+    twice = [name for name, count in Counter(names).items() if count > 1]
+    if twice:
+        raise where.error(field, f"object {twice[0]!r} is listed twice")
+    return names
+
+
+# ------------------------------------------------------------------------------------- steps
+
+
+def _parse_steps(value: Any, objects: tuple[str, ...], where: _Where) -> tuple[Step, ...]:
+    if not isinstance(value, list) or not all(isinstance(item, dict) for item in value):
+        raise where.error("steps", f"expected a list of [[steps]] tables, got {_describe(value)}")
+    if not value:
+        raise where.error("steps", "a task needs at least one step")
+    return tuple(_parse_step(raw, number, objects, where) for number, raw in enumerate(value, 1))
+
+
+def _parse_step(raw: dict, number: int, objects: tuple[str, ...], where: _Where) -> Step:
+    """One step on its own; checks that need the other steps are in :func:`_check_steps`."""
+    at = where.at_step(number)
+    step_id = _string(raw.get("id"), at, "id") if "id" in raw else None
+    at = where.at_step(number, step_id)
+    _check_keys(raw, STEP_FIELDS, STEP_REQUIRED, at)
+    obj = _known(_string(raw["object"], at, "object"), catalog.OBJECTS, "object", at, "object")
+    if obj not in objects:
+        raise at.error("object", f"{obj!r} is not in the task's 'objects' ({', '.join(objects)})")
+    place = _string(raw["destination"], at, "destination")
+    step = Step(
+        id=step_id,
+        object=obj,
+        destination=_known(place, catalog.DESTINATIONS, "place", at, "destination"),
+        utterances=_strings(raw.get("utterances", []), at, "utterances"),
+        test_utterances=_strings(raw.get("test_utterances", []), at, "test_utterances"),
+        helpable=_bool(raw["helpable"], at, "helpable"),
+        ready_after=_strings(raw.get("ready_after", []), at, "ready_after"),
+        request=_bool(raw.get("request", False), at, "request"),
+    )
+    _check_held_out(step, at)
+    return step
+
+
+def _check_held_out(step: Step, at: _Where):
+    """Test utterances are held out: none may also be a training utterance."""
+    seen = {u.strip().lower() for u in step.utterances}
+    for utterance in step.test_utterances:
+        if utterance.strip().lower() in seen:
+            raise at.error("test_utterances", f"{utterance!r} is also in 'utterances'")
+
+
+def _check_steps(task: Task, where: _Where):
+    """Checks across steps: unique ids and objects, place capacity, ready_after order."""
+    ids = [step.id for step in task.steps]
+    for number, step in enumerate(task.steps, 1):
+        at = where.at_step(number, step.id)
+        earlier = task.steps[: number - 1]
+        if step.id in ids[: number - 1]:
+            raise at.error("id", f"duplicate step id (also step #{ids.index(step.id) + 1})")
+        _check_object_once(step, earlier, at)
+        _check_place_room(step, earlier, at)
+        _check_ready_after(step, ids, number, at)
+    moved = {step.object for step in task.steps}
+    for obj in task.objects:
+        if obj not in moved:
+            message = f"{obj!r} is moved by no step (list it under 'distractors' instead)"
+            raise where.error("objects", message)
+
+
+def _check_object_once(step: Step, earlier: tuple[Step, ...], at: _Where):
+    for number, other in enumerate(earlier, 1):
+        if other.object == step.object:
+            same = f" to {step.destination!r}" if other.destination == step.destination else ""
+            message = (
+                f"step {other.id!r} (#{number}) already moves {step.object!r}{same};"
+                " each object is moved by at most one step"
+            )
+            raise at.error("object", message)
+
+
+def _check_place_room(step: Step, earlier: tuple[Step, ...], at: _Where):
+    count = 1 + sum(other.destination == step.destination for other in earlier)
+    slots = len(catalog.PLACE_SLOTS)
+    if count > slots:
+        message = f"place {step.destination!r} would hold {count} objects, it has {slots} slots"
+        raise at.error("destination", message)
+
+
+def _check_ready_after(step: Step, ids: list[str], number: int, at: _Where):
+    """``ready_after`` names earlier steps only, each once."""
+    for name in step.ready_after:
+        if name == step.id:
+            raise at.error("ready_after", f"{name!r} is this step itself; name earlier steps")
+        if name not in ids:
+            raise at.error("ready_after", f"unknown step {name!r} (steps: {', '.join(ids)})")
+        if ids.index(name) >= number - 1:
+            later = f"step {name!r} (#{ids.index(name) + 1}) comes later; name earlier steps"
+            raise at.error("ready_after", later)
+    if len(set(step.ready_after)) < len(step.ready_after):
+        raise at.error("ready_after", "a step is named twice")
+
+
+def _check_storage(task: Task, where: _Where):
+    """Objects and distractors are distinct and all fit in the storage shelf."""
+    for obj in task.distractors:
+        if obj in task.objects:
+            raise where.error("distractors", f"{obj!r} is also in 'objects'")
+    count, slots = len(task.objects) + len(task.distractors), len(catalog.STORAGE_SLOTS)
+    if count > slots:
+        message = f"{count} objects and distractors, but storage has {slots} slots"
+        raise where.error("distractors" if task.distractors else "objects", message)

@@ -1,0 +1,385 @@
+"""Tests for the task files in tasks/ and their loader (hri_demo.tasks)."""
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from hri_demo import locations
+from hri_demo.sim import catalog
+from hri_demo.tasks.loader import load_task, load_tasks, task_files, task_names
+from hri_demo.tasks.schema import TaskFileError
+
+SHIPPED = task_files()
+
+# ------------------------------------------------------------------------------ shipped tasks
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_shipped_task_loads(path):
+    task = load_task(path)
+    assert task.name == path.stem
+    assert 4 <= len(task.steps) <= 8
+    assert len(task.objects) + len(task.distractors) <= len(catalog.STORAGE_SLOTS)
+    assert 2 <= len(task.distractors) <= 3
+    assert task.time_limit_s == 150
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_shipped_task_steps_follow_design_rules(path):
+    task = load_task(path)
+    assert not task.steps[0].helpable, "the person does the shared first step"
+    assert len(task.helpable_steps) >= 2
+    for step in task.steps:
+        assert 2 <= len(step.utterances) <= 4, step.id
+        assert 1 <= len(step.test_utterances) <= 2, step.id
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_helpable_steps_leave_the_robot_a_window(path):
+    """Each helpable step is ready at least one person step before the person reaches it."""
+    task = load_task(path)
+    index = {step.id: i for i, step in enumerate(task.steps)}
+    for step in task.helpable_steps:
+        last_ready = max((index[r] for r in step.ready_after), default=-1)
+        assert last_ready <= index[step.id] - 2, step.id
+
+
+def test_registry_is_the_folder_listing():
+    tasks = load_tasks()
+    assert list(tasks) == [p.stem for p in SHIPPED] == list(task_names())
+    assert len(tasks) >= 6
+    assert {"make_tea", "make_coffee", "make_cereal", "set_table"} <= set(tasks)
+
+
+def test_tea_and_coffee_share_their_opening():
+    tasks = load_tasks()
+    tea, coffee = tasks["make_tea"].steps[0], tasks["make_coffee"].steps[0]
+    assert (tea.object, tea.destination) == (coffee.object, coffee.destination)
+    assert (tea.object, tea.destination) == ("kettle", "stove")
+
+
+def test_every_task_shares_its_opening_with_another():
+    tasks = load_tasks()
+    opening = {name: (t.steps[0].object, t.steps[0].destination) for name, t in tasks.items()}
+    for name, first in opening.items():
+        others = [other for other, o in opening.items() if o == first and other != name]
+        assert others, f"{name} opens with {first}, like no other task"
+
+
+def test_make_tea_offers_three_interventions():
+    tea = load_tasks()["make_tea"]
+    assert len(tea.helpable_steps) >= 3
+    assert tea.step("get_cup").ready_after == ("boil_water",)
+    assert tea.intent == "making tea"
+
+
+def test_new_file_appears_in_the_registry(tmp_path):
+    text = (locations.TASKS_DIR / "make_tea.toml").read_text()
+    (tmp_path / "brew_tea.toml").write_text(text.replace('"make_tea"', '"brew_tea"'))
+    shutil.copy(locations.TASKS_DIR / "make_coffee.toml", tmp_path)
+    assert list(load_tasks(tmp_path)) == ["brew_tea", "make_coffee"]
+    assert load_tasks(tmp_path)["brew_tea"].path == tmp_path / "brew_tea.toml"
+
+
+def test_readme_example_loads(tmp_path):
+    readme = (locations.TASKS_DIR / "README.md").read_text()
+    example = re.search(r"```toml\n(.*?)```", readme, re.DOTALL).group(1)
+    (tmp_path / "make_tea.toml").write_text(example)
+    assert len(load_tasks(tmp_path)["make_tea"].helpable_steps) == 2
+
+
+def test_step_lookup():
+    tea = load_tasks()["make_tea"]
+    assert tea.step("boil_water").object == "kettle"
+    with pytest.raises(KeyError, match="no step 'nope'"):
+        tea.step("nope")
+
+
+def test_missing_folder_is_a_clear_error(tmp_path):
+    with pytest.raises(TaskFileError, match="tasks folder not found"):
+        load_tasks(tmp_path / "nowhere")
+
+
+# ---------------------------------------------------------------------------- broken files
+
+
+def base_task() -> dict:
+    """A small valid task, as the data a TOML file holds."""
+    return {
+        "name": "demo",
+        "intent": "making a demo",
+        "objects": ["kettle", "cup", "teabag"],
+        "distractors": ["milk"],
+        "time_limit_s": 150,
+        "steps": [
+            {"id": "boil", "object": "kettle", "destination": "stove", "helpable": False},
+            {
+                "id": "cup",
+                "object": "cup",
+                "destination": "counter_left",
+                "utterances": ["I need a cup."],
+                "helpable": True,
+                "ready_after": ["boil"],
+            },
+            {"id": "tea", "object": "teabag", "destination": "counter_left", "helpable": True},
+        ],
+    }
+
+
+def to_toml(task: dict) -> str:
+    """TOML text for ``task`` (JSON spells strings, booleans, numbers and arrays as TOML does)."""
+    lines = [f"{key} = {json.dumps(value)}" for key, value in task.items() if key != "steps"]
+    steps = task.get("steps")
+    if isinstance(steps, list) and steps and all(isinstance(s, dict) for s in steps):
+        for step in steps:
+            lines += ["", "[[steps]]", *(f"{k} = {json.dumps(v)}" for k, v in step.items())]
+    elif "steps" in task:
+        lines.append(f"steps = {json.dumps(steps)}")
+    return "\n".join(lines) + "\n"
+
+
+def write_task(tmp_path: Path, task: dict) -> Path:
+    path = tmp_path / "demo.toml"
+    path.write_text(to_toml(task))
+    return path
+
+
+def step(number, **fields):
+    """A mutation that sets fields of step ``number`` (1-based)."""
+    return lambda task: task["steps"][number - 1].update(fields)
+
+
+def step2(**fields):
+    """A mutation that sets fields of step #2 ('cup')."""
+    return step(2, **fields)
+
+
+def top(**fields):
+    """A mutation that sets top-level fields."""
+    return lambda task: task.update(fields)
+
+
+def drop(key, step=None):
+    """A mutation that removes a key, top-level or of step number ``step`` (1-based)."""
+    return lambda task: (task if step is None else task["steps"][step - 1]).pop(key)
+
+
+def many_steps_to(place, count):
+    objects = ["kettle", "cup", "teabag", "sugar", "spoon"][:count]
+
+    def mutate(task):
+        task["objects"] = objects
+        task["steps"] = [
+            {"id": f"s{i}", "object": obj, "destination": place, "helpable": False}
+            for i, obj in enumerate(objects)
+        ]
+
+    return mutate
+
+
+CUP = r"step 'cup' \(#2\): "
+SIX_MORE = ["milk", "sugar", "spoon", "bowl", "plate", "fork", "knife"]
+#: (test id, how to break the base task, what the message says after "<file>: ")
+BROKEN = [
+    ("missing-top", drop("intent"), "field 'intent': missing required field"),
+    ("missing-step", drop("destination", 2), CUP + "field 'destination': missing"),
+    (
+        "helpable-string",
+        step2(helpable="yes"),
+        CUP + "field 'helpable': expected true or false, got string 'yes'",
+    ),
+    ("request-int", step2(request=1), CUP + "field 'request': expected true or false"),
+    (
+        "utterances-string",
+        step2(utterances="hi"),
+        CUP + "field 'utterances': expected a list of strings",
+    ),
+    (
+        "utterances-int",
+        step2(utterances=["hi", 3]),
+        CUP + "field 'utterances': expected a list of non-empty strings, got integer 3",
+    ),
+    (
+        "test-utterance-empty",
+        step2(test_utterances=[""]),
+        CUP + "field 'test_utterances': expected",
+    ),
+    (
+        "test-utterance-not-held-out",
+        step2(test_utterances=["i need a cup."]),
+        CUP + "field 'test_utterances': 'i need a cup.' is also in 'utterances'",
+    ),
+    (
+        "time-limit-zero",
+        top(time_limit_s=0),
+        "field 'time_limit_s': expected a positive number, got integer 0",
+    ),
+    (
+        "time-limit-negative",
+        top(time_limit_s=-2.5),
+        "field 'time_limit_s': expected a positive number",
+    ),
+    (
+        "time-limit-string",
+        top(time_limit_s="long"),
+        "field 'time_limit_s': expected a positive number, got string 'long'",
+    ),
+    ("time-limit-bool", top(time_limit_s=True), "field 'time_limit_s': expected a positive number"),
+    ("intent-empty", top(intent=""), "field 'intent': expected a non-empty string"),
+    ("name-not-stem", top(name="other"), "field 'name': 'other' must equal the file name 'demo'"),
+    (
+        "unknown-object",
+        step2(object="toaster"),
+        CUP + r"field 'object': unknown object 'toaster' \(known: bowl, bread, ",
+    ),
+    (
+        "unknown-place",
+        step2(destination="shelf"),
+        CUP + r"field 'destination': unknown place 'shelf' \(known: sink, stove, counter_left",
+    ),
+    (
+        "object-not-listed",
+        step2(object="sugar"),
+        CUP + "field 'object': 'sugar' is not in the task's 'objects'",
+    ),
+    (
+        "unknown-object-listed",
+        top(objects=["kettle", "cup", "teabag", "toaster"]),
+        "field 'objects': unknown object 'toaster'",
+    ),
+    (
+        "object-listed-twice",
+        top(objects=["kettle", "cup", "teabag", "cup"]),
+        "field 'objects': object 'cup' is listed twice",
+    ),
+    (
+        "object-and-distractor",
+        top(distractors=["milk", "cup"]),
+        "field 'distractors': 'cup' is also in 'objects'",
+    ),
+    (
+        "object-never-moved",
+        top(objects=["kettle", "cup", "teabag", "sugar"]),
+        "field 'objects': 'sugar' is moved by no step",
+    ),
+    (
+        "ready-after-unknown",
+        step2(ready_after=["nope"]),
+        CUP + r"field 'ready_after': unknown step 'nope' \(steps: boil, cup, tea\)",
+    ),
+    (
+        "ready-after-later",
+        step2(ready_after=["tea"]),
+        CUP + r"field 'ready_after': step 'tea' \(#3\) comes later",
+    ),
+    (
+        "ready-after-itself",
+        step2(ready_after=["cup"]),
+        CUP + "field 'ready_after': 'cup' is this step itself",
+    ),
+    (
+        "ready-after-twice",
+        step2(ready_after=["boil", "boil"]),
+        CUP + "field 'ready_after': a step is named twice",
+    ),
+    ("ready-after-string", step2(ready_after="boil"), CUP + "field 'ready_after': expected a list"),
+    (
+        "duplicate-id",
+        step(3, id="cup"),
+        r"step 'cup' \(#3\): field 'id': duplicate step id \(also step #2\)",
+    ),
+    (
+        "id-not-string",
+        step2(id=7),
+        "step #2: field 'id': expected a non-empty string, got integer 7",
+    ),
+    ("no-steps", top(steps=[]), "field 'steps': a task needs at least one step"),
+    ("steps-not-tables", top(steps=["boil"]), "field 'steps': expected a list of"),
+    (
+        "unknown-top-key",
+        top(time_limit=150),
+        r"field 'time_limit': unknown key \(did you mean 'time_limit_s'",
+    ),
+    (
+        "unknown-step-key",
+        step2(helpabel=True),
+        CUP + r"field 'helpabel': unknown key \(did you mean 'helpable'",
+    ),
+    (
+        "same-object-and-destination",
+        step(3, object="cup"),
+        r"step 'tea' \(#3\): field 'object': step 'cup' \(#2\) already moves 'cup' "
+        "to 'counter_left'",
+    ),
+    (
+        "object-moved-twice",
+        step(3, object="cup", destination="tray"),
+        r"step 'tea' \(#3\): field 'object': step 'cup' \(#2\) already moves 'cup'; "
+        "each object is moved by at most one step",
+    ),
+    (
+        "storage-full",
+        top(distractors=SIX_MORE),
+        "field 'distractors': 10 objects and distractors, but storage has 9 slots",
+    ),
+    (
+        "place-full",
+        many_steps_to("tray", 5),
+        r"step 's4' \(#5\): field 'destination': place 'tray' would hold 5 objects, it has 4 slots",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("mutate", "expected"), [c[1:] for c in BROKEN], ids=[c[0] for c in BROKEN]
+)
+def test_broken_file_names_file_step_and_field(tmp_path, mutate, expected):
+    task = base_task()
+    mutate(task)
+    path = write_task(tmp_path, task)
+    with pytest.raises(TaskFileError, match=re.escape(str(path)) + ": " + expected) as info:
+        load_task(path)
+    assert "\n" not in str(info.value)
+
+
+def test_base_task_is_valid(tmp_path):
+    """The broken cases above each break one thing of a valid file."""
+    assert load_task(write_task(tmp_path, base_task())).name == "demo"
+    no_distractors = base_task() | {"distractors": []}
+    assert load_task(write_task(tmp_path, no_distractors)).distractors == ()
+    four_on_tray = base_task()
+    many_steps_to("tray", 4)(four_on_tray)
+    assert len(load_task(write_task(tmp_path, four_on_tray)).steps) == 4
+
+
+def test_invalid_toml_reports_line_and_column(tmp_path):
+    path = tmp_path / "demo.toml"
+    path.write_text('name = "demo"\nintent = making tea\n')
+    pattern = re.escape(str(path)) + r": not valid TOML: .*\(at line 2, column 10\)"
+    with pytest.raises(TaskFileError, match=pattern) as info:
+        load_task(path)
+    assert "\n" not in str(info.value)
+
+
+def test_not_utf8_is_a_clear_error(tmp_path):
+    path = tmp_path / "demo.toml"
+    path.write_bytes(b'name = "d\xffmo"\n')
+    with pytest.raises(TaskFileError, match=re.escape(str(path)) + ": not valid"):
+        load_task(path)
+
+
+def test_broken_file_in_folder_is_named_by_load_tasks(tmp_path):
+    shutil.copy(locations.TASKS_DIR / "make_tea.toml", tmp_path)
+    broken = base_task() | {"name": "zz_broken", "time_limit_s": "soon"}
+    (tmp_path / "zz_broken.toml").write_text(to_toml(broken))
+    with pytest.raises(TaskFileError, match=r"zz_broken\.toml: field 'time_limit_s'"):
+        load_tasks(tmp_path)
+
+
+def test_shipped_file_is_named_relative_to_the_repository():
+    path = locations.TASKS_DIR / "zz_no_such_task.toml"
+    with pytest.raises(TaskFileError, match=r"^tasks/zz_no_such_task\.toml: cannot read the file"):
+        load_task(path)
