@@ -22,7 +22,9 @@ class Move:
         return f"move({self.object}, {self.destination})"
 
 
-ACTIONS: tuple[Move | None, ...] = (None,) + tuple(Move(o, d) for o in OBJECTS for d in DESTINATIONS)
+ACTIONS: tuple[Move | None, ...] = (None,) + tuple(
+    Move(o, d) for o in OBJECTS for d in DESTINATIONS
+)
 _INDEX = {a: i for i, a in enumerate(ACTIONS)}
 
 

@@ -49,7 +49,9 @@ def draw_layout(task: Task, rng: np.random.Generator) -> dict[str, int]:
 
 
 class Session:
-    def __init__(self, task: Task, rng: np.random.Generator, config: SessionConfig = SessionConfig()):
+    def __init__(
+        self, task: Task, rng: np.random.Generator, config: SessionConfig = SessionConfig()
+    ):
         self.task, self.config = task, config
         layout_rng, person_rng = rng.spawn(2)
         self.world = World(draw_layout(task, layout_rng), config.world)
@@ -61,6 +63,7 @@ class Session:
         self.done: dict[str, float] = {}
         self.done_by: dict[str, str] = {}
         self.interventions: list[Intervention] = []
+        self.skill_results: list[str] = []  # per intervention: "ok", a failure reason, "unfinished"
         self.utterances: list[tuple[float, str]] = []
         self.events: list[Event] = []
         self.completion_time: float | None = None
@@ -90,7 +93,10 @@ class Session:
         return self.time >= self.task.time_limit_s
 
     def step_specs(self) -> list[StepSpec]:
-        return [StepSpec(s.id, s.object, s.destination, s.helpable, s.ready_after) for s in self.task.steps]
+        return [
+            StepSpec(s.id, s.object, s.destination, s.helpable, s.ready_after)
+            for s in self.task.steps
+        ]
 
     def step_times(self) -> StepTimes:
         return StepTimes(dict(self.started), dict(self.done), self.time)
@@ -102,6 +108,7 @@ class Session:
             return False
         if obj not in self.world.objects:
             self.interventions.append(Intervention(self.time, obj, destination, False))
+            self.skill_results.append("absent")
             self._log("robot", "decides", None, f"move({obj}, {destination}): no {obj} here")
             return False
         self.robot.start_move(obj, destination)
@@ -125,6 +132,7 @@ class Session:
     def _skill_finished(self, result) -> None:
         t, obj, dest = self.current_skill
         self.interventions.append(Intervention(t, obj, dest, result.ok))
+        self.skill_results.append("ok" if result.ok else result.reason)
         self.current_skill = None
         text = "succeeded" if result.ok else f"failed: {result.reason}"
         self._log("robot", "skill", None, f"move({obj}, {dest}) {text}")
@@ -134,6 +142,7 @@ class Session:
         if self.current_skill is not None:
             t, obj, dest = self.current_skill
             self.interventions.append(Intervention(t, obj, dest, None))
+            self.skill_results.append("unfinished")
             self.current_skill = None
 
     def _collect_person_events(self) -> None:

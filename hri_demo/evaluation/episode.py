@@ -1,4 +1,4 @@
-"""Run one episode of a task with a policy and turn it into the ``episode.json`` record (SPEC §6)."""
+"""Run one episode of a task with a policy; turn it into the ``episode.json`` record (SPEC §6)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,11 @@ import numpy as np
 
 from hri_demo.envs.actions import encode
 from hri_demo.envs.collab import CollabEnv
+from hri_demo.envs.session import SessionConfig
 from hri_demo.evaluation.scoring import decision_metrics, score_episode, speedup
 from hri_demo.evaluation.video import VideoWriter
 from hri_demo.policies.registry import make_policy
+from hri_demo.sim.world import WorldConfig
 
 POLICY_STREAM = 1  # spawn key of the policy's random stream under the episode seed
 
@@ -41,9 +43,11 @@ def run_episode(
     split: str = "train",
     video: Path | None = None,
     video_fps: float = 4.0,
+    gui: bool = False,
 ) -> EpisodeResult:
     """Run ``policy`` on ``task`` with ``seed`` until completion or the time limit."""
-    env = CollabEnv(task=task, split=split, video_fps=video_fps if video else 0.0)
+    config = SessionConfig(world=WorldConfig(gui=gui))
+    env = CollabEnv(task=task, split=split, video_fps=video_fps if video else 0.0, config=config)
     agent = make_policy(policy)
     writer = None
     try:
@@ -56,7 +60,9 @@ def run_episode(
         while True:
             s = env.session
             decision = agent.act(obs, s if agent.privileged else None)
-            decisions.append(DecisionLog(s.time, s.robot.busy, str(decision.move) if decision.move else None))
+            decisions.append(
+                DecisionLog(s.time, s.robot.busy, str(decision.move) if decision.move else None)
+            )
             obs, _, terminated, truncated, info = env.step(encode(decision.move))
             events += info["events"]
             if writer:
@@ -73,7 +79,11 @@ def run_episode(
 
 def _write_frames(writer: VideoWriter, env: CollabEnv, s) -> None:
     said = s.utterances[-1][1] if s.utterances else ""
-    doing = f"robot: move({s.current_skill[1]}, {s.current_skill[2]})" if s.current_skill else "robot: -"
+    doing = (
+        f"robot: move({s.current_skill[1]}, {s.current_skill[2]})"
+        if s.current_skill
+        else "robot: -"
+    )
     for frame in env.frames:
         writer.write(frame, (f"t={s.time:5.1f}s  person: {said}", doing))
     env.frames.clear()
@@ -84,6 +94,8 @@ def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions) -> di
     score = score_episode(s.step_specs(), s.step_times(), s.interventions)
     metrics = decision_metrics(score.counts)
     scored = score.to_json()
+    for iv, result in zip(scored["interventions"], s.skill_results, strict=True):
+        iv["skill_result"] = result
     for opp in scored["opportunities"]:
         if opp["outcome"] == "missed":
             opp["why_missed"] = _why_missed(opp, decisions)
@@ -101,8 +113,12 @@ def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions) -> di
         "counts": scored["counts"],
         "captions": [],
         "steps": [
-            {"step": st.id, "started": s.started.get(st.id), "done": s.done.get(st.id),
-             "done_by": s.done_by.get(st.id)}
+            {
+                "step": st.id,
+                "started": s.started.get(st.id),
+                "done": s.done.get(st.id),
+                "done_by": s.done_by.get(st.id),
+            }
             for st in env.task.steps
         ],
         "metrics": {

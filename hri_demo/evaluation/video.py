@@ -29,8 +29,16 @@ class VideoWriter:
         big = cv2.resize(rgb, None, fx=SCALE, fy=SCALE, interpolation=cv2.INTER_NEAREST)
         strip = np.full((CAPTION_HEIGHT, self.width, 3), 24, np.uint8)
         for i, line in enumerate(lines[:2]):
-            cv2.putText(strip, line[:70], (6, 17 + 20 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.42,
-                        (235, 235, 235), 1, cv2.LINE_AA)
+            cv2.putText(
+                strip,
+                line[:70],
+                (6, 17 + 20 * i),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.42,
+                (235, 235, 235),
+                1,
+                cv2.LINE_AA,
+            )
         frame = np.concatenate([big, strip], axis=0)
         self._writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
         self.frames += 1

@@ -47,7 +47,7 @@ class OraclePolicy(Policy):
             for st in self.task.helpable_steps
             if all(r in s.done for r in st.ready_after)
             and st.id not in s.started
-            and not s.is_done(st)
+            and st.id not in s.done
             and st.object not in s.world.holder
         ]
         if not open_steps:

@@ -102,8 +102,15 @@ class Sim:
         inv_pos, inv_orn = c.invertTransform(h_pos, h_orn)
         rel_pos, rel_orn = c.multiplyTransforms(inv_pos, inv_orn, o_pos, o_orn)
         cid = c.createConstraint(
-            self.bodies[holder], link, self.bodies[obj], -1, p.JOINT_FIXED,
-            [0, 0, 0], rel_pos, [0, 0, 0], rel_orn,
+            self.bodies[holder],
+            link,
+            self.bodies[obj],
+            -1,
+            p.JOINT_FIXED,
+            [0, 0, 0],
+            rel_pos,
+            [0, 0, 0],
+            rel_orn,
         )
         c.changeConstraint(cid, maxForce=200.0)
         return cid

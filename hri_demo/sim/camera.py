@@ -50,8 +50,13 @@ class Camera:
         c = self.config
         flags = 0 if segmentation else p.ER_NO_SEGMENTATION_MASK
         _, _, rgba, z, seg = self.client.getCameraImage(
-            c.width, c.height, self.view, self.projection,
-            renderer=p.ER_TINY_RENDERER, flags=flags, lightDirection=list(c.light_direction),
+            c.width,
+            c.height,
+            self.view,
+            self.projection,
+            renderer=p.ER_TINY_RENDERER,
+            flags=flags,
+            lightDirection=list(c.light_direction),
         )
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(c.height, c.width, 4)[:, :, :3].copy()
         d = None

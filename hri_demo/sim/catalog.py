@@ -20,7 +20,8 @@ class Place:
     name: str
     x: float  # centre, m
     y: float  # centre, m
-    half_size: float = 0.065  # half the side of the square area, m
+    half_x: float = 0.065  # half the area's extent along x, m
+    half_y: float = 0.09  # half the area's extent along y, m
 
 
 #: Places an object can be moved to (the destinations of the skill vocabulary).
@@ -36,12 +37,13 @@ PLACES: dict[str, Place] = {
 }
 DESTINATIONS: tuple[str, ...] = tuple(PLACES)
 
-#: Offsets of the four slots of a place from its centre, m (filled in this order).
+#: Offsets of the four slots of a place from its centre, m (filled in this order). Rows are
+#: 0.10 m apart in y, the direction the robot's fingers open, so they clear the neighbours.
 PLACE_SLOTS: tuple[tuple[float, float], ...] = (
-    (-0.033, -0.033),
-    (0.033, -0.033),
-    (-0.033, 0.033),
-    (0.033, 0.033),
+    (-0.033, -0.05),
+    (0.033, -0.05),
+    (-0.033, 0.05),
+    (0.033, 0.05),
 )
 
 #: Storage shelf at the +x end of the counter, out of the camera's view: 3 x 3 slots (x, y), m.

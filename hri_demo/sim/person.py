@@ -28,22 +28,24 @@ Tick = Generator[None, None, None]
 class PersonConfig:
     base_y: float = -0.38  # the body's axis stands this far on the person's side, m
     hover: float = 0.26  # height of the hand's grip point while carrying, m
-    rest: tuple[float, float] = (-0.22, 0.22)  # grip point (y, z) when idle, m
+    rest: tuple[float, float] = (-0.20, 0.10)  # grip point (y, z) when idle, near the body, m
 
 
 def arm_ik(shoulder: np.ndarray, grip: np.ndarray) -> tuple[float, float, float, float]:
     """Joint angles (yaw, pitch, elbow, wrist) that put the hand's grip point at ``grip``.
 
-    The hand hangs straight down from the wrist; the elbow bends upwards. Out-of-reach targets
-    give the fully stretched arm pointing at them.
+    The hand hangs straight down from the wrist; the elbow stays below the shoulder-wrist line,
+    by the body, as a person's does. Out-of-reach targets give the stretched arm pointing at them.
     """
     d = grip + np.array([0.0, 0.0, HAND_LENGTH]) - shoulder  # wrist relative to the shoulder
     yaw = math.atan2(-d[0], d[1])
     r, h = math.hypot(d[0], d[1]), d[2]
     cos_e = (r * r + h * h - UPPER_ARM**2 - FOREARM**2) / (2 * UPPER_ARM * FOREARM)
     bend = math.acos(min(1.0, max(-1.0, cos_e)))
-    pitch = math.atan2(h, r) + math.atan2(FOREARM * math.sin(bend), UPPER_ARM + FOREARM * math.cos(bend))
-    elbow = -bend
+    pitch = math.atan2(h, r) - math.atan2(
+        FOREARM * math.sin(bend), UPPER_ARM + FOREARM * math.cos(bend)
+    )
+    elbow = bend
     wrist = -math.pi / 2 - pitch - elbow
     return yaw, pitch, elbow, wrist
 
@@ -75,7 +77,9 @@ class PersonBody:
     def grip_point(self) -> np.ndarray:
         """World position of the hand's end (where it touches what it grasps), m."""
         state = self.sim.client.getLinkState(self.body, HAND)
-        pos, _ = self.sim.client.multiplyTransforms(state[4], state[5], [0, HAND_LENGTH, 0], [0, 0, 0, 1])
+        pos, _ = self.sim.client.multiplyTransforms(
+            state[4], state[5], [0, HAND_LENGTH, 0], [0, 0, 0, 1]
+        )
         return np.array(pos)
 
     def _ik(self, grip: np.ndarray):
@@ -83,7 +87,9 @@ class PersonBody:
 
     def _command(self) -> None:
         c = self.sim.client
-        c.setJointMotorControl2(self.body, WALK, 2, targetPosition=self.walk_target, force=5000, maxVelocity=1.0)
+        c.setJointMotorControl2(
+            self.body, WALK, 2, targetPosition=self.walk_target, force=5000, maxVelocity=1.0
+        )
         for j, q in zip((YAW, PITCH, ELBOW, WRIST), self._ik(self.grip_target), strict=True):
             c.setJointMotorControl2(self.body, j, 2, targetPosition=q, force=400, maxVelocity=6.0)
 
@@ -104,7 +110,9 @@ class PersonBody:
             delta = goal - self.grip_target
             dist = float(np.linalg.norm(delta))
             step = speed * dt
-            self.grip_target = goal.copy() if dist <= step else self.grip_target + delta * (step / dist)
+            self.grip_target = (
+                goal.copy() if dist <= step else self.grip_target + delta * (step / dist)
+            )
             body_goal = self.grip_target[0] - SHOULDER_X
             walk_delta = body_goal - self.walk_target
             self.walk_target += float(np.clip(walk_delta, -walk_speed * dt, walk_speed * dt))
@@ -145,7 +153,7 @@ class PersonPace:
 
 
 def draw_plans(steps, rng: np.random.Generator, pace: PersonPace, utterances_of) -> dict:
-    """One :class:`StepPlan` per step; ``utterances_of(step)`` gives the paraphrases to pick from."""
+    """One :class:`StepPlan` per step; ``utterances_of(step)`` gives its paraphrases."""
     plans = {}
     for step in steps:
         said = tuple(utterances_of(step))
@@ -252,7 +260,7 @@ class Person:
 
     def _place(self, obj: str, destination: str, plan: StepPlan) -> Tick:
         hover = self.body.config.hover
-        xy = self.world.free_slot(destination, obj)
+        xy = self.world.reserve_slot(destination, obj)
         below = self.body.grip_point()[2] - self.world.position(obj)[2]
         put = self.world.heights[obj] / 2 + 0.004 + below
         yield from self.body.move_grip((xy[0], xy[1], hover), plan.hand_speed, plan.walk_speed)
@@ -280,6 +288,7 @@ class Person:
         self._constraint = None
         self.holding = None
         self.world.holder.pop(obj, None)
+        self.world.unreserve(obj)
         self.world.last_placed_by[obj] = "person"
         for link in (FOREARM_LINK, HAND):
             c.setCollisionFilterPair(self.body.body, self.sim.bodies[obj], link, -1, 1)

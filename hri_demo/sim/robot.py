@@ -64,8 +64,10 @@ class Robot:
             "robot", "franka_panda/panda.urdf", config.base_position, orn, useFixedBase=True
         )
         self.sim.create_box(
-            "pedestal", (0.12, 0.12, 0.375),
-            (config.base_position[0], config.base_position[1], -0.375), (0.3, 0.3, 0.32, 1),
+            "pedestal",
+            (0.12, 0.12, 0.375),
+            (config.base_position[0], config.base_position[1], -0.375),
+            (0.3, 0.3, 0.32, 1),
         )
         self._reset_to_home()
         self._open_fingers()
@@ -102,9 +104,11 @@ class Robot:
         )
         self._hold_joints(q[:7])
 
-    def _open_fingers(self) -> None:
+    def _open_fingers(self, width: float = 0.08) -> None:
+        """Open the gripper to ``width`` between the fingers (at most 0.08 m)."""
         for j in FINGERS:
-            self.sim.client.setJointMotorControl2(self.body, j, 2, targetPosition=0.04, force=40)
+            q = min(0.04, width / 2)
+            self.sim.client.setJointMotorControl2(self.body, j, 2, targetPosition=q, force=40)
 
     def _close_fingers(self) -> None:
         for j in FINGERS:
@@ -162,11 +166,13 @@ class Robot:
 
     def _pick(self, obj: str) -> Tick:
         pos = self.world.position(obj)
-        if self.world.location(obj) is None or not self.reachable(pos[:2]):
-            raise SkillFailure("unreachable" if not self.reachable(pos[:2]) else "not_free")
+        if not self.reachable(pos[:2]):
+            raise SkillFailure("unreachable")
+        if obj in self.world.holder:
+            raise SkillFailure("held_by_person")
         top = pos[2] + self.world.heights[obj] / 2
         grasp = np.array([pos[0], pos[1], max(top - 0.025, 0.012)])
-        self._open_fingers()
+        self._open_fingers(self._clearance(obj))
         yield from self._go(grasp + [0, 0, self.config.hover])
         yield from self._go(grasp)
         yield from self._grasp(obj)
@@ -185,7 +191,7 @@ class Robot:
         raise SkillFailure("no_contact")
 
     def _place(self, obj: str, destination: str) -> Tick:
-        xy = self.world.free_slot(destination, obj)
+        xy = self.world.reserve_slot(destination, obj)
         if not self.reachable(xy):
             raise SkillFailure("unreachable")
         offset = self.ee_position()[2] - self.world.position(obj)[2]
@@ -196,18 +202,25 @@ class Robot:
         for _ in range(int(0.2 / self.sim.time_step)):
             yield
 
+    def _clearance(self, obj: str) -> float:
+        """Gripper opening (m) that clears ``obj`` across the fingers (world y)."""
+        lo, hi = self.sim.get_aabb(obj)
+        return float(hi[1] - lo[1]) + 0.025
+
     def _release(self) -> None:
+        width = self._clearance(self.holding) if self.holding else 0.08
         if self._constraint is not None:
             self.sim.detach(self._constraint)
             self._constraint = None
         if self.holding is not None:
+            self.world.unreserve(self.holding)
             self.world.holder.pop(self.holding, None)
             self.world.last_placed_by[self.holding] = "robot"
             self.holding = None
-        self._open_fingers()
+        self._open_fingers(width)
 
     def _go(self, goal, carrying: str | None = None) -> Tick:
-        """Move the end-effector target in a straight line to ``goal``, backing off from the person."""
+        """Move the end-effector target straight to ``goal``, backing off from the person."""
         cfg, dt = self.config, self.sim.time_step
         goal = np.asarray(goal, dtype=float)
         grip = None if carrying is None else self._grip_offset(carrying)
@@ -225,7 +238,7 @@ class Robot:
                 if done:
                     return
                 if waited > cfg.segment_timeout + np.linalg.norm(goal - self.target) / cfg.speed:
-                    raise SkillFailure("unreachable")
+                    raise SkillFailure("obstructed" if self.reachable(goal[:2]) else "unreachable")
             yield
             if grip is not None and abs(self._grip_offset(carrying) - grip) > 0.03:
                 raise SkillFailure("slipped")

@@ -44,6 +44,7 @@ class World:
         self.camera = Camera(self.sim.client, config.camera)
         self.holder: dict[str, str] = {}  # object -> "robot" / "person" while held
         self.last_placed_by: dict[str, str] = {}  # object -> who put it down last
+        self.reserved: dict[str, np.ndarray] = {}  # object -> slot (x, y) it is being carried to
         self.claimed_by_robot: str | None = None  # object the robot's current skill is handling
 
     # --- construction ---------------------------------------------------------------------------
@@ -52,12 +53,13 @@ class World:
         s.load_urdf("floor", "plane.urdf", (0, 0, -0.75))
         s.create_box("counter", COUNTER_HALF, COUNTER_CENTRE, self.config.counter_rgba)
         for place in PLACES.values():
-            self._marker(place.name, (place.x, place.y), place.half_size, (0.9, 0.9, 0.88, 1))
-        self._marker(STORAGE_NAME, (0.60, 0.0), 0.13, (0.45, 0.32, 0.22, 1))
+            half = (place.half_x - 0.004, place.half_y - 0.004)
+            self._marker(place.name, (place.x, place.y), half, (0.9, 0.9, 0.88, 1))
+        self._marker(STORAGE_NAME, (0.60, 0.0), (0.13, 0.13), (0.45, 0.32, 0.22, 1))
 
-    def _marker(self, name: str, xy, half: float, rgba) -> None:
+    def _marker(self, name: str, xy, half, rgba) -> None:
         c = self.sim.client
-        vis = c.createVisualShape(3, halfExtents=[half, half, 0.001], rgbaColor=list(rgba))
+        vis = c.createVisualShape(3, halfExtents=[half[0], half[1], 0.001], rgbaColor=list(rgba))
         body = c.createMultiBody(0, -1, vis, basePosition=[xy[0], xy[1], 0.001])
         self.sim.register(f"marker_{name}", body)
 
@@ -82,19 +84,27 @@ class World:
         if pos[0] >= STORAGE_X_MIN and abs(pos[1]) < 0.2:
             return STORAGE_NAME
         for place in PLACES.values():
-            if abs(pos[0] - place.x) <= place.half_size and abs(pos[1] - place.y) <= place.half_size:
+            if abs(pos[0] - place.x) <= place.half_x and abs(pos[1] - place.y) <= place.half_y:
                 return place.name
         return None
 
-    def free_slot(self, place: str, for_object: str) -> np.ndarray:
-        """Counter position (x, y) of the first slot of ``place`` no other object occupies."""
+    def reserve_slot(self, place: str, for_object: str) -> np.ndarray:
+        """Counter position (x, y) of the first slot of ``place`` that no other object occupies
+        or is being carried to; it stays reserved for ``for_object`` until :meth:`unreserve`."""
         p = PLACES[place]
         others = [self.position(o)[:2] for o in self.objects if o != for_object]
+        others += [xy for o, xy in self.reserved.items() if o != for_object]
+        xy = np.array([p.x, p.y])
         for dx, dy in PLACE_SLOTS:
-            xy = np.array([p.x + dx, p.y + dy])
-            if all(np.linalg.norm(xy - o) > 0.045 for o in others):
-                return xy
-        return np.array([p.x, p.y])
+            slot = np.array([p.x + dx, p.y + dy])
+            if all(np.linalg.norm(slot - o) > 0.045 for o in others):
+                xy = slot
+                break
+        self.reserved[for_object] = xy
+        return xy
+
+    def unreserve(self, obj: str) -> None:
+        self.reserved.pop(obj, None)
 
     def render(self, depth: bool = False, segmentation: bool = False) -> Frame:
         return self.camera.render(depth=depth, segmentation=segmentation)

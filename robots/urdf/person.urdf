@@ -34,7 +34,7 @@
   </link>
   <joint name="shoulder_pitch" type="revolute">
     <parent link="shoulder"/><child link="upper_arm"/><axis xyz="1 0 0"/>
-    <limit lower="-1.8" upper="1.8" effort="500" velocity="3.0"/>
+    <limit lower="-2.6" upper="1.8" effort="500" velocity="3.0"/>
   </joint>
   <link name="upper_arm">
     <inertial><origin xyz="0 0.16 0"/><mass value="2.0"/><inertia ixx="0.02" iyy="0.002" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -43,7 +43,7 @@
   </link>
   <joint name="elbow" type="revolute">
     <parent link="upper_arm"/><child link="forearm"/><origin xyz="0 0.32 0"/><axis xyz="1 0 0"/>
-    <limit lower="-2.6" upper="0.2" effort="300" velocity="3.0"/>
+    <limit lower="-0.2" upper="2.8" effort="300" velocity="3.0"/>
   </joint>
   <link name="forearm">
     <inertial><origin xyz="0 0.15 0"/><mass value="1.2"/><inertia ixx="0.01" iyy="0.001" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>

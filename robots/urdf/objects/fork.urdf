@@ -4,7 +4,7 @@
   <link name="fork">
     <contact><lateral_friction value="1.0"/><spinning_friction value="0.002"/></contact>
     <inertial><origin xyz="0 0 0"/><mass value="0.05"/><inertia ixx="2.700e-06" iyy="4.302e-05" izz="4.302e-05" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0"/><geometry><box size="0.1 0.018 0.018"/></geometry><material name="fork_colour"><color rgba="0.2 0.2 0.2 1"/></material></visual>
-    <collision><origin xyz="0 0 0"/><geometry><box size="0.1 0.018 0.018"/></geometry></collision>
+    <visual><origin xyz="0 0 0"/><geometry><box size="0.064 0.018 0.018"/></geometry><material name="fork_colour"><color rgba="0.2 0.2 0.2 1"/></material></visual>
+    <collision><origin xyz="0 0 0"/><geometry><box size="0.064 0.018 0.018"/></geometry></collision>
   </link>
 </robot>

@@ -1,0 +1,82 @@
+"""Episode wall time over simulated time, and the env's overhead over bare PyBullet.
+
+1. ``run --task make_tea --policy oracle`` with video on: wall seconds / simulated seconds,
+   median of ``--runs`` runs (SPEC §8 target: <= 0.3).
+2. The env's time per ``step`` divided by the time of the bare PyBullet work it wraps: the same
+   number of ``stepSimulation`` calls and one camera render, measured in the same world.
+
+    python benchmarks/episode_speed.py [--runs 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hri_demo.envs.actions import encode
+from hri_demo.envs.collab import CollabEnv
+from hri_demo.evaluation.episode import policy_rng, run_episode
+from hri_demo.policies.registry import make_policy
+
+
+def episode_ratio(seed: int, out: Path) -> tuple[float, float]:
+    t0 = time.perf_counter()
+    record = run_episode("make_tea", "oracle", seed, video=out / f"s{seed}.webm").record
+    wall = time.perf_counter() - t0
+    return wall / record["episode_time_s"], wall
+
+
+def step_overhead(seed: int, steps: int = 40) -> tuple[float, float]:
+    """Median seconds per env step (oracle acting) and per bare physics+render interval."""
+    env = CollabEnv("make_tea")
+    obs, _ = env.reset(seed=seed)
+    policy = make_policy("oracle")
+    policy.reset(env.task, policy_rng(seed))
+    env_times = []
+    for _ in range(steps):
+        action = encode(policy.act(obs, env.session).move)
+        t0 = time.perf_counter()
+        obs, _, term, trunc, _ = env.step(action)
+        env_times.append(time.perf_counter() - t0)
+        if term or trunc:
+            break
+    world = env.session.world
+    ticks = round(env.decision_interval / world.sim.time_step)
+    bare = []
+    for _ in range(len(env_times)):
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            world.sim.client.stepSimulation()
+        world.render()
+        bare.append(time.perf_counter() - t0)
+    env.close()
+    return statistics.median(env_times), statistics.median(bare)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=3)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        results = [episode_ratio(seed, Path(tmp)) for seed in range(args.runs)]
+    ratios = [r for r, _ in results]
+    print(
+        f"episode wall/sim time, make_tea oracle, video on, {args.runs} runs: "
+        f"median {statistics.median(ratios):.3f} (runs: {', '.join(f'{r:.3f}' for r in ratios)})"
+        f"  target <= 0.3"
+    )
+    env_s, bare_s = step_overhead(seed=0)
+    print(
+        f"env step {env_s * 1e3:.1f} ms vs bare PyBullet stepping+render {bare_s * 1e3:.1f} ms "
+        f"per 0.5 s decision interval: ratio {env_s / bare_s:.2f}"
+    )
+    print(f"numpy {np.__version__}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,88 @@
+"""``python -m hri_demo.run``: watch one episode.
+
+Prints the timeline and a summary; writes episode.json, timeline.txt and a video.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from hri_demo.cli.errors import fail
+from hri_demo.evaluation.episode import add_speedup, run_episode
+from hri_demo.evaluation.timeline import format_summary, format_timeline
+from hri_demo.locations import RUNS_DIR
+from hri_demo.policies.registry import DEFAULT_POLICY, POLICIES
+from hri_demo.tasks.loader import load_tasks
+from hri_demo.tasks.schema import TaskFileError
+
+
+def parse_args(argv, task_names) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="python -m hri_demo.run", description=__doc__)
+    ap.add_argument(
+        "--task",
+        required=True,
+        choices=task_names,
+        metavar="TASK",
+        help="one of: " + ", ".join(task_names),
+    )
+    ap.add_argument(
+        "--policy",
+        default=DEFAULT_POLICY,
+        choices=list(POLICIES),
+        metavar="POLICY",
+        help="one of: " + ", ".join(POLICIES) + f" (default {DEFAULT_POLICY})",
+    )
+    ap.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    ap.add_argument(
+        "--split",
+        choices=["train", "test"],
+        default="test",
+        help="which utterance paraphrases the person uses (default test)",
+    )
+    ap.add_argument("--out", type=Path, help="output folder (default runs/TASK-POLICY-sSEED)")
+    ap.add_argument("--gui", action="store_true", help="open the PyBullet window")
+    ap.add_argument("--no-video", action="store_true", help="do not write video.webm")
+    ap.add_argument(
+        "--no-baseline", action="store_true", help="skip the person-alone run (no speedup)"
+    )
+    args = ap.parse_args(argv)
+    if args.seed < 0:
+        ap.error("argument --seed: must be >= 0")
+    if args.gui and not os.environ.get("DISPLAY"):
+        ap.error("argument --gui: no display here (DISPLAY is not set); run headless instead")
+    return args
+
+
+def main(argv=None) -> int:
+    try:
+        tasks = load_tasks()
+    except TaskFileError as err:
+        fail(str(err))
+    args = parse_args(argv, list(tasks))
+    out = args.out or RUNS_DIR / f"{args.task}-{args.policy}-s{args.seed}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        fail(f"--out {out}: cannot create the folder ({err.strerror})")
+    video = None if args.no_video else out / "video.webm"
+    result = run_episode(args.task, args.policy, args.seed, args.split, video=video, gui=args.gui)
+    record = result.record
+    if not args.no_baseline:
+        alone = run_episode(args.task, "none", args.seed, args.split).record
+        add_speedup(record, alone)
+    lines = format_timeline(result.events, record)
+    (out / "episode.json").write_text(json.dumps(record, indent=2) + "\n")
+    (out / "timeline.txt").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print()
+    print("\n".join(format_summary(record)))
+    print(f"wrote {out / 'episode.json'}" + (f", {video}" if video else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

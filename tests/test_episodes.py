@@ -1,0 +1,88 @@
+"""Whole episodes: every shipped task, with the person alone and with the oracle's help."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from hri_demo.evaluation.episode import run_episode
+from hri_demo.tasks.loader import task_names
+
+SEEDS = range(5)
+CASES = [(t, s) for t in task_names() for s in SEEDS]
+
+
+@pytest.mark.parametrize(("task", "seed"), CASES, ids=[f"{t}-s{s}" for t, s in CASES])
+def test_task_completes_alone_and_with_the_oracle(task, seed):
+    alone = run_episode(task, "none", seed).record
+    helped = run_episode(task, "oracle", seed).record
+    assert alone["completed"], alone["steps"]
+    assert helped["completed"], helped["steps"]
+    assert alone["counts"]["interventions"] == 0
+    assert helped["metrics"]["precision"] == 1.0
+    assert helped["metrics"]["recall"] >= 0.9
+    for opp in helped["opportunities"]:
+        if opp["outcome"] == "missed":
+            assert "physically too slow" in opp["why_missed"]
+
+
+def test_run_make_tea_with_the_oracle(tmp_path):
+    """The demo: at least three correct interventions, skipped steps, faster than alone."""
+    out = tmp_path / "tea"
+    cmd = [
+        sys.executable,
+        "-m",
+        "hri_demo.run",
+        "--task",
+        "make_tea",
+        "--policy",
+        "oracle",
+        "--seed",
+        "0",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads((out / "episode.json").read_text())
+    assert record["completed"]
+    outcomes = [iv["outcome"] for iv in record["interventions"]]
+    assert len(outcomes) >= 3 and set(outcomes) == {"correct"}
+    assert record["completion_time_s"] < record["alone_completion_time_s"]
+    assert record["metrics"]["speedup"] > 0
+    for key in (
+        "task",
+        "policy",
+        "seed",
+        "completed",
+        "completion_time_s",
+        "interventions",
+        "opportunities",
+        "captions",
+        "metrics",
+    ):
+        assert key in record
+    helped = {o["step"] for o in record["opportunities"] if o["outcome"] == "helped"}
+    assert helped and all(f"skips {step}" in proc.stdout for step in helped)
+    assert "decides move(" in proc.stdout and "-> correct" in proc.stdout
+    assert (out / "video.webm").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--task", "teapot"], "argument --task: invalid choice"),
+        (["--task", "make_tea", "--policy", "psychic"], "argument --policy: invalid choice"),
+        (["--task", "make_tea", "--seed", "-3"], "argument --seed: must be >= 0"),
+        (["--task", "make_tea", "--seed", "x"], "argument --seed: invalid int value"),
+    ],
+    ids=["task", "policy", "negative-seed", "non-int-seed"],
+)
+def test_run_rejects_bad_flags_with_one_line(args, message):
+    proc = subprocess.run(
+        [sys.executable, "-m", "hri_demo.run", *args], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr

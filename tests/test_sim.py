@@ -1,0 +1,101 @@
+"""The simulated kitchen: camera view, the person's body, the robot's skill, the person's script."""
+
+import numpy as np
+import pytest
+
+from hri_demo.envs.session import Session
+from hri_demo.sim.catalog import STORAGE_NAME
+from hri_demo.sim.robot import Robot
+from hri_demo.sim.world import World
+
+
+@pytest.fixture
+def session(tasks):
+    s = Session(tasks["make_tea"], np.random.default_rng(0))
+    yield s
+    s.close()
+
+
+def visible(world, frame):
+    return {world.sim.names[i] for i in np.unique(frame.segmentation) if i >= 0}
+
+
+def test_storage_is_out_of_the_cameras_view(session):
+    w = session.world
+    assert all(w.location(o) == STORAGE_NAME for o in w.objects)
+    seen = visible(w, w.render(segmentation=True))
+    assert not seen & set(w.objects)
+    assert {"counter", "person"} <= seen
+
+
+def test_person_is_in_the_segmentation_mask_while_reaching(session):
+    w = session.world
+    while "boil_water" not in session.started:
+        session.advance(0.1)
+    session.advance(1.5)  # walking and reaching for the kettle
+    mask = w.render(segmentation=True).segmentation
+    person = w.sim.bodies["person"]
+    assert (mask == person).sum() > 200
+    assert session.person.body.grip_point()[2] < 0.3
+
+
+def test_robot_moves_an_object_by_a_contact_checked_grasp():
+    w = World({"cup": 0})
+    r = Robot(w)
+    r.start_move("cup", "tray")
+    result, touched = None, False
+    while result is None:
+        result = r.tick()
+        w.sim.step()
+        touched |= all(w.sim.in_contact("robot", "cup", link_a=f) for f in (9, 10))
+    assert result.ok, result
+    assert touched
+    for _ in range(60):
+        r.tick()
+        w.sim.step()
+    assert w.location("cup") == "tray"
+    w.close()
+
+
+def test_grasp_out_of_reach_fails_cleanly_and_leaves_the_object():
+    w = World({"cup": 0})
+    w.sim.set_base_pose("cup", (-0.45, -0.2, w.heights["cup"] / 2))
+    for _ in range(30):
+        w.sim.step()
+    before = w.position("cup")
+    r = Robot(w)
+    r.start_move("cup", "tray")
+    result = None
+    for _ in range(2400):
+        result = r.tick() or result
+        w.sim.step()
+        if result is not None:
+            break
+    assert result is not None and not result.ok
+    assert result.reason == "unreachable"
+    assert np.allclose(w.position("cup"), before, atol=1e-3)
+    w.close()
+
+
+def run_until(session, condition, limit=60.0):
+    while not condition() and session.time < limit:
+        session.advance(0.25)
+    assert condition(), f"timed out at {session.time:.1f} s"
+
+
+def test_person_waits_while_the_robot_has_the_object_then_skips(session):
+    session.start_intervention("kettle", "stove")
+    run_until(session, lambda: session.completed or "get_teabag" in session.started)
+    kinds = [(e.kind, e.step) for e in session.events if e.actor == "person"]
+    assert ("waiting", "boil_water") in kinds
+    assert ("skipped", "boil_water") in kinds
+    assert "boil_water" not in session.started
+    assert session.done_by["boil_water"] == "robot"
+
+
+def test_person_fetches_an_object_from_where_the_robot_misplaced_it(session):
+    session.start_intervention("cup", "sink")
+    run_until(session, lambda: session.world.location("cup") == "sink")
+    run_until(session, lambda: session.completed, limit=150)
+    assert session.world.location("cup") == "counter_left"
+    assert session.done_by["get_cup"] == "person"
