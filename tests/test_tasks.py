@@ -383,3 +383,24 @@ def test_shipped_file_is_named_relative_to_the_repository():
     path = locations.TASKS_DIR / "zz_no_such_task.toml"
     with pytest.raises(TaskFileError, match=r"^tasks/zz_no_such_task\.toml: cannot read the file"):
         load_task(path)
+
+
+@pytest.mark.parametrize(
+    ("extra", "field", "message"),
+    [
+        ("helpable = true\nrequest = true\n", "request", "cannot also be helpable"),
+        ("helpable = false\nrequest = true\nutterances = []\n", "utterances", "needs at least one"),
+    ],
+    ids=["helpable-request", "silent-request"],
+)
+def test_broken_request_step(tmp_path, extra, field, message):
+    path = tmp_path / "ask.toml"
+    path.write_text(
+        'name = "ask"\nintent = "asking"\nobjects = ["cup"]\ntime_limit_s = 60\n'
+        f'[[steps]]\nid = "cup"\nobject = "cup"\ndestination = "tray"\n{extra}'
+    )
+    with pytest.raises(TaskFileError) as err:
+        load_task(path)
+    text = str(err.value)
+    assert "ask.toml" in text and "step 'cup'" in text and f"field '{field}'" in text
+    assert message in text and "\n" not in text

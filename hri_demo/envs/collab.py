@@ -18,11 +18,12 @@ from gymnasium import spaces
 from hri_demo.envs.actions import ACTIONS, decode
 from hri_demo.envs.session import Session, SessionConfig
 from hri_demo.evaluation.scoring import Intervention, StepTimes, score_episode
+from hri_demo.tasks.cues import cue_step
 from hri_demo.tasks.loader import load_tasks
 
 UTTERANCE_CHARSET = frozenset(string.ascii_letters + string.digits + string.punctuation + " ")
 MAX_UTTERANCE_CHARS = 2000
-REWARDS = {"correct": 1.0, "too_early": -0.5, "late": -0.5, "wrong": -1.0}
+REWARDS = {"correct": 1.0, "request": 1.0, "too_early": -0.5, "late": -0.5, "wrong": -1.0}
 
 
 def utterance_text(utterances) -> str:
@@ -52,7 +53,8 @@ class CollabEnv(gym.Env):
         self.task = tasks[task]
         self.render_mode = render_mode
         self.decision_interval = decision_interval
-        self.config = replace(config or SessionConfig(), split=split)
+        cue = cue_step(self.task, tasks)
+        self.config = replace(config or SessionConfig(), split=split, cue_step=cue)
         self.video_fps = video_fps
         cam = self.config.world.camera
         self.observation_space = spaces.Dict(
@@ -61,6 +63,7 @@ class CollabEnv(gym.Env):
                 "utterances": spaces.Text(
                     MAX_UTTERANCE_CHARS, min_length=0, charset=UTTERANCE_CHARSET
                 ),
+                "robot_busy": spaces.Discrete(2),  # 1 while the robot executes a skill
             }
         )
         self.action_space = spaces.Discrete(len(ACTIONS))
@@ -84,7 +87,10 @@ class CollabEnv(gym.Env):
         move = decode(action)
         outcome = None
         if move is not None and not s.robot.busy:
-            outcome = self._outcome_now(move)
+            if s.open_request(move.object, move.destination) is None:
+                outcome = self._outcome_now(move)
+            else:
+                outcome = "request"
             s.start_intervention(move.object, move.destination)
         self._advance()
         obs = self._observe()
@@ -121,7 +127,11 @@ class CollabEnv(gym.Env):
         self._image = self.session.world.render().rgb
         if self.video_fps > 0:
             self.frames.append(self._image)
-        return {"image": self._image, "utterances": utterance_text(self.session.utterances)}
+        return {
+            "image": self._image,
+            "utterances": utterance_text(self.session.utterances),
+            "robot_busy": int(self.session.robot.busy),
+        }
 
     def _outcome_now(self, move) -> str:
         """Outcome of an intervention starting now, from what is known now (SPEC §6)."""

@@ -11,8 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hri_demo.evaluation.descriptions import SceneState
 from hri_demo.evaluation.scoring import Intervention, StepSpec, StepTimes
-from hri_demo.sim.catalog import STORAGE_SLOTS
+from hri_demo.evaluation.splits import layout_allowed
+from hri_demo.sim.catalog import DESTINATIONS, STORAGE_SLOTS
 from hri_demo.sim.person import Person, PersonBody, PersonConfig, PersonPace, draw_plans
 from hri_demo.sim.robot import Robot, RobotConfig
 from hri_demo.sim.world import World, WorldConfig
@@ -27,7 +29,8 @@ class SessionConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     person: PersonConfig = field(default_factory=PersonConfig)
     pace: PersonPace = field(default_factory=PersonPace)
-    split: str = "train"  # which utterance paraphrases the person uses: train or test
+    split: str = "train"  # train, val or test: paraphrases and layout family (evaluation.splits)
+    cue_step: str | None = None  # step from which the intent can be known (tasks.cues)
 
 
 @dataclass(frozen=True)
@@ -41,11 +44,14 @@ class Event:
     text: str = ""
 
 
-def draw_layout(task: Task, rng: np.random.Generator) -> dict[str, int]:
-    """Storage slot of each task object and distractor, a permutation drawn from the seed."""
+def draw_layout(task: Task, rng: np.random.Generator, split: str) -> dict[str, int]:
+    """Storage slot of each task object and distractor: a permutation drawn from the seed,
+    redrawn until it lies in the split's layout family (:mod:`hri_demo.evaluation.splits`)."""
     names = list(task.objects) + list(task.distractors)
-    slots = rng.permutation(len(STORAGE_SLOTS))[: len(names)]
-    return {name: int(slot) for name, slot in zip(names, slots, strict=True)}
+    while True:
+        slots = [int(x) for x in rng.permutation(len(STORAGE_SLOTS))[: len(names)]]
+        if layout_allowed(slots, split):
+            return dict(zip(names, slots, strict=True))
 
 
 class Session:
@@ -54,17 +60,19 @@ class Session:
     ):
         self.task, self.config = task, config
         layout_rng, person_rng = rng.spawn(2)
-        self.world = World(draw_layout(task, layout_rng), config.world)
+        self.world = World(draw_layout(task, layout_rng, config.split), config.world)
         self.robot = Robot(self.world, config.robot)
         body = PersonBody(self.world, config.person)
         plans = draw_plans(task.steps, person_rng, config.pace, self._utterances_of)
-        self.person = Person(body, task.steps, plans, self.is_done)
+        self.person = Person(body, task.steps, plans, self.is_done, config.pace.request_wait_s)
         self.started: dict[str, float] = {}
         self.done: dict[str, float] = {}
         self.done_by: dict[str, str] = {}
         self.interventions: list[Intervention] = []
         self.skill_results: list[str] = []  # per intervention: "ok", a failure reason, "unfinished"
         self.utterances: list[tuple[float, str]] = []
+        self.requested: dict[str, float] = {}  # request step id -> time the person asked
+        self.requests_fulfilled: list[tuple[float, str]] = []  # (t, step) the robot did on request
         self.events: list[Event] = []
         self.completion_time: float | None = None
         self._seen_person_events = 0
@@ -92,6 +100,30 @@ class Session:
     def timed_out(self) -> bool:
         return self.time >= self.task.time_limit_s
 
+    @property
+    def intent_known(self) -> bool:
+        """Whether what has happened so far tells the task apart from the others (tasks.cues)."""
+        cue = self.config.cue_step
+        return cue is None or cue in self.started or cue in self.requested or cue in self.done
+
+    def scene_state(self) -> SceneState:
+        """The true state that reference descriptions are written from."""
+        at: dict[str, list[str]] = {d: [] for d in DESTINATIONS}
+        for obj in self.world.objects:
+            place = self.world.location(obj)
+            if place in at:
+                at[place].append(obj)
+        kind, obj, dest = self.person.activity
+        return SceneState(
+            t=self.time,
+            at_places={p: tuple(sorted(o)) for p, o in at.items() if o},
+            person_activity=kind,
+            person_object=obj,
+            person_destination=dest,
+            robot_object=self.world.claimed_by_robot,
+            intent=self.task.intent if self.intent_known else None,
+        )
+
     def step_specs(self) -> list[StepSpec]:
         return [
             StepSpec(s.id, s.object, s.destination, s.helpable, s.ready_after)
@@ -112,9 +144,19 @@ class Session:
             self._log("robot", "decides", None, f"move({obj}, {destination}): no {obj} here")
             return False
         self.robot.start_move(obj, destination)
-        self.current_skill = (self.time, obj, destination)
-        self._log("robot", "decides", None, f"move({obj}, {destination})")
+        request = self.open_request(obj, destination)
+        self.current_skill = (self.time, obj, destination, request)
+        how = f" (asked for: {request})" if request else ""
+        self._log("robot", "decides", None, f"move({obj}, {destination}){how}")
         return True
+
+    def open_request(self, obj: str, destination: str) -> str | None:
+        """The step the person has asked the robot for that this move fulfils, if any."""
+        for st in self.task.steps:
+            if (st.object, st.destination) == (obj, destination) and st.id in self.requested:
+                if st.id not in self.done:
+                    return st.id
+        return None
 
     def advance(self, duration: float) -> None:
         """Run robot, person and physics for ``duration`` seconds (or until the task completes)."""
@@ -130,9 +172,13 @@ class Session:
                 return
 
     def _skill_finished(self, result) -> None:
-        t, obj, dest = self.current_skill
-        self.interventions.append(Intervention(t, obj, dest, result.ok))
-        self.skill_results.append("ok" if result.ok else result.reason)
+        t, obj, dest, request = self.current_skill
+        if request is not None:
+            if result.ok:
+                self.requests_fulfilled.append((t, request))
+        else:
+            self.interventions.append(Intervention(t, obj, dest, result.ok))
+            self.skill_results.append("ok" if result.ok else result.reason)
         self.current_skill = None
         text = "succeeded" if result.ok else f"failed: {result.reason}"
         self._log("robot", "skill", None, f"move({obj}, {dest}) {text}")
@@ -140,9 +186,10 @@ class Session:
     def finish(self) -> None:
         """Record a skill still running at the episode's end as unfinished."""
         if self.current_skill is not None:
-            t, obj, dest = self.current_skill
-            self.interventions.append(Intervention(t, obj, dest, None))
-            self.skill_results.append("unfinished")
+            t, obj, dest, request = self.current_skill
+            if request is None:
+                self.interventions.append(Intervention(t, obj, dest, None))
+                self.skill_results.append("unfinished")
             self.current_skill = None
 
     def _collect_person_events(self) -> None:
@@ -150,8 +197,10 @@ class Session:
         for ev in events[self._seen_person_events :]:
             if ev.kind == "started":
                 self.started.setdefault(ev.step, ev.t)
-                if ev.text:
-                    self.utterances.append((ev.t, ev.text))
+            if ev.kind == "requests":
+                self.requested.setdefault(ev.step, ev.t)
+            if ev.kind in ("started", "requests") and ev.text:
+                self.utterances.append((ev.t, ev.text))
             self.events.append(Event(ev.t, "person", ev.kind, ev.step, ev.text))
         self._seen_person_events = len(events)
 

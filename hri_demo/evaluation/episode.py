@@ -10,6 +10,8 @@ import numpy as np
 from hri_demo.envs.actions import encode
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.envs.session import SessionConfig
+from hri_demo.evaluation.captions import corpus_bleu_scores, intent_accuracy
+from hri_demo.evaluation.descriptions import references
 from hri_demo.evaluation.scoring import decision_metrics, score_episode, speedup
 from hri_demo.evaluation.video import VideoWriter
 from hri_demo.policies.registry import make_policy
@@ -56,20 +58,22 @@ def run_episode(
         if video:
             cam = env.config.world.camera
             writer = VideoWriter(video, video_fps, (cam.width, cam.height))
-        events, decisions = list(info["events"]), []
+        events, decisions, captions = list(info["events"]), [], []
         while True:
             s = env.session
+            if agent.needs_detections:
+                obs = {**obs, "visible": visible_objects(s.world)}
             decision = agent.act(obs, s if agent.privileged else None)
-            decisions.append(
-                DecisionLog(s.time, s.robot.busy, str(decision.move) if decision.move else None)
-            )
+            move = str(decision.move) if decision.move else None
+            decisions.append(DecisionLog(s.time, s.robot.busy, move))
+            captions.append(_caption(s, decision))
             obs, _, terminated, truncated, info = env.step(encode(decision.move))
             events += info["events"]
             if writer:
                 _write_frames(writer, env, s)
             if terminated or truncated:
                 break
-        record = _record(env, policy, seed, split, decisions)
+        record = _record(env, policy, seed, split, decisions, captions)
         return EpisodeResult(record, events)
     finally:
         if writer:
@@ -89,7 +93,37 @@ def _write_frames(writer: VideoWriter, env: CollabEnv, s) -> None:
     env.frames.clear()
 
 
-def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions) -> dict:
+def visible_objects(world) -> list[str]:
+    """Objects in the camera's segmentation mask (the handcrafted baseline's perfect detector)."""
+    mask = world.render(segmentation=True).segmentation
+    ids = set(np.unique(mask).tolist())
+    return sorted(o for o in world.objects if world.sim.bodies[o] in ids)
+
+
+def _caption(s, decision) -> dict:
+    """One decision step's caption row: what the policy said and the five true references."""
+    state = s.scene_state()
+    return {
+        "t": s.time,
+        "generated": decision.description,
+        "references": list(references(state)),
+        "intent": state.intent or "",
+        "predicted_intent": decision.intent,
+    }
+
+
+def caption_metrics(captions: list[dict]) -> dict:
+    """BLEU-1..4 (corpus level over the rows) and intent accuracy; None where not given."""
+    bleu = corpus_bleu_scores(
+        [c["generated"] for c in captions], [c["references"] for c in captions]
+    )
+    intent = intent_accuracy(
+        [c["predicted_intent"] for c in captions], [c["intent"] for c in captions]
+    )
+    return {**bleu, "intent_accuracy": intent}
+
+
+def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions, captions) -> dict:
     s = env.session
     score = score_episode(s.step_specs(), s.step_times(), s.interventions)
     metrics = decision_metrics(score.counts)
@@ -111,7 +145,11 @@ def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions) -> di
         "interventions": scored["interventions"],
         "opportunities": scored["opportunities"],
         "counts": scored["counts"],
-        "captions": [],
+        "captions": captions,
+        "requests": {
+            "asked": len(s.requested),
+            "fulfilled": len({step for _, step in s.requests_fulfilled}),
+        },
         "steps": [
             {
                 "step": st.id,
@@ -126,8 +164,7 @@ def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions) -> di
             "recall": metrics.recall,
             "f1": metrics.f1,
             "execution_success": metrics.execution_success,
-            "bleu4": None,
-            "intent_accuracy": None,
+            **caption_metrics(captions),
             "speedup": None,
         },
     }

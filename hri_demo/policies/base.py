@@ -25,7 +25,8 @@ class Decision:
 
 class Policy:
     name = "base"
-    privileged = False
+    privileged = False  # reads the ground truth (the Session)
+    needs_detections = False  # gets observation["visible"]: object names in the segmentation mask
 
     def reset(self, task: Task, rng: np.random.Generator) -> None:
         """Start an episode; ``task`` may be read only by privileged policies."""

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 from hri_demo.policies.base import Policy
+from hri_demo.policies.handcrafted import HandcraftedPolicy
+from hri_demo.policies.reactive import ReactivePolicy
 from hri_demo.policies.simple import NonePolicy, OraclePolicy, RandomPolicy
 
-POLICIES: dict[str, type[Policy]] = {p.name: p for p in (OraclePolicy, NonePolicy, RandomPolicy)}
+POLICIES: dict[str, type[Policy]] = {
+    p.name: p for p in (OraclePolicy, HandcraftedPolicy, ReactivePolicy, RandomPolicy, NonePolicy)
+}
 DEFAULT_POLICY = "oracle"  # until the learned policy ships
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from hri_demo.envs.actions import ACTIONS, Move
+from hri_demo.evaluation.descriptions import oracle_description
 from hri_demo.policies.base import Decision, Policy
 
 
@@ -30,6 +31,9 @@ class RandomPolicy(Policy):
 class OraclePolicy(Policy):
     """Helps with an open opportunity, read from the task's ground truth.
 
+    It fulfils explicit requests first, and describes the true scene with a template that is
+    not one of the five references (the ceiling of the caption score).
+
     Of the helpable steps whose ``ready_after`` steps are done, that are not done and that the
     person has not begun, it takes the *last* in task order: the person reaches it latest, so the
     robot has the most time to finish before the person would start it.
@@ -40,8 +44,13 @@ class OraclePolicy(Policy):
 
     def act(self, observation, truth=None) -> Decision:
         s = truth
-        if s is None or s.robot.busy:
-            return Decision()
+        state = s.scene_state()
+        described = {"description": oracle_description(state), "intent": state.intent or ""}
+        if s.robot.busy:
+            return Decision(**described)
+        for st in self.task.steps:
+            if st.id in s.requested and st.id not in s.done and st.object not in s.world.holder:
+                return Decision(Move(st.object, st.destination), **described)
         open_steps = [
             st
             for st in self.task.helpable_steps
@@ -51,6 +60,6 @@ class OraclePolicy(Policy):
             and st.object not in s.world.holder
         ]
         if not open_steps:
-            return Decision()
+            return Decision(**described)
         step = open_steps[-1]
-        return Decision(Move(step.object, step.destination))
+        return Decision(Move(step.object, step.destination), **described)

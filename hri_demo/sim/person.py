@@ -150,6 +150,7 @@ class PersonPace:
     hand_speed: tuple[float, float] = (0.32, 0.45)
     walk_speed: tuple[float, float] = (0.45, 0.65)
     speak_probability: float = 0.85
+    request_wait_s: float = 8.0  # how long the person waits for the robot after asking, s
 
 
 def draw_plans(steps, rng: np.random.Generator, pace: PersonPace, utterances_of) -> dict:
@@ -157,7 +158,7 @@ def draw_plans(steps, rng: np.random.Generator, pace: PersonPace, utterances_of)
     plans = {}
     for step in steps:
         said = tuple(utterances_of(step))
-        speak = bool(said) and rng.random() < pace.speak_probability
+        speak = bool(said) and (rng.random() < pace.speak_probability or step.request)
         plans[step.id] = StepPlan(
             pause_s=float(rng.uniform(*pace.pause_s)),
             utterance=str(said[rng.integers(len(said))]) if speak else None,
@@ -174,8 +175,12 @@ class Person:
     takes each object from wherever it lies. ``is_done(step)`` is the task's end condition.
     """
 
-    def __init__(self, body: PersonBody, steps, plans: dict, is_done) -> None:
+    def __init__(
+        self, body: PersonBody, steps, plans: dict, is_done, request_wait_s: float = 8.0
+    ) -> None:
         self.body, self.world, self.sim = body, body.world, body.sim
+        self.request_wait_s = request_wait_s
+        self.activity: tuple[str, str | None, str | None] = ("idle", None, None)
         self.steps, self.plans, self.is_done = tuple(steps), plans, is_done
         self.events: list[PersonEvent] = []
         self.holding: str | None = None
@@ -210,10 +215,12 @@ class Person:
         for _ in range(int(plan.pause_s / self.sim.time_step)):
             yield
         yield from self._wait_for_robot(step)
+        if step.request and not self.is_done(step):
+            yield from self._ask_robot(step, plan)
         if self.is_done(step):
             self._emit("skipped", step, "already done")
             return
-        self._emit("started", step, plan.utterance or "")
+        self._emit("started", step, "" if step.request else plan.utterance or "")
         for _attempt in range(3):
             if (yield from self._pick(step.object, plan)):
                 yield from self._place(step.object, step.destination, plan)
@@ -229,10 +236,23 @@ class Person:
         if not self._robot_has(step.object):
             return
         self._emit("waiting", step, f"the robot has the {step.object}")
+        self.activity = ("waiting", step.object, None)
         yield from self._go_rest(self.plans[step.id])
         while self._robot_has(step.object):
             yield
+        self.activity = ("idle", None, None)
         self._emit("resumed", step)
+
+    def _ask_robot(self, step, plan: StepPlan) -> Tick:
+        """Say the request, then wait a while for the robot to do the step."""
+        self._emit("requests", step, plan.utterance or "")
+        self.activity = ("waiting", step.object, None)
+        for _ in range(int(self.request_wait_s / self.sim.time_step)):
+            if self.is_done(step):
+                break
+            yield
+        yield from self._wait_for_robot(step)
+        self.activity = ("idle", None, None)
 
     def _go_rest(self, plan: StepPlan) -> Tick:
         y, z = self.body.config.rest
@@ -242,6 +262,7 @@ class Person:
     def _pick(self, obj: str, plan: StepPlan) -> Generator[None, None, bool]:
         """Reach for ``obj`` and grasp it; False if the robot took it or the hand missed it."""
         hover = self.body.config.hover
+        self.activity = ("reaching", obj, None)
         for goal in ("above", "top"):
             pos = self.world.position(obj)
             top = pos[2] + self.world.heights[obj] / 2
@@ -249,9 +270,11 @@ class Person:
             target = (pos[0], pos[1], z)
             for _ in self.body.move_grip(target, plan.hand_speed, plan.walk_speed, tol):
                 if self._robot_has(obj):
+                    self.activity = ("idle", None, None)
                     return False
                 yield
         if not self._touching(obj):
+            self.activity = ("idle", None, None)
             return False
         self._grasp(obj)
         top = self.body.grip_point()
@@ -260,12 +283,14 @@ class Person:
 
     def _place(self, obj: str, destination: str, plan: StepPlan) -> Tick:
         hover = self.body.config.hover
+        self.activity = ("carrying", obj, destination)
         xy = self.world.reserve_slot(destination, obj)
         below = self.body.grip_point()[2] - self.world.position(obj)[2]
         put = self.world.heights[obj] / 2 + 0.004 + below
         yield from self.body.move_grip((xy[0], xy[1], hover), plan.hand_speed, plan.walk_speed)
         yield from self.body.move_grip((xy[0], xy[1], put), plan.hand_speed, plan.walk_speed, 0.006)
         self._release(obj)
+        self.activity = ("idle", None, None)
         yield from self.body.move_grip((xy[0], xy[1], hover), plan.hand_speed, plan.walk_speed)
         yield from self._go_rest(plan)
 

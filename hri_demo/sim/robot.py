@@ -191,7 +191,7 @@ class Robot:
         raise SkillFailure("no_contact")
 
     def _place(self, obj: str, destination: str) -> Tick:
-        xy = self.world.reserve_slot(destination, obj)
+        xy = self.world.reserve_slot(destination, obj, side="robot")
         if not self.reachable(xy):
             raise SkillFailure("unreachable")
         offset = self.ee_position()[2] - self.world.position(obj)[2]
@@ -228,6 +228,7 @@ class Robot:
         while True:
             if self._person_near():
                 blocked += dt
+                waited = 0.0  # the segment's time budget restarts once the way is clear
                 if blocked > cfg.blocked_timeout:
                     raise SkillFailure("blocked")
                 self._step_target_towards(self.home, cfg.speed * dt)

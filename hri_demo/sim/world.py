@@ -88,14 +88,16 @@ class World:
                 return place.name
         return None
 
-    def reserve_slot(self, place: str, for_object: str) -> np.ndarray:
-        """Counter position (x, y) of the first slot of ``place`` that no other object occupies
-        or is being carried to; it stays reserved for ``for_object`` until :meth:`unreserve`."""
+    def reserve_slot(self, place: str, for_object: str, side: str = "person") -> np.ndarray:
+        """Counter position (x, y) of a slot of ``place`` that no other object occupies or is
+        being carried to, the row nearest ``side`` ("person": -y, "robot": +y) first. It stays
+        reserved for ``for_object`` until :meth:`unreserve`."""
         p = PLACES[place]
         others = [self.position(o)[:2] for o in self.objects if o != for_object]
         others += [xy for o, xy in self.reserved.items() if o != for_object]
+        slots = sorted(PLACE_SLOTS, key=lambda d: d[1] if side == "person" else -d[1])
         xy = np.array([p.x, p.y])
-        for dx, dy in PLACE_SLOTS:
+        for dx, dy in slots:
             slot = np.array([p.x + dx, p.y + dy])
             if all(np.linalg.norm(slot - o) > 0.045 for o in others):
                 xy = slot

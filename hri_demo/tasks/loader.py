@@ -212,7 +212,18 @@ def _parse_step(raw: dict, number: int, objects: tuple[str, ...], where: _Where)
         request=_bool(raw.get("request", False), at, "request"),
     )
     _check_held_out(step, at)
+    _check_request(step, at)
     return step
+
+
+def _check_request(step: Step, at: _Where):
+    """A request is the person asking the robot: it has words to say and is not proactive."""
+    if not step.request:
+        return
+    if step.helpable:
+        raise at.error("request", "a request step cannot also be helpable (it is asked for)")
+    if not step.utterances:
+        raise at.error("utterances", "a request step needs at least one utterance to ask with")
 
 
 def _check_held_out(step: Step, at: _Where):

@@ -1,0 +1,355 @@
+"""Reference scene descriptions, written from the *true* simulator state (SPEC §6 "Captions").
+
+The references never look at a policy: the harness snapshots the simulator at a decision step into
+a :class:`SceneState` and :func:`references` turns it into five descriptions, the way Flickr8K gives
+five captions per image. The five differ in sentence structure, word choice and order, but each one
+says the same four things:
+
+1. which objects rest in the work area and where: every object in ``at_places``, none other,
+   grouped by place, places in the catalog's ``DESTINATIONS`` order (sink, stove, left counter,
+   right counter, tray); an empty work area is said to be empty;
+2. what the person is doing (idle, reaching for, carrying to, waiting for an object);
+3. what the robot is doing, if anything (the object its current skill handles);
+4. the person's intent: "the person is making tea" (with the task's intent phrase, which completes
+   "the person is ...") once it can be known, the fixed :data:`NEUTRAL_INTENT` before.
+
+Each reference is one or two sentences. Names are made readable: ``coffee_jar`` -> "the coffee
+jar", ``counter_left`` -> "the left counter" / "the counter on the left" / "the left side of the
+counter". Everything is deterministic: the same state always gives the same five strings.
+
+:func:`oracle_description` is a sixth template, different from all five, used as the oracle
+policy's caption (the ceiling of the caption score): an oracle that copied a reference would score
+a meaningless BLEU of 1.0.
+
+The only objects a description names are those in ``at_places``, ``person_object`` and
+``robot_object``. Note that an intent phrase may itself contain an object's name ("pouring juice").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from hri_demo.sim.catalog import DESTINATIONS
+
+#: The intent clause used while the person's intent cannot be known yet.
+NEUTRAL_INTENT = "it is not yet clear what the person is doing"
+
+#: What the simulated person can be doing at a decision step.
+ACTIVITIES: tuple[str, ...] = ("idle", "reaching", "carrying", "waiting")
+
+
+@dataclass(frozen=True)
+class SceneState:
+    """The facts a description is written from, read off the simulator (not off a policy)."""
+
+    t: float  # simulation time, s
+    #: place name -> objects resting there, each tuple sorted. Only places in the camera's work
+    #: area (``DESTINATIONS``); storage is excluded. Empty tuples are allowed and ignored.
+    at_places: dict[str, tuple[str, ...]]
+    person_activity: str  # one of ACTIVITIES
+    person_object: str | None  # object the person reaches for / carries / waits for
+    person_destination: str | None  # where the person carries it (carrying only)
+    robot_object: str | None  # object the robot's current skill is handling (None if idle)
+    intent: str | None  # e.g. "making tea" once it can be known, else None (or "")
+
+
+# --- readable names ------------------------------------------------------------------------------
+
+#: Three ways to name each place: style 0, 1 and 2 ("left counter", "counter on the left", ...).
+_PLACE_NAMES: dict[str, tuple[str, str, str]] = {
+    "sink": ("the sink", "the sink", "the sink"),
+    "stove": ("the stove", "the stove", "the stove"),
+    "counter_left": ("the left counter", "the counter on the left", "the left side of the counter"),
+    "counter_right": (
+        "the right counter",
+        "the counter on the right",
+        "the right side of the counter",
+    ),
+    "tray": ("the tray", "the tray", "the tray"),
+}
+#: Preposition for "X is ... <place>".
+_PLACE_PREP: dict[str, str] = {"sink": "in"}
+
+
+def readable(name: str) -> str:
+    """A catalog name as words: ``"coffee_jar"`` -> ``"coffee jar"``."""
+    return name.replace("_", " ").replace("-", " ").strip()
+
+
+def _obj(name: str) -> str:
+    return "the " + readable(name)
+
+
+def _place(name: str, style: int) -> str:
+    if name in _PLACE_NAMES:
+        return _PLACE_NAMES[name][style]
+    return "the " + readable(name)
+
+
+def _at(name: str, style: int) -> str:
+    """``"on the stove"``, ``"in the sink"``."""
+    return f"{_PLACE_PREP.get(name, 'on')} {_place(name, style)}"
+
+
+def _and_list(items: Sequence[str]) -> str:
+    """``a``; ``a and b``; ``a, b and c``."""
+    if len(items) == 1:
+        return items[0]
+    return ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def _join_groups(clauses: Sequence[str]) -> str:
+    """Joins per-place clauses: ``A``; ``A, and B``; ``A, B, and C`` (the comma keeps groups apart
+    when a group is itself a list "the mug and the teabag")."""
+    if len(clauses) == 1:
+        return clauses[0]
+    return ", ".join(clauses[:-1]) + ", and " + clauses[-1]
+
+
+def _cap(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
+_NUMBERS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+def _count(n: int) -> str:
+    return _NUMBERS[n] if n < len(_NUMBERS) else str(n)
+
+
+# --- the state, checked and ordered ---------------------------------------------------------------
+
+
+def _groups(state: SceneState) -> list[tuple[str, list[str]]]:
+    """``[(place, [readable objects])]`` in ``DESTINATIONS`` order, empty places dropped."""
+    unknown = sorted(set(state.at_places) - set(DESTINATIONS))
+    if unknown:
+        raise ValueError(
+            f"SceneState.at_places: unknown place(s) {unknown} (work-area places: "
+            f"{', '.join(DESTINATIONS)}; storage is not part of the work area)"
+        )
+    out = []
+    for place in DESTINATIONS:
+        objects = state.at_places.get(place, ())
+        if objects:
+            out.append((place, [_obj(o) for o in sorted(objects)]))
+    return out
+
+
+def _check(state: SceneState) -> None:
+    if state.person_activity not in ACTIVITIES:
+        raise ValueError(
+            f"SceneState.person_activity: {state.person_activity!r} is not one of {ACTIVITIES}"
+        )
+
+
+def _intent_known(state: SceneState) -> bool:
+    return bool(state.intent and state.intent.strip())
+
+
+# --- the five ways to say where things are -------------------------------------------------------
+
+
+def _scene_1(groups: list[tuple[str, list[str]]]) -> str:
+    # "The kettle is on the stove, and the mug and the teabag are on the tray."
+    if not groups:
+        return "The counter is empty"
+    clauses = [
+        f"{_and_list(objs)} {'is' if len(objs) == 1 else 'are'} {_at(p, 0)}" for p, objs in groups
+    ]
+    return _cap(_join_groups(clauses))
+
+
+def _scene_2(groups: list[tuple[str, list[str]]]) -> str:
+    # "On the stove there is the kettle, and on the tray there are the mug and the teabag."
+    if not groups:
+        return "There is nothing in the work area"
+    clauses = [
+        f"{_at(p, 1)} there {'is' if len(objs) == 1 else 'are'} {_and_list(objs)}"
+        for p, objs in groups
+    ]
+    return _cap(_join_groups(clauses))
+
+
+def _scene_3(groups: list[tuple[str, list[str]]]) -> str:
+    # "The stove has the kettle, and the tray has the mug and the teabag."
+    if not groups:
+        return "No objects are on the counter"
+    clauses = [f"{_place(p, 2)} has {_and_list(objs)}" for p, objs in groups]
+    return _cap(_join_groups(clauses))
+
+
+def _scene_4(groups: list[tuple[str, list[str]]]) -> str:
+    # "There are three objects in the work area: the kettle on the stove, and the mug and ..."
+    if not groups:
+        return "There are no objects in the work area"
+    n = sum(len(objs) for _, objs in groups)
+    head = "There is one object" if n == 1 else f"There are {_count(n)} objects"
+    clauses = [f"{_and_list(objs)} {_at(p, 0)}" for p, objs in groups]
+    return f"{head} in the work area: {_join_groups(clauses)}"
+
+
+def _scene_5(groups: list[tuple[str, list[str]]]) -> str:
+    # "Resting on the stove is the kettle, and on the tray are the mug and the teabag."
+    if not groups:
+        return "The work area is empty"
+    clauses = []
+    for i, (p, objs) in enumerate(groups):
+        verb = "is" if len(objs) == 1 else "are"
+        lead = "resting " if i == 0 else ""
+        clauses.append(f"{lead}{_at(p, 1)} {verb} {_and_list(objs)}")
+    return _cap(_join_groups(clauses))
+
+
+# --- what the person is doing, five ways ----------------------------------------------------------
+
+# Each entry: activity -> (with object, without object). "{o}" is the object, "{d}" the destination
+# phrase "to the stove" (empty when unknown).
+_PERSON: tuple[dict[str, tuple[str, str]], ...] = (
+    {
+        "idle": ("is idle", "is idle"),
+        "reaching": ("is reaching for {o}", "is reaching out"),
+        "carrying": ("is carrying {o}{d}", "is carrying something"),
+        "waiting": ("is waiting for {o}", "is waiting"),
+    },
+    {
+        "idle": ("stands still", "stands still"),
+        "reaching": ("reaches for {o}", "reaches out"),
+        "carrying": ("carries {o} over{d}", "carries something"),
+        "waiting": ("waits for {o}", "waits"),
+    },
+    {
+        "idle": ("is not doing anything", "is not doing anything"),
+        "reaching": ("is about to pick up {o}", "is about to pick something up"),
+        "carrying": ("is bringing {o}{d}", "is bringing something over"),
+        "waiting": ("is waiting to get {o}", "is waiting"),
+    },
+    {
+        "idle": ("is standing at the counter", "is standing at the counter"),
+        "reaching": ("is going for {o}", "is reaching out"),
+        "carrying": ("is taking {o}{d}", "is holding something"),
+        "waiting": ("is holding off until {o} is free", "is holding still"),
+    },
+    {
+        "idle": ("pauses", "pauses"),
+        "reaching": ("stretches out to grab {o}", "stretches out a hand"),
+        "carrying": ("moves {o}{d}", "moves something"),
+        "waiting": ("pauses and waits for {o}", "pauses and waits"),
+    },
+)
+#: Place-name style each template uses for the person's destination.
+_DEST_STYLE = (0, 1, 2, 0, 1)
+
+
+def _person(state: SceneState, variant: int) -> str:
+    with_obj, without = _PERSON[variant][state.person_activity]
+    if state.person_activity != "idle" and state.person_object is None:
+        return without
+    dest = ""
+    if state.person_destination is not None:
+        dest = " to " + _place(state.person_destination, _DEST_STYLE[variant])
+    obj = _obj(state.person_object) if state.person_object is not None else ""
+    return with_obj.format(o=obj, d=dest)
+
+
+# --- the five references --------------------------------------------------------------------------
+
+
+def _ref_1(state: SceneState, groups: list[tuple[str, list[str]]]) -> str:
+    robot = (
+        f" while the robot is moving {_obj(state.robot_object)}"
+        if state.robot_object is not None
+        else " and the robot is idle"
+    )
+    intent = f"the person is {state.intent}" if _intent_known(state) else NEUTRAL_INTENT
+    return f"{_scene_1(groups)}. The person {_person(state, 0)}{robot}; {intent}."
+
+
+def _ref_2(state: SceneState, groups: list[tuple[str, list[str]]]) -> str:
+    intent = (
+        f"It looks like the person is {state.intent}"
+        if _intent_known(state)
+        else _cap(NEUTRAL_INTENT)
+    )
+    robot = (
+        f" and the robot handles {_obj(state.robot_object)}"
+        if state.robot_object is not None
+        else ""
+    )
+    return f"{intent}: the person {_person(state, 1)}{robot}. {_scene_2(groups)}."
+
+
+def _ref_3(state: SceneState, groups: list[tuple[str, list[str]]]) -> str:
+    lead = (
+        f"The robot is busy with {_obj(state.robot_object)}, and the person"
+        if state.robot_object is not None
+        else "The person"
+    )
+    intent = f"the person seems to be {state.intent}" if _intent_known(state) else NEUTRAL_INTENT
+    return f"{_scene_3(groups)}. {lead} {_person(state, 2)}; {intent}."
+
+
+def _ref_4(state: SceneState, groups: list[tuple[str, list[str]]]) -> str:
+    intent = f"The person is busy {state.intent}" if _intent_known(state) else _cap(NEUTRAL_INTENT)
+    robot = (
+        f"the robot takes care of {_obj(state.robot_object)}"
+        if state.robot_object is not None
+        else "the robot stands by"
+    )
+    return f"{intent}, {robot}, and the person {_person(state, 3)}. {_scene_4(groups)}."
+
+
+def _ref_5(state: SceneState, groups: list[tuple[str, list[str]]]) -> str:
+    robot = (
+        f" while the robot is working on {_obj(state.robot_object)}"
+        if state.robot_object is not None
+        else ""
+    )
+    intent = f"apparently the person is {state.intent}" if _intent_known(state) else NEUTRAL_INTENT
+    return f"{_scene_5(groups)}. Meanwhile the person {_person(state, 4)}{robot}; {intent}."
+
+
+_TEMPLATES: tuple[Callable[[SceneState, list[tuple[str, list[str]]]], str], ...] = (
+    _ref_1,
+    _ref_2,
+    _ref_3,
+    _ref_4,
+    _ref_5,
+)
+
+
+def references(state: SceneState) -> tuple[str, str, str, str, str]:
+    """The five reference descriptions of ``state`` (deterministic; see the module docstring).
+
+    Raises ``ValueError`` for a place outside the work area or an unknown person activity.
+    """
+    _check(state)
+    groups = _groups(state)
+    r1, r2, r3, r4, r5 = (template(state, groups) for template in _TEMPLATES)
+    return r1, r2, r3, r4, r5
+
+
+def oracle_description(state: SceneState) -> str:
+    """The oracle policy's caption: a sixth template, never equal to any of the five references.
+
+    It says the same facts in the references' most common wording, so it scores high but not a
+    trivial 1.0 against them.
+    """
+    _check(state)
+    groups = _groups(state)
+    if groups:
+        clauses = [
+            f"{_and_list(objs)} {'is' if len(objs) == 1 else 'are'} {_at(p, 0)}"
+            for p, objs in groups
+        ]
+        scene = "In the work area, " + _join_groups(clauses)
+    else:
+        scene = "The work area is empty for now"
+    robot = (
+        f", the robot is moving {_obj(state.robot_object)}"
+        if state.robot_object is not None
+        else ", the robot is idle"
+    )
+    intent = f"the person is {state.intent}" if _intent_known(state) else NEUTRAL_INTENT
+    return f"{scene}. The person {_person(state, 0)}{robot}, and {intent}."

@@ -1,0 +1,36 @@
+"""Data splits (SPEC §7): disjoint episode seeds, held-out paraphrases and held-out layouts.
+
+A split's episode ``i`` runs with seed ``SPLIT_SEED_BASE[split] + i``, so no two splits share a
+seed. The ``test`` split's person says the task files' ``test_utterances`` (never used in
+training), and its storage layouts come from a family training never sees: a layout (the
+storage slot of each task object and distractor, in task-file order) belongs to the test family
+when the CRC-32 of its slot list is divisible by ``TEST_LAYOUT_MODULUS``; other splits only draw
+layouts outside that family.
+"""
+
+from __future__ import annotations
+
+import zlib
+
+SPLITS = ("train", "val", "test")
+SPLIT_SEED_BASE = {"train": 0, "val": 1_000_000, "test": 2_000_000}
+TEST_LAYOUT_MODULUS = 5
+SEEDS_PER_SPLIT = 1_000_000
+
+
+def episode_seed(split: str, index: int) -> int:
+    """The seed of episode ``index`` (0-based) of ``split``."""
+    if split not in SPLIT_SEED_BASE:
+        raise ValueError(f"unknown split {split!r} (known: {', '.join(SPLITS)})")
+    if not 0 <= index < SEEDS_PER_SPLIT:
+        raise ValueError(f"episode index {index} outside 0..{SEEDS_PER_SPLIT - 1}")
+    return SPLIT_SEED_BASE[split] + index
+
+
+def is_test_layout(slots: list[int]) -> bool:
+    """Whether a storage layout belongs to the held-out (test) family."""
+    return zlib.crc32(bytes(slots)) % TEST_LAYOUT_MODULUS == 0
+
+
+def layout_allowed(slots: list[int], split: str) -> bool:
+    return is_test_layout(slots) == (split == "test")
