@@ -265,7 +265,7 @@ class Person:
         self.activity = ("reaching", obj, None)
         for goal in ("above", "top"):
             pos = self.world.position(obj)
-            top = pos[2] + self.world.heights[obj] / 2
+            top = self.world.top(obj)
             z, tol = (hover, 0.02) if goal == "above" else (top + 0.002, 0.006)
             target = (pos[0], pos[1], z)
             for _ in self.body.move_grip(target, plan.hand_speed, plan.walk_speed, tol):

@@ -18,6 +18,7 @@ from hri_demo.sim.world import World
 ARM_JOINTS = tuple(range(7))
 FINGERS = (9, 10)
 EE_LINK = 11  # panda_grasptarget
+PALM = 8  # panda_hand: 0.2 m wide along the finger axis
 DOWN = (1.0, 0.0, 0.0, 0.0)  # gripper pointing down, fingers closing along world y
 REST_JOINTS = (0.0, -0.2, 0.0, -2.2, 0.0, 2.0, 0.785)  # IK seed for the home pose
 
@@ -70,6 +71,8 @@ class Robot:
             (0.3, 0.3, 0.32, 1),
         )
         self._reset_to_home()
+        for obj in world.objects:  # the palm passes over neighbours; the fingers do collide
+            c.setCollisionFilterPair(self.body, self.sim.bodies[obj], PALM, -1, 0)
         self._open_fingers()
         self._skill: Generator[None, None, SkillResult] | None = None
         self._constraint: int | None = None
@@ -170,7 +173,7 @@ class Robot:
             raise SkillFailure("unreachable")
         if obj in self.world.holder:
             raise SkillFailure("held_by_person")
-        top = pos[2] + self.world.heights[obj] / 2
+        top = self.world.top(obj)
         grasp = np.array([pos[0], pos[1], max(top - 0.025, 0.012)])
         self._open_fingers(self._clearance(obj))
         yield from self._go(grasp + [0, 0, self.config.hover])
@@ -201,6 +204,7 @@ class Robot:
         self._release()
         for _ in range(int(0.2 / self.sim.time_step)):
             yield
+        yield from self._go(place + [0, 0, 0.1], speed=0.3)  # straight up, clear of neighbours
 
     def _clearance(self, obj: str) -> float:
         """Gripper opening (m) that clears ``obj`` across the fingers (world y)."""
@@ -219,9 +223,10 @@ class Robot:
             self.holding = None
         self._open_fingers(width)
 
-    def _go(self, goal, carrying: str | None = None) -> Tick:
+    def _go(self, goal, carrying: str | None = None, speed: float | None = None) -> Tick:
         """Move the end-effector target straight to ``goal``, backing off from the person."""
         cfg, dt = self.config, self.sim.time_step
+        speed = speed or cfg.speed
         goal = np.asarray(goal, dtype=float)
         grip = None if carrying is None else self._grip_offset(carrying)
         waited = blocked = 0.0
@@ -231,14 +236,14 @@ class Robot:
                 waited = 0.0  # the segment's time budget restarts once the way is clear
                 if blocked > cfg.blocked_timeout:
                     raise SkillFailure("blocked")
-                self._step_target_towards(self.home, cfg.speed * dt)
+                self._step_target_towards(self.home, speed * dt)
             else:
                 waited += dt
-                self._step_target_towards(goal, cfg.speed * dt)
+                self._step_target_towards(goal, speed * dt)
                 done = np.allclose(self.target, goal) and self._ee_error(goal) < cfg.tolerance
                 if done:
                     return
-                if waited > cfg.segment_timeout + np.linalg.norm(goal - self.target) / cfg.speed:
+                if waited > cfg.segment_timeout + np.linalg.norm(goal - self.target) / speed:
                     raise SkillFailure("obstructed" if self.reachable(goal[:2]) else "unreachable")
             yield
             if grip is not None and abs(self._grip_offset(carrying) - grip) > 0.03:

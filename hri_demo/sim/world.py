@@ -74,6 +74,10 @@ class World:
     def position(self, name: str) -> np.ndarray:
         return self.sim.get_base_position(name)
 
+    def top(self, name: str) -> float:
+        """Height of the object's highest point now (it may have toppled), m."""
+        return float(self.sim.get_aabb(name)[1][2])
+
     def location(self, name: str) -> str | None:
         """The place an object rests in, ``"storage"``, or None (held, moving, elsewhere)."""
         if name in self.holder:

@@ -1,0 +1,101 @@
+"""``python -m hri_demo.evaluate``: tasks x seeds x policies, headless, in parallel.
+
+Writes ``OUT/results.jsonl`` (one row per episode, appended as each finishes), then
+``OUT/summary.json``, ``OUT/summary.md`` (a table per split like the paper's Table 1, widened)
+and ``OUT/outcomes.png``. The ``none`` policy always runs too: it is the speedup's baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from hri_demo.cli.errors import fail
+from hri_demo.evaluation.batch import Job, run_jobs
+from hri_demo.evaluation.splits import SEEDS_PER_SPLIT, SPLITS
+from hri_demo.evaluation.summary import plot_outcomes, summarize, to_markdown
+from hri_demo.locations import RUNS_DIR
+from hri_demo.policies.registry import POLICIES
+from hri_demo.tasks.loader import load_tasks
+from hri_demo.tasks.schema import TaskFileError
+
+
+def parse_list(text: str, known: list[str], flag: str) -> list[str]:
+    if text == "all":
+        return list(known)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        fail(f"{flag}: unknown {', '.join(unknown) or 'empty list'} (known: {', '.join(known)})")
+    return names
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-9"``, ``"3"`` or ``"0,2,5-7"``: episode indices within the split."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.partition("-")
+            seeds += range(int(lo), int(hi or lo) + 1)
+    except ValueError:
+        fail(f"--seeds: {text!r} is not like 0-9 or 0,2,5-7")
+    if not seeds or min(seeds) < 0 or max(seeds) >= SEEDS_PER_SPLIT:
+        fail(f"--seeds: indices must lie in 0..{SEEDS_PER_SPLIT - 1}")
+    return sorted(set(seeds))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m hri_demo.evaluate", description=__doc__)
+    ap.add_argument("--tasks", default="all", help="comma-separated task names, or all")
+    ap.add_argument(
+        "--policies",
+        default="oracle,handcrafted,reactive,random,none",
+        help="comma-separated policy names, or all",
+    )
+    ap.add_argument("--seeds", default="0-9", help="episode indices within the split, e.g. 0-9")
+    ap.add_argument("--split", default="test", help=f"one or more of {', '.join(SPLITS)}")
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--out", type=Path, default=RUNS_DIR / "evaluate", help="output folder")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        tasks = load_tasks()
+    except TaskFileError as err:
+        fail(str(err))
+    names = parse_list(args.tasks, list(tasks), "--tasks")
+    policies = parse_list(args.policies, list(POLICIES), "--policies")
+    policies += [] if "none" in policies else ["none"]
+    splits = parse_list(args.split, list(SPLITS), "--split")
+    seeds = parse_seeds(args.seeds)
+    if args.workers < 1:
+        fail("--workers: must be >= 1")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        fail(f"--out {args.out}: cannot create the folder ({err.strerror})")
+    jobs = [Job(t, p, sp, i) for sp in splits for t in names for i in seeds for p in policies]
+    try:
+        rows = run_jobs(jobs, args.out / "results.jsonl", args.workers)
+    except ValueError as err:
+        fail(str(err))
+    wanted = {j.key() for j in jobs}
+    rows = [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in wanted]
+    summary = summarize(rows)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (args.out / "summary.md").write_text(to_markdown(summary))
+    plot_outcomes(summary, args.out / "outcomes.png")
+    print(to_markdown(summary))
+    errors = [r for r in rows if r["status"] == "error"]
+    for r in errors:
+        print(f"error: {r['task']} {r['policy']} seed {r['seed']}: {r['error']}", file=sys.stderr)
+    print(f"wrote {args.out / 'summary.md'} ({len(rows)} episodes, {len(errors)} errors)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

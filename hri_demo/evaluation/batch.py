@@ -1,0 +1,104 @@
+"""Batch evaluation: episodes of tasks x seeds x policies, in worker processes, resumable.
+
+Each finished episode is appended to ``results.jsonl`` at once (one JSON object a line); an
+episode that raises becomes an error row and the rest go on. Running again with the same output
+folder skips episodes that already have an ``ok`` row and retries error rows.
+"""
+
+from __future__ import annotations
+
+import json
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from hri_demo.evaluation.episode import run_episode
+from hri_demo.evaluation.splits import episode_seed
+
+
+@dataclass(frozen=True)
+class Job:
+    task: str
+    policy: str
+    split: str
+    index: int  # episode index within the split
+
+    @property
+    def seed(self) -> int:
+        return episode_seed(self.split, self.index)
+
+    def key(self) -> tuple:
+        return (self.split, self.task, self.policy, self.seed)
+
+
+def run_job(job: Job) -> dict:
+    """One results row: the episode record (captions only for policies that describe)."""
+    base = {
+        "task": job.task,
+        "policy": job.policy,
+        "split": job.split,
+        "index": job.index,
+        "seed": job.seed,
+    }
+    try:
+        record = run_episode(job.task, job.policy, job.seed, job.split).record
+    except Exception as err:  # noqa: BLE001 - any failure of one episode becomes its error row
+        last = traceback.extract_tb(err.__traceback__)[-1]
+        where = f"{Path(last.filename).name}:{last.lineno}"
+        return {**base, "status": "error", "error": f"{type(err).__name__}: {err} ({where})"}
+    if all(c["generated"] is None for c in record["captions"]):
+        record["captions"] = []
+    return {**record, **base, "status": "ok"}
+
+
+def read_rows(path: Path) -> list[dict]:
+    """Rows of a results file; a torn last line (an interrupted write) is dropped."""
+    if not path.exists():
+        return []
+    rows = []
+    lines = path.read_text().splitlines()
+    for number, line in enumerate(lines, 1):
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            if number != len(lines):
+                raise ValueError(f"{path}: line {number} is not valid JSON") from None
+    return rows
+
+
+def pending_jobs(jobs: list[Job], rows: list[dict]) -> list[Job]:
+    done = {(r["split"], r["task"], r["policy"], r["seed"]) for r in rows if r["status"] == "ok"}
+    return [j for j in jobs if j.key() not in done]
+
+
+def _rewrite_clean(path: Path, rows: list[dict]) -> None:
+    """Drop a torn last line before appending to the file."""
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
+def run_jobs(jobs: list[Job], results: Path, workers: int) -> list[dict]:
+    """Run what is not done yet, appending each row as it finishes; returns all rows."""
+    rows = read_rows(results)
+    _rewrite_clean(results, rows)
+    todo = pending_jobs(jobs, rows)
+    bar = tqdm(total=len(todo), desc="episodes", unit="ep", smoothing=0.1)
+    with results.open("a") as out:
+
+        def keep(row: dict) -> None:
+            out.write(json.dumps(row) + "\n")
+            out.flush()
+            rows.append(row)
+            bar.update()
+
+        if workers <= 1:
+            for job in todo:
+                keep(run_job(job))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for future in as_completed([pool.submit(run_job, j) for j in todo]):
+                    keep(future.result())
+    bar.close()
+    return rows

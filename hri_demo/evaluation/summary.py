@@ -1,0 +1,159 @@
+"""Summaries of an evaluation: per split and policy, computed only from ``results.jsonl`` rows.
+
+Decision metrics are micro averages (outcome counts summed over episodes, then divided); BLEU is
+corpus-level over all decision steps of a policy's episodes; the speedup of an episode is
+``T_alone / T - 1`` against the ``none`` row of the same task, split and seed, averaged over the
+episodes where both completed.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections import defaultdict
+
+from hri_demo.evaluation.captions import corpus_bleu_scores, intent_accuracy
+from hri_demo.evaluation.scoring import OUTCOMES, Counts, decision_metrics, speedup
+
+PAPER = {"ViLing-MMT (paper, sim)": (0.838, 0.498), "ViLing-MMT (paper, real)": (0.857, 0.566)}
+
+
+def row_key(row: dict) -> tuple:
+    return (row["split"], row["task"], row["policy"], row["seed"])
+
+
+def latest_rows(rows: list[dict]) -> list[dict]:
+    """One row per episode (the last written), sorted by key, so order of finishing is irrelevant."""
+    last = {row_key(r): r for r in rows}
+    return [last[k] for k in sorted(last)]
+
+
+def _speedups(rows: list[dict]) -> dict[tuple, float | None]:
+    alone = {(r["split"], r["task"], r["seed"]): r for r in rows if r["policy"] == "none"}
+    out = {}
+    for r in rows:
+        base = alone.get((r["split"], r["task"], r["seed"]))
+        ok = base is not None and base["status"] == "ok" and r["status"] == "ok"
+        out[row_key(r)] = speedup(base["completion_time_s"], r["completion_time_s"]) if ok else None
+    return out
+
+
+def _policy_summary(rows: list[dict], speedups: dict) -> dict:
+    ok = [r for r in rows if r["status"] == "ok"]
+    counts = sum((Counts(**r["counts"]) for r in ok), Counts())
+    metrics = decision_metrics(counts)
+    captions = [c for r in ok for c in r["captions"]]
+    describes = bool(captions) and captions[0]["generated"] is not None
+    bleu = (
+        corpus_bleu_scores([c["generated"] for c in captions], [c["references"] for c in captions])
+        if describes
+        else dict.fromkeys(("bleu1", "bleu2", "bleu3", "bleu4"))
+    )
+    intents = [c["predicted_intent"] for c in captions]
+    gains = [speedups[row_key(r)] for r in ok if speedups[row_key(r)] is not None]
+    return {
+        "episodes": len(rows),
+        "errors": len(rows) - len(ok),
+        "precision": metrics.precision,
+        "recall": metrics.recall,
+        "f1": metrics.f1,
+        "execution_success": metrics.execution_success,
+        **bleu,
+        "intent_accuracy": intent_accuracy(intents, [c["intent"] for c in captions])
+        if captions and intents[0] is not None
+        else None,
+        "completion_rate": sum(r["completed"] for r in ok) / len(ok) if ok else None,
+        "mean_speedup": statistics.fmean(gains) if gains else None,
+        "counts": counts.to_json(),
+        "requests_asked": sum(r["requests"]["asked"] for r in ok),
+        "requests_fulfilled": sum(r["requests"]["fulfilled"] for r in ok),
+    }
+
+
+def summarize(rows: list[dict]) -> dict:
+    """``{split: {policy: summary}}`` from the episode rows."""
+    rows = latest_rows(rows)
+    speedups = _speedups(rows)
+    groups: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        groups[r["split"]][r["policy"]].append(r)
+    return {
+        split: {pol: _policy_summary(rs, speedups) for pol, rs in sorted(by_policy.items())}
+        for split, by_policy in sorted(groups.items())
+    }
+
+
+def _fmt(v, digits: int = 3) -> str:
+    return "—" if v is None else f"{v:.{digits}f}"
+
+
+def to_markdown(summary: dict) -> str:
+    """One table per split in the form of the paper's Table 1, widened with our columns."""
+    cols = (
+        "precision",
+        "recall",
+        "f1",
+        "bleu4",
+        "intent_accuracy",
+        "completion_rate",
+        "mean_speedup",
+        "execution_success",
+    )
+    head = [
+        "policy",
+        "P",
+        "R",
+        "F1",
+        "BLEU-4",
+        "intent acc.",
+        "completed",
+        "speedup",
+        "exec. ok",
+        *OUTCOMES,
+        "missed",
+        "requests done",
+        "episodes",
+        "errors",
+    ]
+    out = []
+    for split, by_policy in summary.items():
+        out += [f"## split: {split}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for pol, s in by_policy.items():
+            c = s["counts"]
+            cells = [
+                pol,
+                *(_fmt(s[k]) for k in cols),
+                *(str(c[o]) for o in OUTCOMES),
+                str(c["missed"]),
+                f"{s['requests_fulfilled']}/{s['requests_asked']}",
+                str(s["episodes"]),
+                str(s["errors"]),
+            ]
+            out.append("| " + " | ".join(cells) + " |")
+        for name, (f1, bleu) in PAPER.items():
+            out.append(f"| {name} | — | — | {f1:.3f} | {bleu:.3f} |" + " — |" * (len(head) - 5))
+        out.append("")
+    return "\n".join(out)
+
+
+def plot_outcomes(summary: dict, path) -> None:
+    """Bar chart of intervention outcomes and missed opportunities per policy (one panel a split)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kinds = (*OUTCOMES, "missed")
+    fig, axes = plt.subplots(1, len(summary), figsize=(6 * len(summary), 4), squeeze=False)
+    for ax, (split, by_policy) in zip(axes[0], summary.items(), strict=True):
+        policies = list(by_policy)
+        width = 0.8 / len(kinds)
+        for i, kind in enumerate(kinds):
+            values = [by_policy[p]["counts"][kind] for p in policies]
+            ax.bar([x + i * width for x in range(len(policies))], values, width, label=kind)
+        ax.set_xticks([x + 0.4 - width / 2 for x in range(len(policies))], policies)
+        ax.set_title(f"outcomes per policy, split {split}")
+        ax.set_ylabel("count")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
