@@ -22,7 +22,7 @@ def row_key(row: dict) -> tuple:
 
 
 def latest_rows(rows: list[dict]) -> list[dict]:
-    """One row per episode (the last written), sorted by key, so order of finishing is irrelevant."""
+    """One row per episode (the last written), sorted by key: finishing order does not matter."""
     last = {row_key(r): r for r in rows}
     return [last[k] for k in sorted(last)]
 
@@ -136,7 +136,7 @@ def to_markdown(summary: dict) -> str:
 
 
 def plot_outcomes(summary: dict, path) -> None:
-    """Bar chart of intervention outcomes and missed opportunities per policy (one panel a split)."""
+    """Bar chart of intervention outcomes and missed opportunities per policy, a panel a split."""
     import matplotlib
 
     matplotlib.use("Agg")
