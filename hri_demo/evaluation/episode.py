@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,7 +68,10 @@ def run_episode(
             move = str(decision.move) if decision.move else None
             decisions.append(DecisionLog(s.time, s.robot.busy, move))
             captions.append(_caption(s, decision))
+            started = time.perf_counter()
             obs, _, terminated, truncated, info = env.step(encode(decision.move))
+            if gui:  # pace the window at about real time; the simulation itself never reads clocks
+                time.sleep(max(0.0, env.decision_interval - (time.perf_counter() - started)))
             events += info["events"]
             if writer:
                 _write_frames(writer, env, s)

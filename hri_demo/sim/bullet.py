@@ -8,17 +8,37 @@ quaternions (x, y, z, w), times simulation seconds.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+
 import numpy as np
 import pybullet as p
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence what PyBullet's C code prints on connect ("argv[0]=") on file descriptor 1."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(devnull)
+        os.close(saved)
+
+
 class Sim:
     """A physics client with a name -> body-id map and a fixed time step."""
 
     def __init__(self, gui: bool = False, time_step: float = 1.0 / 240.0) -> None:
-        self.client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        with _quiet_stdout():
+            self.client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.client.setTimeStep(time_step)
         self.client.setPhysicsEngineParameter(

@@ -174,7 +174,7 @@ class Robot:
         if obj in self.world.holder:
             raise SkillFailure("held_by_person")
         top = self.world.top(obj)
-        grasp = np.array([pos[0], pos[1], max(top - 0.025, 0.012)])
+        grasp = np.array([pos[0], pos[1], max(top - 0.025, 0.018)])  # pads clear the counter
         self._open_fingers(self._clearance(obj))
         yield from self._go(grasp + [0, 0, self.config.hover])
         yield from self._go(grasp)

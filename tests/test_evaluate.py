@@ -1,0 +1,105 @@
+"""Batch evaluation: resumable results, error rows, summaries recomputed from the rows."""
+
+import json
+
+import pytest
+
+from hri_demo.cli.evaluate import main as evaluate
+from hri_demo.evaluation import batch
+from hri_demo.evaluation.batch import read_rows
+from hri_demo.evaluation.scoring import Counts, decision_metrics
+from hri_demo.evaluation.summary import summarize
+
+ARGS = [
+    "--tasks",
+    "make_tea,pour_juice",
+    "--policies",
+    "oracle,reactive",
+    "--seeds",
+    "0",
+    "--split",
+    "test",
+]
+
+
+def _run(out, workers=1, extra=()):
+    assert evaluate([*ARGS, "--workers", str(workers), "--out", str(out), *extra]) == 0
+    return json.loads((out / "summary.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory):
+    out = tmp_path_factory.mktemp("full")
+    return out, _run(out)
+
+
+def test_summary_equals_a_recomputation_from_the_rows(full):
+    out, summary = full
+    rows = read_rows(out / "results.jsonl")
+    assert len(rows) == 6  # 2 tasks x 1 seed x (oracle, reactive, none)
+    assert summarize(rows) == summary
+    for policy in ("oracle", "reactive", "none"):
+        mine = [r for r in rows if r["policy"] == policy]
+        counts = sum((Counts(**r["counts"]) for r in mine), Counts())
+        metrics = decision_metrics(counts)
+        s = summary["test"][policy]
+        assert (s["precision"], s["recall"], s["f1"]) == (
+            metrics.precision,
+            metrics.recall,
+            metrics.f1,
+        )
+        assert s["completion_rate"] == sum(r["completed"] for r in mine) / len(mine)
+    assert (out / "summary.md").read_text().count("| oracle |") == 1
+    assert (out / "outcomes.png").stat().st_size > 5000
+
+
+def test_killed_half_way_and_rerun_gives_the_same_summary(full, tmp_path):
+    out, summary = full
+    lines = (out / "results.jsonl").read_text().splitlines()
+    (tmp_path / "results.jsonl").write_text("\n".join(lines[:2]) + "\n" + lines[2][:40])
+    assert _run(tmp_path) == summary
+    assert len(read_rows(tmp_path / "results.jsonl")) == 6
+
+
+def test_two_workers_give_the_same_rows_as_one(full, tmp_path):
+    out, _ = full
+    _run(tmp_path, workers=2)
+    one = sorted(json.dumps(r, sort_keys=True) for r in read_rows(out / "results.jsonl"))
+    two = sorted(json.dumps(r, sort_keys=True) for r in read_rows(tmp_path / "results.jsonl"))
+    assert one == two
+
+
+def test_an_episode_that_raises_leaves_an_error_row(full, tmp_path, monkeypatch):
+    out, summary = full
+    real = batch.run_episode
+
+    def flaky(task, policy, seed, split):
+        if task == "pour_juice" and policy == "oracle":
+            raise RuntimeError("simulated crash")
+        return real(task, policy, seed, split)
+
+    monkeypatch.setattr(batch, "run_episode", flaky)
+    partial = _run(tmp_path)
+    rows = read_rows(tmp_path / "results.jsonl")
+    errors = [r for r in rows if r["status"] == "error"]
+    assert len(errors) == 1 and "simulated crash" in errors[0]["error"]
+    assert partial["test"]["oracle"]["errors"] == 1
+    assert partial["test"]["reactive"] == summary["test"]["reactive"]
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "message"),
+    [
+        ("--tasks", "teapot", "--tasks: unknown teapot"),
+        ("--policies", "psychic", "--policies"),
+        ("--seeds", "a-b", "--seeds"),
+        ("--split", "holdout", "--split: unknown holdout"),
+    ],
+    ids=["task", "policy", "seeds", "split"],
+)
+def test_bad_flags_give_one_line_errors(flag, value, message, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exit_:
+        evaluate([flag, value, "--out", str(tmp_path)])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1

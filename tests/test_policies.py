@@ -1,0 +1,79 @@
+"""The baseline policies: none, reactive, handcrafted, random, oracle, and request parsing."""
+
+import pytest
+
+from hri_demo.envs.actions import Move
+from hri_demo.evaluation.batch import Job, run_job
+from hri_demo.evaluation.scoring import Counts, decision_metrics
+from hri_demo.policies.registry import POLICIES, UnknownPolicyError, make_policy
+from hri_demo.policies.requests import parse_request
+from hri_demo.tasks.loader import load_tasks, task_names
+
+REQUESTS = [
+    (t.name, s, u)
+    for t in load_tasks().values()
+    for s in t.steps
+    if s.request
+    for u in s.utterances + s.test_utterances
+]
+
+
+@pytest.mark.parametrize(("task", "step", "text"), REQUESTS, ids=[r[2] for r in REQUESTS])
+def test_every_request_utterance_parses_to_its_step(task, step, text):
+    assert parse_request(text) == Move(step.object, step.destination)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["I need a cup.", "Could you help me?", "Could you put the cup and the mug on the tray?"],
+)
+def test_non_requests_do_not_parse(text):
+    assert parse_request(text) is None
+
+
+def test_unknown_policy_is_a_clear_error():
+    with pytest.raises(UnknownPolicyError, match="unknown policy 'psychic'"):
+        make_policy("psychic")
+
+
+@pytest.fixture(scope="module")
+def rows():
+    """Every task, test split episode 0, with each baseline."""
+    jobs = [Job(t, p, "test", 0) for t in task_names() for p in POLICIES]
+    return [run_job(j) for j in jobs]
+
+
+def _f1(rows, policy):
+    counts = sum((Counts(**r["counts"]) for r in rows if r["policy"] == policy), Counts())
+    return decision_metrics(counts).f1, counts
+
+
+def test_rows_ran(rows):
+    assert all(r["status"] == "ok" for r in rows), [r.get("error") for r in rows]
+
+
+def test_none_and_reactive_never_intervene(rows):
+    for r in rows:
+        if r["policy"] in ("none", "reactive"):
+            assert r["counts"]["interventions"] == 0, r["task"]
+
+
+def test_reactive_fulfils_requests(rows):
+    asked = [r for r in rows if r["policy"] == "reactive" and r["requests"]["asked"]]
+    assert asked and all(r["requests"]["fulfilled"] == r["requests"]["asked"] for r in asked)
+
+
+def test_oracle_is_perfect_on_the_test_split(rows):
+    f1, counts = _f1(rows, "oracle")
+    assert counts.correct == counts.interventions and f1 >= 0.9
+    assert all(r["completed"] for r in rows if r["policy"] == "oracle")
+
+
+def test_handcrafted_lands_between_random_and_oracle(rows):
+    f1 = {p: _f1(rows, p)[0] for p in ("random", "handcrafted", "oracle")}
+    assert f1["random"] < f1["handcrafted"] < f1["oracle"], f1
+
+
+def test_only_the_oracle_describes(rows):
+    for r in rows:
+        assert (r["metrics"]["bleu4"] is not None) == (r["policy"] == "oracle")
