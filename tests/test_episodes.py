@@ -64,7 +64,8 @@ def test_run_make_tea_with_the_oracle(tmp_path):
     ):
         assert key in record
     helped = {o["step"] for o in record["opportunities"] if o["outcome"] == "helped"}
-    assert helped and all(f"skips {step}" in proc.stdout for step in helped)
+    assert helped and not any(f"starts {step}" in proc.stdout for step in helped)
+    assert "person  skips" in proc.stdout  # the person passes over what the robot did
     assert "decides move(" in proc.stdout and "-> correct" in proc.stdout
     assert (out / "video.webm").stat().st_size > 10_000
 

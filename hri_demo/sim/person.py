@@ -198,7 +198,9 @@ class Person:
         return self.world.claimed_by_robot == obj or self.world.holder.get(obj) == "robot"
 
     def _work(self) -> Tick:
-        while True:
+        for step in self.steps:  # in order, skipping (visibly) what is already done
+            yield from self._do_step(step)
+        while True:  # then redo whatever was undone since (moved away by the robot)
             pending = [s for s in self.steps if not self.is_done(s)]
             if not pending:
                 yield

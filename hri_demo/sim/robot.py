@@ -21,6 +21,11 @@ EE_LINK = 11  # panda_grasptarget
 PALM = 8  # panda_hand: 0.2 m wide along the finger axis
 DOWN = (1.0, 0.0, 0.0, 0.0)  # gripper pointing down, fingers closing along world y
 REST_JOINTS = (0.0, -0.2, 0.0, -2.2, 0.0, 2.0, 0.785)  # IK seed for the home pose
+# Joint limits of the 7 arm joints and the 2 fingers (panda.urdf), for null-space IK.
+LOWER = [-2.9, -1.76, -2.9, -3.07, -2.9, -0.02, -2.9, 0.0, 0.0]
+UPPER = [2.9, 1.76, 2.9, -0.07, 2.9, 3.75, 2.9, 0.04, 0.04]
+RANGES = [u - lo for u, lo in zip(UPPER, LOWER, strict=True)]
+IK_REST = [0.0, 0.3, 0.0, -2.0, 0.0, 2.3, 0.785, 0.02, 0.02]
 
 
 @dataclass(frozen=True)
@@ -102,8 +107,18 @@ class Robot:
             c.setJointMotorControl2(self.body, j, 2, targetPosition=qj, force=240, maxVelocity=2.0)
 
     def _track_target(self) -> None:
+        """Null-space IK towards the target, pulled to a rest pose so it does not stall at limits."""
         q = self.sim.client.calculateInverseKinematics(
-            self.body, EE_LINK, list(self.target), list(DOWN), maxNumIterations=30
+            self.body,
+            EE_LINK,
+            list(self.target),
+            list(DOWN),
+            lowerLimits=LOWER,
+            upperLimits=UPPER,
+            jointRanges=RANGES,
+            restPoses=IK_REST,
+            maxNumIterations=60,
+            residualThreshold=1e-4,
         )
         self._hold_joints(q[:7])
 
