@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-SCALE = 3  # each camera pixel becomes SCALE x SCALE video pixels
+SCALE = 2  # each camera pixel becomes SCALE x SCALE video pixels
 CAPTION_HEIGHT = 44  # px of caption strip under the image
 
 
@@ -31,10 +31,10 @@ class VideoWriter:
         for i, line in enumerate(lines[:2]):
             cv2.putText(
                 strip,
-                line[:70],
-                (6, 17 + 20 * i),
+                line[:52],
+                (4, 17 + 20 * i),
                 cv2.FONT_HERSHEY_SIMPLEX,
-                0.42,
+                0.32,
                 (235, 235, 235),
                 1,
                 cv2.LINE_AA,

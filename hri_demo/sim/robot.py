@@ -19,6 +19,7 @@ ARM_JOINTS = tuple(range(7))
 FINGERS = (9, 10)
 EE_LINK = 11  # panda_grasptarget
 PALM = 8  # panda_hand: 0.2 m wide along the finger axis
+IK_EVERY = 2  # physics ticks between inverse-kinematics solves (the motors keep their targets)
 DOWN = (1.0, 0.0, 0.0, 0.0)  # gripper pointing down, fingers closing along world y
 REST_JOINTS = (0.0, -0.2, 0.0, -2.2, 0.0, 2.0, 0.785)  # IK seed for the home pose
 # Joint limits of the 7 arm joints and the 2 fingers (panda.urdf), for null-space IK.
@@ -95,6 +96,7 @@ class Robot:
             c.resetJointState(self.body, j, 0.04)
         self.home = self.ee_position()
         self.target = self.home.copy()
+        self._solved_for = self.target.copy()
         self._hold_joints(q[:7])
 
     # --- low level ------------------------------------------------------------------------------
@@ -107,7 +109,16 @@ class Robot:
             c.setJointMotorControl2(self.body, j, 2, targetPosition=qj, force=240, maxVelocity=2.0)
 
     def _track_target(self) -> None:
-        """Null-space IK towards the target, pulled to a rest pose so it does not stall at limits."""
+        """Null-space IK towards the target, pulled to a rest pose so it does not stall at limits.
+
+        Solved every ``IK_EVERY`` ticks, and not while the hand rests at a target that stands
+        still (each solve starts from the arm's current joints, so it refines as the arm moves).
+        """
+        if self.sim.steps % IK_EVERY:
+            return
+        if np.array_equal(self.target, self._solved_for) and self._ee_error(self.target) < 0.003:
+            return
+        self._solved_for = self.target.copy()
         q = self.sim.client.calculateInverseKinematics(
             self.body,
             EE_LINK,
