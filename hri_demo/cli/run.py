@@ -13,6 +13,7 @@ from pathlib import Path
 
 from hri_demo.cli.errors import fail
 from hri_demo.evaluation.episode import add_speedup, run_episode
+from hri_demo.evaluation.splits import SPLITS
 from hri_demo.evaluation.timeline import format_summary, format_timeline
 from hri_demo.locations import RUNS_DIR
 from hri_demo.policies.registry import DEFAULT_POLICY, POLICIES
@@ -39,9 +40,9 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     ap.add_argument(
         "--split",
-        choices=["train", "test"],
+        choices=list(SPLITS),
         default="test",
-        help="which utterance paraphrases the person uses (default test)",
+        help="paraphrases, layouts and looks the episode uses (evaluation.splits; default test)",
     )
     ap.add_argument("--out", type=Path, help="output folder (default runs/TASK-POLICY-sSEED)")
     ap.add_argument("--gui", action="store_true", help="open the PyBullet window")

@@ -18,6 +18,9 @@ from gymnasium import spaces
 from hri_demo.envs.actions import ACTIONS, decode
 from hri_demo.envs.session import Session, SessionConfig
 from hri_demo.evaluation.scoring import Intervention, StepTimes, score_episode
+from hri_demo.sim.appearance import apply as apply_appearance
+from hri_demo.sim.appearance import draw_shift
+from hri_demo.sim.camera import Camera
 from hri_demo.tasks.cues import cue_step
 from hri_demo.tasks.loader import load_tasks
 
@@ -77,6 +80,8 @@ class CollabEnv(gym.Env):
         if self.session is not None:
             self.session.close()
         self.session = Session(self.task, self.np_random, self.config)
+        if self.config.split == "shifted":
+            self._shift_appearance()
         self.frames = []
         self._event_cursor = 0
         obs = self._observe()
@@ -112,6 +117,15 @@ class CollabEnv(gym.Env):
             self.session = None
 
     # --- internals ------------------------------------------------------------------------------
+    def _shift_appearance(self) -> None:
+        """Re-colour the scene and move the camera (shifted split); physics is untouched, and
+        the visual stream is spawned after the session's, so states match the unshifted run."""
+        world = self.session.world
+        (visual_rng,) = self.np_random.spawn(1)
+        appearance, camera = draw_shift(visual_rng, world.objects, world.camera.config)
+        apply_appearance(world.sim, appearance)
+        world.camera = Camera(world.sim.client, camera)
+
     def _advance(self) -> None:
         s = self.session
         if self.video_fps <= 0:

@@ -1,8 +1,9 @@
 """Data splits (SPEC §7): disjoint episode seeds, held-out paraphrases and held-out layouts.
 
 A split's episode ``i`` runs with seed ``SPLIT_SEED_BASE[split] + i``, so no two splits share a
-seed. The ``test`` split's person says the task files' ``test_utterances`` (never used in
-training), and its storage layouts come from a family training never sees: a layout (the
+seed. The ``test`` and ``shifted`` splits' person says the task files' ``test_utterances``
+(never used in training), and their storage layouts come from a family training never sees; the
+``shifted`` split also changes what the camera sees (:mod:`hri_demo.sim.appearance`). A layout (the
 storage slot of each task object and distractor, in task-file order) belongs to the test family
 when the CRC-32 of its slot list is divisible by ``TEST_LAYOUT_MODULUS``; other splits only draw
 layouts outside that family.
@@ -12,8 +13,9 @@ from __future__ import annotations
 
 import zlib
 
-SPLITS = ("train", "val", "test")
-SPLIT_SEED_BASE = {"train": 0, "val": 1_000_000, "test": 2_000_000}
+SPLITS = ("train", "val", "test", "shifted")
+SPLIT_SEED_BASE = {"train": 0, "val": 1_000_000, "test": 2_000_000, "shifted": 3_000_000}
+HELD_OUT = ("test", "shifted")  # splits with held-out paraphrases and layouts
 TEST_LAYOUT_MODULUS = 5
 SEEDS_PER_SPLIT = 1_000_000
 
@@ -33,4 +35,4 @@ def is_test_layout(slots: list[int]) -> bool:
 
 
 def layout_allowed(slots: list[int], split: str) -> bool:
-    return is_test_layout(slots) == (split == "test")
+    return is_test_layout(slots) == (split in HELD_OUT)

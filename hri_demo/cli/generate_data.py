@@ -1,0 +1,72 @@
+"""``python -m hri_demo.generate_data``: record simulator episodes as training data.
+
+Episode ``i`` of a split runs task ``i mod (number of tasks)`` with the split's seed for ``i``;
+episodes already on disk are skipped (resumable); a dataset card is written at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from tqdm import tqdm
+
+from hri_demo.cli.errors import fail
+from hri_demo.data.card import write_card
+from hri_demo.data.generate import episode_name, write_episode
+from hri_demo.evaluation.splits import SPLITS
+from hri_demo.locations import RUNS_DIR
+from hri_demo.tasks.loader import load_tasks
+from hri_demo.tasks.schema import TaskFileError
+
+DEFAULT_EPISODES = {"train": 240, "val": 24, "test": 48, "shifted": 48}
+
+
+def _write(args) -> Path:
+    return write_episode(*args)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hri_demo.generate_data", description=__doc__)
+    ap.add_argument("--split", required=True, choices=SPLITS)
+    ap.add_argument(
+        "--episodes",
+        type=int,
+        help="number of episodes (default per split: "
+        + ", ".join(f"{k} {v}" for k, v in DEFAULT_EPISODES.items())
+        + ")",
+    )
+    ap.add_argument("--out", type=Path, default=RUNS_DIR / "data", help="dataset root folder")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    episodes = args.episodes if args.episodes is not None else DEFAULT_EPISODES[args.split]
+    if episodes < 1 or args.workers < 1:
+        fail("--episodes and --workers must be >= 1")
+    try:
+        tasks = list(load_tasks())
+    except TaskFileError as err:
+        fail(str(err))
+    folder = args.out / args.split / "episodes"
+    jobs = [(args.out, tasks[i % len(tasks)], args.split, i) for i in range(episodes)]
+    todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
+    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=args.split, unit="ep") as bar:
+        if args.workers == 1:
+            for job in todo:
+                _write(job)
+                bar.update()
+        else:
+            with ProcessPoolExecutor(args.workers) as pool:
+                for _ in pool.map(_write, todo):
+                    bar.update()
+    card = write_card(args.out / args.split)
+    print(
+        f"{args.split}: {card['episodes']} episodes, {card['frames']} frames -> "
+        f"{args.out / args.split}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""The dataset card written next to generated data: what is in a split, and why these sizes."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+
+from hri_demo.data.generate import GENERATOR_VERSION
+
+SIZES_RATIONALE = (
+    "Default sizes (train 240 episodes = 40 per task, val 24, test 48, shifted 48; about 50 "
+    "decision frames each at 128x128) are chosen so that generating the training split takes "
+    "about 10 minutes with 2 workers on 2 CPU cores and a default training run (detector and "
+    "encoder-decoder) fits the 90-minute retraining budget of SPEC §8 with time to spare."
+)
+
+
+def build_card(split_dir: Path) -> dict:
+    episodes = sorted((split_dir / "episodes").glob("*.json"))
+    tasks, behaviours, boxes, suggestions = Counter(), Counter(), Counter(), Counter()
+    frames = 0
+    for path in episodes:
+        ep = json.loads(path.read_text())
+        tasks[ep["meta"]["task"]] += 1
+        behaviours[ep["meta"]["behaviour"]] += 1
+        for r in ep["records"]:
+            frames += 1
+            boxes.update(b["cls"] for b in r["boxes"])
+            suggestions[r["suggestion"] or "none"] += 1
+    size = sum(p.stat().st_size for p in (split_dir / "episodes").iterdir())
+    return {
+        "split": split_dir.name,
+        "generator_version": GENERATOR_VERSION,
+        "episodes": len(episodes),
+        "frames": frames,
+        "episodes_per_task": dict(sorted(tasks.items())),
+        "behaviours": dict(sorted(behaviours.items())),
+        "boxes_per_class": dict(sorted(boxes.items())),
+        "suggestions": dict(suggestions.most_common()),
+        "bytes_on_disk": size,
+        "sizes_rationale": SIZES_RATIONALE,
+    }
+
+
+def write_card(split_dir: Path) -> dict:
+    card = build_card(split_dir)
+    (split_dir / "card.json").write_text(json.dumps(card, indent=2) + "\n")
+    lines = [
+        f"# Dataset card: split `{card['split']}`",
+        "",
+        f"- generator version {card['generator_version']}",
+        f"- {card['episodes']} episodes, {card['frames']} frames, "
+        f"{card['bytes_on_disk'] / 1e6:.1f} MB on disk",
+        "",
+        card["sizes_rationale"],
+        "",
+    ]
+    for key in ("episodes_per_task", "behaviours", "boxes_per_class", "suggestions"):
+        lines += [f"## {key.replace('_', ' ')}", "", "| value | count |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in card[key].items()] + [""]
+    (split_dir / "card.md").write_text("\n".join(lines))
+    return card

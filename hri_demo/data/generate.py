@@ -1,0 +1,128 @@
+"""Record training data from the simulator: one episode -> frames and per-step records.
+
+At every decision step of an episode the generator records the camera frame (JPEG), the
+ground-truth boxes of the visible objects and the person (segmentation mask), the utterances
+so far, the five reference descriptions, the intent ("" while it cannot be known yet), the
+target suggestion (the oracle's choice at that moment, or None) and the classes visible in the
+frame (from which co-occurrence counts are built). The robot meanwhile follows a behaviour of
+the mix in :mod:`hri_demo.data.behaviours`. Everything flows from the episode seed.
+
+Files per episode, under ``OUT/SPLIT/episodes/``: ``TASK-INDEX.json`` (meta and records) and
+``TASK-INDEX.frames.npz`` (the JPEG bytes of all frames concatenated, with offsets).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hri_demo.data.behaviours import Behaviour, draw_behaviour
+from hri_demo.data.boxes import boxes_from_mask, detection_classes
+from hri_demo.envs.actions import encode
+from hri_demo.envs.collab import CollabEnv
+from hri_demo.evaluation.descriptions import references
+from hri_demo.evaluation.splits import episode_seed
+from hri_demo.policies.simple import OraclePolicy
+
+GENERATOR_VERSION = "1"
+DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
+JPEG_QUALITY = 95
+
+
+def episode_name(task: str, index: int) -> str:
+    return f"{task}-{index:06d}"
+
+
+def _record_step(session, obs, target, classes) -> tuple[dict, np.ndarray]:
+    frame = session.world.render(segmentation=True)
+    boxes = boxes_from_mask(frame.segmentation, classes)
+    state = session.scene_state()
+    record = {
+        "t": session.time,
+        "utterances": obs["utterances"],
+        "robot_busy": bool(obs["robot_busy"]),
+        "references": list(references(state)),
+        "intent": state.intent or "",
+        "suggestion": str(target) if target else None,
+        "boxes": [asdict(b) for b in boxes],
+        "classes": sorted({b.cls for b in boxes}),
+    }
+    return record, frame.rgb
+
+
+def record_episode(
+    task: str, split: str, index: int, seed: int | None = None
+) -> tuple[dict, list[np.ndarray]]:
+    """Run one episode and return its meta+records and its RGB frames.
+
+    ``seed`` overrides the split's seed for ``index`` (to compare splits on one seed).
+    """
+    seed = episode_seed(split, index) if seed is None else seed
+    env = CollabEnv(task, split=split)
+    try:
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(DATA_STREAM,)))
+        kind = draw_behaviour(rng)
+        behaviour, oracle = Behaviour(kind, env.task, rng), OraclePolicy()
+        oracle.reset(env.task, rng)
+        classes = detection_classes(env.session.world)
+        records, frames = [], []
+        while True:
+            s = env.session
+            target = oracle.act(obs, s).move
+            record, rgb = _record_step(s, obs, target, classes)
+            records.append(record)
+            frames.append(rgb)
+            obs, _, terminated, truncated, _ = env.step(encode(behaviour.act(target, s)))
+            if terminated or truncated:
+                break
+        meta = {
+            "task": task,
+            "split": split,
+            "index": index,
+            "seed": seed,
+            "behaviour": kind,
+            "completed": env.session.completed,
+            "generator_version": GENERATOR_VERSION,
+            "image_size": list(frames[0].shape[:2]),
+        }
+        return {"meta": meta, "records": records}, frames
+    finally:
+        env.close()
+
+
+def encode_frames(frames: list[np.ndarray]) -> dict[str, np.ndarray]:
+    chunks = []
+    for rgb in frames:
+        ok, buf = cv2.imencode(
+            ".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY]
+        )
+        assert ok
+        chunks.append(buf.ravel())
+    offsets = np.cumsum([0] + [len(c) for c in chunks]).astype(np.int64)
+    return {"data": np.concatenate(chunks).astype(np.uint8), "offsets": offsets}
+
+
+def decode_frame(data: np.ndarray, offsets: np.ndarray, i: int) -> np.ndarray:
+    buf = data[offsets[i] : offsets[i + 1]]
+    return cv2.cvtColor(cv2.imdecode(buf, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+
+
+def write_episode(out: Path, task: str, split: str, index: int) -> Path:
+    """Record and write one episode (atomically: a killed run leaves no half file)."""
+    folder = out / split / "episodes"
+    folder.mkdir(parents=True, exist_ok=True)
+    name = episode_name(task, index)
+    episode, frames = record_episode(task, split, index)
+    tmp = folder / f".{name}.tmp.npz"
+    np.savez(tmp, **encode_frames(frames))
+    os.replace(tmp, folder / f"{name}.frames.npz")
+    tmp_json = folder / f".{name}.tmp.json"
+    tmp_json.write_text(json.dumps(episode))
+    os.replace(tmp_json, folder / f"{name}.json")
+    return folder / f"{name}.json"

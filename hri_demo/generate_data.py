@@ -1,0 +1,8 @@
+"""Entry point of ``python -m hri_demo.generate_data`` (code: :mod:`hri_demo.cli.generate_data`)."""
+
+import sys
+
+from hri_demo.cli.generate_data import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""Training data from the simulator: boxes, determinism, splits, targets, reader, CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hri_demo.cli.generate_data import main as generate_data
+from hri_demo.data.behaviours import draw_behaviour
+from hri_demo.data.boxes import boxes_from_mask, detection_classes
+from hri_demo.data.dataset import SimDataset, Vocabulary
+from hri_demo.data.generate import DATA_STREAM, record_episode
+from hri_demo.envs.session import Session
+from hri_demo.evaluation.episode import run_episode
+from hri_demo.evaluation.splits import episode_seed
+
+
+def _check_tight(mask, body, box):
+    ys, xs = np.nonzero(mask == body)
+    assert (box.x0, box.y0, box.x1, box.y1) == (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+
+
+def test_boxes_are_the_masks_pixel_extent_and_hidden_objects_have_none(tasks):
+    s = Session(tasks["make_tea"], np.random.default_rng(0))
+    try:
+        w = s.world
+        start = w.render(segmentation=True).segmentation
+        assert {b.cls for b in boxes_from_mask(start, detection_classes(w))} == {"person"}
+        while "get_teabag" not in s.done:
+            s.advance(0.5)
+        w.sim.set_base_pose("sugar", (0.0, 0.0, -0.2))  # inside the counter: hidden
+        mask = w.render(segmentation=True).segmentation
+        boxes = boxes_from_mask(mask, detection_classes(w))
+        names = {b.cls for b in boxes}
+        assert {"kettle", "teabag", "person"} <= names and "sugar" not in names
+        for box in boxes:
+            _check_tight(mask, w.sim.bodies[box.cls], box)
+    finally:
+        s.close()
+
+
+def test_same_seed_same_records():
+    a, fa = record_episode("pour_juice", "train", 1)
+    b, fb = record_episode("pour_juice", "train", 1)
+    assert a == b and all(np.array_equal(x, y) for x, y in zip(fa, fb, strict=True))
+
+
+def _index_with(behaviour, split="train"):
+    for i in range(100):
+        rng = np.random.default_rng(
+            np.random.SeedSequence(episode_seed(split, i), spawn_key=(DATA_STREAM,))
+        )
+        if draw_behaviour(rng) == behaviour:
+            return i
+    raise AssertionError(behaviour)
+
+
+def test_target_suggestion_is_what_the_oracle_does():
+    i = _index_with("oracle")
+    episode, _ = record_episode("make_tea", "train", i)
+    oracle = run_episode("make_tea", "oracle", episode_seed("train", i)).record
+    acted = {
+        (round(r["t"], 3), r["suggestion"])
+        for r in episode["records"]
+        if r["suggestion"] and not r["robot_busy"]
+    }
+    done = {
+        (round(iv["t"], 3), f"move({iv['object']}, {iv['destination']})")
+        for iv in oracle["interventions"]
+    }
+    assert acted == done and done
+
+
+def test_shifted_frames_differ_but_states_and_targets_match():
+    test, ft = record_episode("pour_juice", "test", 0, seed=2_000_000)
+    shifted, fs = record_episode("pour_juice", "shifted", 0, seed=2_000_000)
+    for a, b in zip(test["records"], shifted["records"], strict=True):
+        for key in ("t", "utterances", "references", "intent", "suggestion"):
+            assert a[key] == b[key]
+    diff = np.mean([np.abs(x.astype(int) - y).mean() for x, y in zip(ft, fs, strict=True)])
+    assert diff > 5.0
+
+
+def test_test_split_says_paraphrases_no_training_record_has(tmp_path):
+    train = [record_episode("pour_juice", "train", i)[0] for i in range(2)]
+    test = record_episode("pour_juice", "test", 0)[0]
+    said = lambda eps: {r["utterances"] for e in eps for r in e["records"]}  # noqa: E731
+    last = lambda texts: {t.split(". ")[-1] for t in texts if t}  # noqa: E731
+    assert last(said([test])) - last(said(train))
+
+
+def test_cli_is_resumable_and_the_reader_reads_it_back(tmp_path, capsys):
+    out = tmp_path / "data"
+    assert (
+        generate_data(["--split", "train", "--episodes", "1", "--out", str(out), "--workers", "1"])
+        == 0
+    )
+    first = sorted((out / "train" / "episodes").iterdir())
+    stamp = first[0].stat().st_mtime_ns
+    assert (
+        generate_data(["--split", "train", "--episodes", "2", "--out", str(out), "--workers", "1"])
+        == 0
+    )
+    assert first[0].stat().st_mtime_ns == stamp  # not regenerated
+    card = json.loads((out / "train" / "card.json").read_text())
+    assert card["episodes"] == 2 and card["frames"] > 20 and "person" in card["boxes_per_class"]
+    ds = SimDataset(out, "train")
+    sample = ds[len(ds) - 1]
+    assert sample.image.shape == (128, 128, 3) and len(sample.references) == 5
+    assert len(sample.history) >= 1 and sample.history[-1] == tuple(
+        sorted({b.cls for b in sample.boxes})
+    )
+    vocab = Vocabulary.build(ds.texts())
+    assert vocab.decode(vocab.encode("The person is making tea")) == "the person is making tea"
+    assert vocab.encode("zyzzyva")[0] == vocab.words.index("<unk>")
+
+
+def test_reader_without_data_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no episodes"):
+        SimDataset(tmp_path, "train")
