@@ -111,7 +111,9 @@ def test_cli_is_resumable_and_the_reader_reads_it_back(tmp_path, capsys):
         sorted({b.cls for b in sample.boxes})
     )
     vocab = Vocabulary.build(ds.texts())
-    assert vocab.decode(vocab.encode("The person is making coffee")) == "the person is making coffee"
+    assert (
+        vocab.decode(vocab.encode("The person is making coffee")) == "the person is making coffee"
+    )
     assert vocab.encode("zyzzyva")[0] == vocab.words.index("<unk>")
 
 
