@@ -1,0 +1,81 @@
+"""ViLing-MMT assembled: detector -> region tokens (+ R_emb) and words -> co-attention -> decoder.
+
+The encoder-decoder half works on *cached* inputs (stage two of training freezes the detector):
+per frame the region features pooled by :meth:`RegionEncoder.pool`, the detected boxes and
+classes, the relation matrix of the detections seen so far, and the utterance tokens.
+Checkpoints are plain dicts (config, state dict, vocabulary, relation prior) loaded with
+``torch.load(weights_only=True)``: loading one never runs code from it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from hri_demo.model.coattention import CoattentionEncoder
+from hri_demo.model.config import ModelConfig
+from hri_demo.model.decoder import Decoder, join_memory
+from hri_demo.model.detector import Detector
+from hri_demo.model.language import LanguageEmbedding
+from hri_demo.model.regions import RegionEncoder
+from hri_demo.model.relation import RelationEncoder
+
+
+class ViLingMMT(nn.Module):
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.detector = Detector(config)
+        self.regions = RegionEncoder(config)
+        self.relation = RelationEncoder(config) if config.use_graph else None
+        self.language = LanguageEmbedding(config)
+        self.encoder = CoattentionEncoder(config)
+        self.decoder = Decoder(config)
+
+    def memory(self, pooled, boxes, classes, relations, words):
+        """Encoder memory (B, M, d) and its padding mask (B, M) from cached frame inputs.
+
+        ``pooled``/``boxes``/``classes``: per frame (K_i, C3), (K_i, 4) px, (K_i,);
+        ``relations``: (B, C, C) relation matrices; ``words``: (B, L) utterance token ids.
+        """
+        vis, vis_mask = self.regions.tokens(pooled, boxes, classes)  # (B, R, d), (B, R)
+        if self.relation is not None:
+            r = self.relation(relations)  # (B, 1, d)
+            vis = torch.cat([r, vis], dim=1)  # (B, 1 + R, d)
+            keep = torch.zeros(len(r), 1, dtype=torch.bool, device=vis.device)  # (B, 1)
+            vis_mask = torch.cat([keep, vis_mask], dim=1)  # (B, 1 + R)
+        lang, lang_mask = self.language(words)  # (B, L, d), (B, L)
+        vis, lang = self.encoder(vis, vis_mask, lang, lang_mask)
+        return join_memory(vis, vis_mask, lang, lang_mask)  # (B, M, d), (B, M)
+
+    def forward(self, pooled, boxes, classes, relations, words, target_in) -> torch.Tensor:
+        """Teacher-forced logits (B, T, V) for the target sequence shifted right."""
+        memory, mask = self.memory(pooled, boxes, classes, relations, words)
+        return self.decoder(target_in, memory, mask)  # (B, T, V)
+
+
+def save_checkpoint(path: Path, model: ViLingMMT, vocab: list[str], prior: dict, extra=None):
+    """Write config, weights, vocabulary and relation prior as plain types."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    blob = {
+        "config": model.config.to_dict(),
+        "state_dict": model.state_dict(),
+        "vocab": vocab,
+        "prior": prior,
+        "extra": extra or {},
+    }
+    tmp = path.with_suffix(".tmp")
+    torch.save(blob, tmp)
+    tmp.replace(path)
+
+
+def load_checkpoint(path: Path) -> tuple[ViLingMMT, dict]:
+    """The model (eval mode) and the checkpoint's plain fields; never unpickles code."""
+    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    model = ViLingMMT(ModelConfig.from_dict(blob["config"]))
+    model.load_state_dict(blob["state_dict"])
+    model.eval()
+    return model, blob

@@ -1,0 +1,188 @@
+"""The two training stages of ViLing-MMT (SPEC §5.7).
+
+Stage one trains the detector on the frames' ground-truth boxes. Stage two freezes it, runs it
+once over every frame to cache what the encoder-decoder needs (pooled region features, boxes,
+classes, relation matrix of the detections so far on top of the training prior, utterance
+tokens, target tokens), then trains encoder and decoder with teacher forcing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from hri_demo.data.dataset import SimDataset, Vocabulary
+from hri_demo.model.detector import target_tensor, yolo_loss
+from hri_demo.model.language import PAD_ID
+from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
+from hri_demo.model.suggestion import encode_words, target_words
+from hri_demo.model.vilingmmt import ViLingMMT
+from hri_demo.sim.catalog import OBJECTS
+
+CLASSES: tuple[str, ...] = (*OBJECTS, "person")  # detector class ids
+CLASS_INDEX = {name: i for i, name in enumerate(CLASSES)}
+
+
+def images_tensor(images: list[np.ndarray], size: int) -> torch.Tensor:
+    """RGB uint8 (H, W, 3) images -> (B, 3, size, size) float in [0, 1] (resized if needed)."""
+    batch = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).float() / 255  # (B, 3, H, W)
+    if batch.shape[-1] != size or batch.shape[-2] != size:
+        batch = F.interpolate(batch, size=(size, size), mode="bilinear", align_corners=False)
+    return batch
+
+
+def train_detector(
+    model: ViLingMMT,
+    data: SimDataset,
+    epochs: int,
+    stride: int,
+    batch: int,
+    lr: float,
+    rng: np.random.Generator,
+    log,
+) -> None:
+    """Stage one: the YOLOv3 loss on every ``stride``-th frame, shuffled each epoch."""
+    det, size = model.detector, model.config.image_size
+    opt = torch.optim.AdamW(det.parameters(), lr=lr, weight_decay=1e-4)
+    frames = np.arange(0, len(data), stride)
+    det.train()
+    for epoch in range(epochs):
+        order, total = rng.permutation(frames), 0.0
+        for i in tqdm(range(0, len(order), batch), desc=f"detector {epoch + 1}/{epochs}"):
+            samples = [data[int(j)] for j in order[i : i + batch]]
+            scale = size / samples[0].image.shape[0]
+            targets = [
+                target_tensor(s.boxes, CLASS_INDEX) * torch.tensor([1, *[scale] * 4])
+                for s in samples
+            ]
+            outputs, _ = det(images_tensor([s.image for s in samples], size))
+            loss = yolo_loss(outputs, targets, model.config)["total"]
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(samples)
+        log({"stage": "detector", "epoch": epoch + 1, "loss": total / len(frames)})
+    det.eval()
+
+
+@dataclass
+class Cached:
+    """Stage two's inputs for one frame."""
+
+    pooled: torch.Tensor  # (K, C3)
+    boxes: torch.Tensor  # (K, 4) px at the model's image size
+    classes: torch.Tensor  # (K,)
+    relations: torch.Tensor  # (C, C)
+    words: torch.Tensor  # (L,) utterance token ids
+    target: torch.Tensor  # (T,) <bos> ... <eos>
+
+
+@torch.no_grad()
+def detections(model: ViLingMMT, images: list[np.ndarray]):
+    """Per image (boxes, classes, pooled features) from the frozen detector."""
+    x = images_tensor(images, model.config.image_size)
+    decoded, features = model.detector.detect(x)
+    boxes = [b for b, _, _ in decoded]
+    pooled = model.regions.pool(features, boxes)
+    return [(b, c, p) for (b, _, c), p in zip(decoded, pooled, strict=True)]
+
+
+def utterance_ids(vocab: Vocabulary, text: str, limit: int) -> torch.Tensor:
+    ids = vocab.encode(text)[-limit:] or [vocab.ids["<unk>"]]
+    return torch.tensor(ids, dtype=torch.long)
+
+
+def cache_split(
+    model: ViLingMMT,
+    data: SimDataset,
+    vocab: Vocabulary,
+    prior: CooccurrenceCounts,
+    batch: int = 32,
+) -> list[Cached]:
+    """Run the frozen detector over every frame of ``data`` (episode order)."""
+    cfg, out = model.config, []
+    episode_counts, last_episode = None, None
+    bos, eos = vocab.ids["<bos>"], vocab.ids["<eos>"]
+    for i in tqdm(range(0, len(data), batch), desc="caching features"):
+        samples = [data[j] for j in range(i, min(i + batch, len(data)))]
+        for j, s, (boxes, classes, pooled) in zip(
+            range(i, i + len(samples)),
+            samples,
+            detections(model, [s.image for s in samples]),
+            strict=True,
+        ):
+            episode = data.index[j][0]
+            if episode != last_episode:
+                episode_counts, last_episode = CooccurrenceCounts.zeros(len(CLASSES)), episode
+            episode_counts.add_frame(classes.tolist())
+            rel = torch.from_numpy(relation_matrix(prior + episode_counts))
+            words = target_words(s.references[0], s.intent, s.suggestion)
+            target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
+            out.append(
+                Cached(
+                    pooled,
+                    boxes,
+                    classes,
+                    rel,
+                    utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens),
+                    torch.tensor(target),
+                )
+            )
+    return out
+
+
+def collate(items: list[Cached]):
+    pad = lambda seqs: torch.nn.utils.rnn.pad_sequence(seqs, True, PAD_ID)  # noqa: E731
+    target = pad([c.target for c in items])  # (B, T + 1)
+    return (
+        [c.pooled for c in items],
+        [c.boxes for c in items],
+        [c.classes for c in items],
+        torch.stack([c.relations for c in items]),
+        pad([c.words for c in items]),
+        target[:, :-1],
+        target[:, 1:],
+    )
+
+
+def train_encoder_decoder(
+    model: ViLingMMT,
+    cached: list[Cached],
+    epochs: int,
+    batch: int,
+    lr: float,
+    rng: np.random.Generator,
+    log,
+    on_epoch=None,
+) -> list[float]:
+    """Stage two: teacher-forced cross-entropy of the output sequence; detector frozen."""
+    for p in model.detector.parameters():
+        p.requires_grad_(False)
+    params = [p for p in model.parameters() if p.requires_grad]
+    opt = torch.optim.AdamW(params, lr=lr, weight_decay=1e-2)
+    losses = []
+    for epoch in range(epochs):
+        model.train()
+        model.detector.eval()
+        order, total = rng.permutation(len(cached)), 0.0
+        for i in tqdm(range(0, len(order), batch), desc=f"encoder-decoder {epoch + 1}/{epochs}"):
+            pooled, boxes, classes, rel, words, t_in, t_out = collate(
+                [cached[int(j)] for j in order[i : i + batch]]
+            )
+            logits = model(pooled, boxes, classes, rel, words, t_in)  # (B, T, V)
+            loss = F.cross_entropy(logits.flatten(0, 1), t_out.flatten(), ignore_index=PAD_ID)
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(params, 1.0)
+            opt.step()
+            total += loss.item() * len(t_in)
+        losses.append(total / len(cached))
+        log({"stage": "encoder_decoder", "epoch": epoch + 1, "loss": losses[-1]})
+        if on_epoch:
+            on_epoch(epoch + 1)
+    model.eval()
+    return losses

@@ -1,0 +1,173 @@
+"""``python -m hri_demo.train``: generated data -> a ViLing-MMT checkpoint, in two stages.
+
+``--config default`` is the shipped model's recipe; ``--config tiny`` trains in about a minute
+(tests). ``--no-graph`` trains the ViLing-MMT-G ablation (no relation embedding). A checkpoint
+is written after every stage-two epoch; running again with the same ``--out`` resumes from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hri_demo.cli.errors import fail
+from hri_demo.data.dataset import SimDataset, Vocabulary
+from hri_demo.locations import RUNS_DIR
+from hri_demo.model.config import ModelConfig
+from hri_demo.model.detector import fit_anchors
+from hri_demo.model.relation import CooccurrenceCounts
+from hri_demo.model.suggestion import target_words
+from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
+from hri_demo.training.stages import (
+    CLASSES,
+    cache_split,
+    detections,
+    train_detector,
+    train_encoder_decoder,
+)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    detector_epochs: int = 6
+    detector_stride: int = 2  # train the detector on every n-th frame
+    detector_batch: int = 16
+    detector_lr: float = 2e-3
+    epochs: int = 12  # encoder-decoder epochs
+    batch: int = 64
+    lr: float = 1e-3
+    seed: int = 0
+    model: ModelConfig = ModelConfig()
+
+
+CONFIGS = {
+    "default": TrainConfig(),
+    "tiny": TrainConfig(
+        detector_epochs=1,
+        detector_stride=4,
+        detector_batch=8,
+        epochs=6,
+        batch=16,
+        lr=3e-3,
+        model=ModelConfig.tiny(),
+    ),
+}
+
+
+def build_vocabulary(data: SimDataset) -> Vocabulary:
+    """From the training split only: its texts and every target sequence's words."""
+    targets = (
+        " ".join(
+            w
+            for w in target_words(r["references"][0], r["intent"], r["suggestion"])
+            if w != "<sep>"
+        )
+        for ep in data.episodes
+        for r in ep["records"]
+    )
+    return Vocabulary.build([*data.texts(), *targets])
+
+
+def prior_counts(model: ViLingMMT, data: SimDataset) -> CooccurrenceCounts:
+    """Co-occurrence counts of the frozen detector's detections over the training frames."""
+    counts = CooccurrenceCounts.zeros(len(CLASSES))
+    for i in range(0, len(data), 32):
+        batch = [data[j].image for j in range(i, min(i + 32, len(data)))]
+        for _, classes, _ in detections(model, batch):
+            counts.add_frame(classes.tolist())
+    return counts
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hri_demo.train", description=__doc__)
+    ap.add_argument("--config", choices=list(CONFIGS), default="default")
+    ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")
+    ap.add_argument("--out", type=Path, help="checkpoint file (default runs/train/NAME.pt)")
+    ap.add_argument("--no-graph", action="store_true", help="train ViLing-MMT-G (no R_emb)")
+    args = ap.parse_args(argv)
+    cfg = CONFIGS[args.config]
+    name = "vilingmmt_nograph" if args.no_graph else "vilingmmt"
+    out = args.out or RUNS_DIR / "train" / f"{name}-{args.config}.pt"
+    try:
+        train = SimDataset(args.data, "train")
+    except FileNotFoundError as err:
+        fail(f"--data: {err}")
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(2)
+    rng = np.random.default_rng(cfg.seed)
+    log_path = out.with_suffix(".log.jsonl")
+    started = time.perf_counter()
+
+    def log(row: dict) -> None:
+        row = {**row, "elapsed_s": round(time.perf_counter() - started, 1)}
+        print(json.dumps(row))
+        with log_path.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+
+    vocab = build_vocabulary(train)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.exists():
+        model, blob = load_checkpoint(out)
+        start_epoch, prior = (
+            blob["extra"].get("epoch", 0),
+            CooccurrenceCounts.from_dict(blob["prior"]),
+        )
+        log({"resumed_from_epoch": start_epoch})
+    else:
+        boxes = [b for s in (train[i] for i in range(0, len(train), 4)) for b in s.boxes]
+        anchors = fit_anchors(boxes, 9, rng) if boxes else cfg.model.anchors
+        mcfg = replace(
+            cfg.model,
+            vocab_size=len(vocab),
+            use_graph=not args.no_graph,
+            anchors=tuple(tuple(float(v) for v in a) for a in anchors),
+            num_classes=len(CLASSES),
+        )
+        model, start_epoch = ViLingMMT(mcfg), 0
+        train_detector(
+            model,
+            train,
+            cfg.detector_epochs,
+            cfg.detector_stride,
+            cfg.detector_batch,
+            cfg.detector_lr,
+            rng,
+            log,
+        )
+        prior = prior_counts(model, train)
+    cached = cache_split(model, train, vocab, prior)
+    extra = {
+        "train_config": {k: v for k, v in asdict(cfg).items() if k != "model"},
+        "config_name": args.config,
+    }
+
+    def checkpoint(epoch: int) -> None:
+        save_checkpoint(
+            out,
+            model,
+            vocab.to_json(),
+            prior.to_dict(),
+            {
+                **extra,
+                "epoch": start_epoch + epoch,
+                "train_seconds": round(time.perf_counter() - started, 1),
+            },
+        )
+
+    remaining = max(0, cfg.epochs - start_epoch)
+    train_encoder_decoder(model, cached, remaining, cfg.batch, cfg.lr, rng, log, checkpoint)
+    if remaining == 0:
+        checkpoint(0)
+    log({"checkpoint": str(out)})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

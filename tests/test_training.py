@@ -1,0 +1,77 @@
+"""Training ViLing-MMT: the tiny config trains and its loss falls; checkpoints round-trip safely."""
+
+import json
+import pickle
+
+import pytest
+import torch
+
+from hri_demo.cli.generate_data import main as generate_data
+from hri_demo.model.config import ModelConfig
+from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
+from hri_demo.training.train import main as train
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    root = tmp_path_factory.mktemp("data")
+    assert (
+        generate_data(["--split", "train", "--episodes", "2", "--out", str(root), "--workers", "1"])
+        == 0
+    )
+    return root
+
+
+def test_tiny_config_trains_and_its_loss_falls(data, tmp_path):
+    out = tmp_path / "v.pt"
+    assert train(["--config", "tiny", "--data", str(data), "--out", str(out)]) == 0
+    rows = [json.loads(line) for line in out.with_suffix(".log.jsonl").read_text().splitlines()]
+    losses = [r["loss"] for r in rows if r.get("stage") == "encoder_decoder"]
+    assert len(losses) == 6 and losses[-1] < 0.6 * losses[0]
+    model, blob = load_checkpoint(out)
+    assert blob["extra"]["epoch"] == 6 and model.config.use_graph
+    assert train(["--config", "tiny", "--data", str(data), "--out", str(out)]) == 0  # resumes
+    assert "resumed_from_epoch" in out.with_suffix(".log.jsonl").read_text()
+
+
+def test_no_graph_ablation_has_no_relation_encoder(data, tmp_path):
+    out = tmp_path / "g.pt"
+    assert train(["--config", "tiny", "--data", str(data), "--out", str(out), "--no-graph"]) == 0
+    model, _ = load_checkpoint(out)
+    assert model.relation is None and not model.config.use_graph
+
+
+def _inputs(cfg, b=2):
+    torch.manual_seed(1)
+    c3 = 16
+    pooled = [torch.randn(3, c3) for _ in range(b)]
+    boxes = [torch.tensor([[1.0, 2, 20, 30], [5, 5, 9, 9], [30, 30, 60, 50]])] * b
+    classes = [torch.tensor([0, 4, 18])] * b
+    rel = torch.rand(b, cfg.num_classes, cfg.num_classes)
+    words = torch.randint(1, cfg.vocab_size, (b, 7))
+    target = torch.randint(1, cfg.vocab_size, (b, 9))
+    return pooled, boxes, classes, rel, words, target
+
+
+def test_saved_and_reloaded_checkpoint_gives_identical_outputs(tmp_path):
+    cfg = ModelConfig.tiny(vocab_size=50)
+    model = ViLingMMT(cfg).eval()
+    save_checkpoint(tmp_path / "m.pt", model, [f"w{i}" for i in range(50)], {"n": [], "nn": []})
+    again, blob = load_checkpoint(tmp_path / "m.pt")
+    with torch.no_grad():
+        assert torch.equal(model(*_inputs(cfg)), again(*_inputs(cfg)))
+    assert blob["vocab"][3] == "w3"
+
+
+class _Evil:
+    def __reduce__(self):
+        return (exec, ("import pathlib; pathlib.Path('pwned').touch()",))
+
+
+def test_loading_never_runs_code_from_the_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "evil.pt"
+    path.write_bytes(pickle.dumps({"config": _Evil()}))
+    with pytest.raises(pickle.UnpicklingError):
+        load_checkpoint(path)
+    assert not (tmp_path / "pwned").exists()
