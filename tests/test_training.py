@@ -75,3 +75,53 @@ def test_loading_never_runs_code_from_the_file(tmp_path, monkeypatch):
     with pytest.raises(pickle.UnpicklingError):
         load_checkpoint(path)
     assert not (tmp_path / "pwned").exists()
+
+
+def test_learned_policy_and_describe_run_on_a_trained_checkpoint(data, tmp_path, capsys):
+    import cv2
+    import numpy as np
+
+    from hri_demo.cli.describe import main as describe
+    from hri_demo.envs.actions import encode
+    from hri_demo.envs.collab import CollabEnv
+    from hri_demo.policies.registry import make_policy
+
+    out = tmp_path / "v.pt"
+    assert train(["--config", "tiny", "--data", str(data), "--out", str(out)]) == 0
+    policy = make_policy(f"vilingmmt={out}")
+    assert not policy.privileged
+    env = CollabEnv("make_tea")
+    obs, _ = env.reset(seed=0)
+    policy.reset(env.task, np.random.default_rng(0))
+    for _ in range(3):
+        decision = policy.act(obs)  # no ground truth is passed
+        obs, *_ = env.step(encode(decision.move))
+        assert isinstance(decision.description, str)
+    env.close()
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    cv2.imwrite(str(frames / "a.png"), np.zeros((240, 320, 3), np.uint8))  # any size
+    (frames / "b.png").write_bytes(b"not an image")
+    with pytest.raises(SystemExit) as exit_:
+        describe(
+            ["--images", str(frames), "--checkpoint", str(out), "--out", str(tmp_path / "d.json")]
+        )
+    assert exit_.value.code == 2 and "b.png: cannot read this image" in capsys.readouterr().err
+    (frames / "b.png").unlink()
+    assert (
+        describe(
+            [
+                "--images",
+                str(frames),
+                "--checkpoint",
+                str(out),
+                "--out",
+                str(tmp_path / "d.json"),
+                "--say",
+                "I'll boil some water.",
+            ]
+        )
+        == 0
+    )
+    rows = json.loads((tmp_path / "d.json").read_text())
+    assert rows[0]["frame"] == "a.png" and "suggestion" in rows[0]

@@ -17,7 +17,7 @@ from hri_demo.evaluation.batch import Job, run_jobs
 from hri_demo.evaluation.splits import SEEDS_PER_SPLIT, SPLITS
 from hri_demo.evaluation.summary import plot_outcomes, summarize, to_markdown
 from hri_demo.locations import RUNS_DIR
-from hri_demo.policies.registry import POLICIES
+from hri_demo.policies.registry import UnknownPolicyError, make_policy, policy_names
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
 
@@ -26,7 +26,7 @@ def parse_list(text: str, known: list[str], flag: str) -> list[str]:
     if text == "all":
         return list(known)
     names = [n.strip() for n in text.split(",") if n.strip()]
-    unknown = [n for n in names if n not in known]
+    unknown = [n for n in names if n not in known and not n.startswith("vilingmmt")]
     if unknown or not names:
         fail(f"{flag}: unknown {', '.join(unknown) or 'empty list'} (known: {', '.join(known)})")
     return names
@@ -68,7 +68,12 @@ def main(argv=None) -> int:
     except TaskFileError as err:
         fail(str(err))
     names = parse_list(args.tasks, list(tasks), "--tasks")
-    policies = parse_list(args.policies, list(POLICIES), "--policies")
+    policies = parse_list(args.policies, policy_names(), "--policies")
+    for name in policies:
+        try:
+            make_policy(name)
+        except UnknownPolicyError as err:
+            fail(f"--policies: {err}")
     policies += [] if "none" in policies else ["none"]
     splits = parse_list(args.split, list(SPLITS), "--split")
     seeds = parse_seeds(args.seeds)

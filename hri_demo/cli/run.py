@@ -16,7 +16,7 @@ from hri_demo.evaluation.episode import add_speedup, run_episode
 from hri_demo.evaluation.splits import SPLITS
 from hri_demo.evaluation.timeline import format_summary, format_timeline
 from hri_demo.locations import RUNS_DIR
-from hri_demo.policies.registry import DEFAULT_POLICY, POLICIES
+from hri_demo.policies.registry import DEFAULT_POLICY, UnknownPolicyError, make_policy, policy_names
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
 
@@ -33,9 +33,9 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     ap.add_argument(
         "--policy",
         default=DEFAULT_POLICY,
-        choices=list(POLICIES),
         metavar="POLICY",
-        help="one of: " + ", ".join(POLICIES) + f" (default {DEFAULT_POLICY})",
+        help="one of: " + ", ".join(policy_names()) + f" (default {DEFAULT_POLICY}); "
+        "vilingmmt=PATH runs a learned checkpoint",
     )
     ap.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     ap.add_argument(
@@ -51,6 +51,11 @@ def parse_args(argv, task_names) -> argparse.Namespace:
         "--no-baseline", action="store_true", help="skip the person-alone run (no speedup)"
     )
     args = ap.parse_args(argv)
+    if args.policy not in policy_names() and not args.policy.startswith("vilingmmt"):
+        ap.error(
+            f"argument --policy: invalid choice: {args.policy!r} "
+            f"(choose from {', '.join(policy_names())})"
+        )
     if args.seed < 0:
         ap.error("argument --seed: must be >= 0")
     if args.gui and not os.environ.get("DISPLAY"):
@@ -69,6 +74,10 @@ def main(argv=None) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         fail(f"--out {out}: cannot create the folder ({err.strerror})")
+    try:
+        make_policy(args.policy)
+    except UnknownPolicyError as err:
+        fail(f"--policy: {err}")
     video = None if args.no_video else out / "video.webm"
     result = run_episode(args.task, args.policy, args.seed, args.split, video=video, gui=args.gui)
     record = result.record

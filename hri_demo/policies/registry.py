@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from hri_demo.policies.base import Policy
 from hri_demo.policies.handcrafted import HandcraftedPolicy
 from hri_demo.policies.reactive import ReactivePolicy
@@ -17,9 +19,32 @@ class UnknownPolicyError(ValueError):
     pass
 
 
+def learned_policies() -> dict[str, Path]:
+    """The learned policies whose checkpoint is in ``policies/`` (name -> file)."""
+    from hri_demo.policies.learned import CHECKPOINTS
+
+    return {name: path for name, path in CHECKPOINTS.items() if path.exists()}
+
+
+def policy_names() -> list[str]:
+    return [*POLICIES, *learned_policies()]
+
+
 def make_policy(name: str) -> Policy:
-    try:
+    """A policy by name; ``vilingmmt=PATH`` loads a learned policy from another checkpoint."""
+    if name in POLICIES:
         return POLICIES[name]()
-    except KeyError:
-        known = ", ".join(POLICIES)
-        raise UnknownPolicyError(f"unknown policy {name!r} (known: {known})") from None
+    base, _, path = name.partition("=")
+    checkpoint = Path(path) if path else learned_policies().get(base)
+    if base in ("vilingmmt", "vilingmmt_nograph") and checkpoint is not None:
+        if not checkpoint.exists():
+            raise UnknownPolicyError(f"policy {base!r}: checkpoint {checkpoint} does not exist")
+        from hri_demo.policies.learned import ViLingPolicy
+
+        return ViLingPolicy(checkpoint)
+    hint = (
+        " (learned policies need their checkpoint in policies/)"
+        if base.startswith("viling")
+        else ""
+    )
+    raise UnknownPolicyError(f"unknown policy {name!r} (known: {', '.join(policy_names())}){hint}")

@@ -1,0 +1,91 @@
+"""``python -m hri_demo.describe``: run ViLing-MMT on any image sequence (e.g. a real recording).
+
+Prints per frame the description, the intent and the suggested move, and writes them as JSON.
+Images of any size are resized to the model's input size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hri_demo.cli.errors import fail
+from hri_demo.locations import RUNS_DIR
+from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".webp"}
+
+
+def image_frames(folder: Path):
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not files:
+        fail(f"--images {folder}: no image files ({', '.join(sorted(IMAGE_SUFFIXES))})")
+    for path in files:
+        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            fail(f"{path}: cannot read this image")
+        yield path.name, bgr
+
+
+def video_frames(path: Path):
+    cap = cv2.VideoCapture(str(path))
+    if not cap.isOpened():
+        fail(f"--video {path}: cannot open this video")
+    i = 0
+    while True:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        i += 1
+        yield f"frame {i}", bgr
+    if i == 0:
+        fail(f"--video {path}: no frames could be read")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hri_demo.describe", description=__doc__)
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--images", type=Path, help="folder of images, read in name order")
+    src.add_argument("--video", type=Path, help="a video file")
+    ap.add_argument("--say", default="", help="words said so far (the same for every frame)")
+    ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
+    ap.add_argument("--out", type=Path, default=RUNS_DIR / "describe.json")
+    args = ap.parse_args(argv)
+    if args.images is not None and not args.images.is_dir():
+        fail(f"--images {args.images}: not a folder")
+    if not args.checkpoint.exists():
+        fail(f"--checkpoint {args.checkpoint}: no such file (train with python -m hri_demo.train)")
+    policy = ViLingPolicy(args.checkpoint)
+    policy.reset(None, np.random.default_rng(0))
+    size = policy.model.config.image_size
+    frames = image_frames(args.images) if args.images else video_frames(args.video)
+    rows = []
+    for name, bgr in frames:
+        rgb = cv2.cvtColor(
+            cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB
+        )
+        out = policy.describe(rgb, args.say)
+        move = str(out.move) if out.move else "none"
+        rows.append(
+            {
+                "frame": name,
+                "description": out.description,
+                "intent": out.intent,
+                "suggestion": move,
+                "parsed": out.parse_ok,
+            }
+        )
+        print(f"{name}: {out.description} | intent: {out.intent or '-'} | {move}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(rows, indent=2) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
