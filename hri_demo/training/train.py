@@ -36,11 +36,11 @@ from hri_demo.training.stages import (
 
 @dataclass(frozen=True)
 class TrainConfig:
-    detector_epochs: int = 6
-    detector_stride: int = 2  # train the detector on every n-th frame
+    detector_epochs: int = 3
+    detector_stride: int = 3  # train the detector on every n-th frame
     detector_batch: int = 16
     detector_lr: float = 2e-3
-    epochs: int = 12  # encoder-decoder epochs
+    epochs: int = 10  # encoder-decoder epochs
     batch: int = 64
     lr: float = 1e-3
     seed: int = 0

@@ -1,0 +1,113 @@
+"""Decision latency of ViLing-MMT, split into its parts, and the detector's FLOP rate.
+
+Per decision (median and p95 over ``--decisions`` frames of a make_tea episode): render, detector,
+region features, encoder, decoder (greedy), parsing. Then the detector's achieved FLOP rate
+(forward FLOPs counted with torch.utils.flop_counter) as a ratio of a large matrix multiply's
+rate measured in the same run.
+
+    python benchmarks/decision_latency.py --checkpoint policies/vilingmmt.pt [--decisions 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from hri_demo.envs.collab import CollabEnv
+from hri_demo.model.relation import relation_matrix
+from hri_demo.model.suggestion import decode_words, parse_output
+from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
+from hri_demo.training.stages import images_tensor, utterance_ids
+
+
+def timed(parts: dict, key: str, fn):
+    t0 = time.perf_counter()
+    out = fn()
+    parts.setdefault(key, []).append(time.perf_counter() - t0)
+    return out
+
+
+@torch.no_grad()
+def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
+    m, cfg = policy.model, policy.model.config
+    image = timed(parts, "render", lambda: env.session.world.render().rgb)
+    x = images_tensor([image], cfg.image_size)
+    outputs, feats = timed(parts, "detector", lambda: m.detector(x))
+    from hri_demo.model.detector import decode
+
+    ((boxes, _, classes),) = timed(parts, "detector", lambda: decode(outputs, cfg))
+    pooled = timed(parts, "regions", lambda: m.regions.pool(feats, [boxes]))
+    policy.counts.add_frame(classes.tolist())
+    rel = torch.from_numpy(relation_matrix(policy.prior + policy.counts))[None]
+    words = utterance_ids(policy.vocab, "I'll boil some water.", cfg.max_utterance_tokens)[None]
+    memory, mask = timed(parts, "encoder", lambda: m.memory(pooled, [boxes], [classes], rel, words))
+    ids = timed(
+        parts,
+        "decoder",
+        lambda: m.decoder.greedy_decode(
+            memory, mask, policy.vocab.ids["<bos>"], policy.vocab.ids["<eos>"]
+        )[0],
+    )
+    timed(parts, "parsing", lambda: parse_output(decode_words(ids.tolist(), policy.vocab)))
+
+
+def matmul_rate(n: int = 1024, reps: int = 5) -> float:
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    a @ b
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        a @ b
+    return 2 * n**3 * reps / (time.perf_counter() - t0)
+
+
+def detector_rate(policy: ViLingPolicy, reps: int = 10) -> float:
+    x = torch.rand(1, 3, policy.model.config.image_size, policy.model.config.image_size)
+    with torch.no_grad(), FlopCounterMode(display=False) as counter:
+        policy.model.detector(x)
+    flops = counter.get_total_flops()
+    with torch.no_grad():
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            policy.model.detector(x)
+    return flops * reps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
+    ap.add_argument("--decisions", type=int, default=40)
+    args = ap.parse_args()
+    torch.set_num_threads(2)
+    policy = ViLingPolicy(args.checkpoint)
+    env = CollabEnv("make_tea")
+    env.reset(seed=0)
+    policy.reset(env.task, np.random.default_rng(0))
+    parts: dict[str, list[float]] = {}
+    for _ in range(args.decisions):
+        t0 = time.perf_counter()
+        one_decision(policy, env, parts)
+        parts.setdefault("total", []).append(time.perf_counter() - t0)
+        env.step(0)
+    env.close()
+    for key, values in parts.items():
+        ms = np.array(values) * 1e3
+        if key == "detector":  # forward and decoding were timed as two entries per decision
+            ms = ms.reshape(-1, 2).sum(1)
+        print(f"{key:>9}: median {np.median(ms):7.1f} ms  p95 {np.percentile(ms, 95):7.1f} ms")
+    det, mm = detector_rate(policy), matmul_rate()
+    print(
+        f"detector {det / 1e9:.2f} GFLOP/s vs 1024^2 matmul {mm / 1e9:.2f} GFLOP/s: "
+        f"ratio {det / mm:.2f} (target median total <= 100 ms); "
+        f"threads {torch.get_num_threads()}, decisions {args.decisions}, "
+        f"{statistics.median(parts['total']) * 1e3:.1f} ms median"
+    )
+
+
+if __name__ == "__main__":
+    main()
