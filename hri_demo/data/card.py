@@ -9,10 +9,13 @@ from pathlib import Path
 from hri_demo.data.generate import GENERATOR_VERSION
 
 SIZES_RATIONALE = (
-    "Default sizes (train 240 episodes = 40 per task, val 24, test 48, shifted 48; about 50 "
-    "decision frames each at 128x128) are chosen so that generating the training split takes "
-    "about 10 minutes with 2 workers on 2 CPU cores and a default training run (detector and "
-    "encoder-decoder) fits the 90-minute retraining budget of SPEC §8 with time to spare."
+    "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48; about 65 "
+    "decision frames each at 128x128. Measured on 2 CPU cores: generating the training split "
+    "takes about 15 minutes with 2 workers (17 frames/s, benchmarks/data_throughput.py), and the "
+    "default training recipe is estimated from benchmarks/train_throughput.py at about 65 minutes "
+    "(detector 3 epochs on every 3rd frame at 19 samples/s, feature caching at 78 frames/s, "
+    "encoder-decoder 10 epochs at 57 samples/s), about 80 minutes in all, inside the 90-minute "
+    "retraining budget of SPEC §8."
 )
 
 

@@ -1,0 +1,72 @@
+"""Training throughput of ViLing-MMT: samples per second in each stage, on generated data.
+
+python benchmarks/train_throughput.py --data runs/data [--config default] [--batches 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hri_demo.data.dataset import SimDataset
+from hri_demo.model.vilingmmt import ViLingMMT
+from hri_demo.training.stages import (
+    cache_split,
+    train_detector,
+    train_encoder_decoder,
+)
+from hri_demo.training.train import CONFIGS, build_vocabulary, prior_counts
+
+
+class Subset:
+    def __init__(self, data, n):
+        self.data, self.n = data, n
+        self.index = data.index[:n]
+
+    def __len__(self):
+        return self.n
+
+    def __getitem__(self, i):
+        return self.data[i]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=Path("runs/data"))
+    ap.add_argument("--config", choices=list(CONFIGS), default="default")
+    ap.add_argument("--batches", type=int, default=5)
+    args = ap.parse_args()
+    torch.set_num_threads(2)
+    cfg = CONFIGS[args.config]
+    full = SimDataset(args.data, "train")
+    vocab = build_vocabulary(full)
+    from dataclasses import replace
+
+    model = ViLingMMT(replace(cfg.model, vocab_size=len(vocab)))
+    rng = np.random.default_rng(0)
+    n_det = cfg.detector_batch * args.batches
+    t0 = time.perf_counter()
+    train_detector(
+        model, Subset(full, n_det), 1, 1, cfg.detector_batch, cfg.detector_lr, rng, lambda row: None
+    )
+    det_rate = n_det / (time.perf_counter() - t0)
+    n_enc = cfg.batch * args.batches
+    sub = Subset(full, n_enc)
+    t0 = time.perf_counter()
+    cached = cache_split(model, sub, vocab, prior_counts(model, Subset(full, 32)))
+    cache_rate = n_enc / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    train_encoder_decoder(model, cached, 1, cfg.batch, cfg.lr, rng, lambda row: None)
+    enc_rate = n_enc / (time.perf_counter() - t0)
+    print(
+        f"config {args.config}: detector training {det_rate:.1f} samples/s, feature caching "
+        f"{cache_rate:.1f} frames/s, encoder-decoder training {enc_rate:.1f} samples/s"
+    )
+
+
+if __name__ == "__main__":
+    main()
