@@ -58,8 +58,9 @@ def test_none_and_reactive_never_intervene(rows):
             assert r["counts"]["interventions"] == 0, r["task"]
 
 
-def test_reactive_fulfils_requests(rows):
-    asked = [r for r in rows if r["policy"] == "reactive" and r["requests"]["asked"]]
+@pytest.mark.parametrize("policy", ["reactive", "oracle"])
+def test_requests_are_fulfilled(rows, policy):
+    asked = [r for r in rows if r["policy"] == policy and r["requests"]["asked"]]
     assert asked and all(r["requests"]["fulfilled"] == r["requests"]["asked"] for r in asked)
 
 

@@ -72,7 +72,6 @@ class Session:
         self.skill_results: list[str] = []  # per intervention: "ok", a failure reason, "unfinished"
         self.utterances: list[tuple[float, str]] = []
         self.requested: dict[str, float] = {}  # request step id -> time the person asked
-        self.requests_fulfilled: list[tuple[float, str]] = []  # (t, step) the robot did on request
         self.events: list[Event] = []
         self.completion_time: float | None = None
         self._seen_person_events = 0
@@ -124,6 +123,11 @@ class Session:
             intent=self.task.intent if self.intent_known else None,
         )
 
+    @property
+    def requests_fulfilled(self) -> set[str]:
+        """Requested steps that the robot completed."""
+        return {st for st in self.requested if self.done_by.get(st) == "robot"}
+
     def step_specs(self) -> list[StepSpec]:
         return [
             StepSpec(s.id, s.object, s.destination, s.helpable, s.ready_after)
@@ -173,10 +177,7 @@ class Session:
 
     def _skill_finished(self, result) -> None:
         t, obj, dest, request = self.current_skill
-        if request is not None:
-            if result.ok:
-                self.requests_fulfilled.append((t, request))
-        else:
+        if request is None:  # answering a request is not a proactive intervention
             self.interventions.append(Intervention(t, obj, dest, result.ok))
             self.skill_results.append("ok" if result.ok else result.reason)
         self.current_skill = None

@@ -152,7 +152,7 @@ def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions, capti
         "captions": captions,
         "requests": {
             "asked": len(s.requested),
-            "fulfilled": len({step for _, step in s.requests_fulfilled}),
+            "fulfilled": len(s.requests_fulfilled),
         },
         "steps": [
             {
