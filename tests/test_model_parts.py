@@ -229,13 +229,25 @@ def test_greedy_decode_shape():
 class Rigged(Decoder):
     """Row 0 says 7, then <eos> at its third token; row 1 says 7 forever."""
 
-    def forward(self, tokens, memory, memory_mask):
-        b, t = tokens.shape
-        logits = torch.zeros(b, t, CFG.vocab_size)
-        logits[:, :, 7] = 1.0
-        if t == 3:
-            logits[0, -1, 2] = 5.0
+    def step(self, token, position, memory, memory_mask, caches):
+        logits = torch.zeros(len(token), CFG.vocab_size)
+        logits[:, 7] = 1.0
+        if position == 2:
+            logits[0, 2] = 5.0
         return logits
+
+
+def test_incremental_steps_equal_the_full_forward():
+    torch.manual_seed(3)
+    dec = Decoder(CFG).eval()
+    memory, mask = torch.randn(2, 5, CFG.d_model), torch.zeros(2, 5, dtype=torch.bool)
+    mask[1, 3:] = True
+    tokens = torch.randint(3, CFG.vocab_size, (2, 7))
+    with torch.no_grad():
+        full = dec(tokens, memory, mask)  # (B, T, V)
+        caches = [[] for _ in dec.blocks]
+        steps = [dec.step(tokens[:, t], t, memory, mask, caches) for t in range(7)]
+    assert torch.allclose(full, torch.stack(steps, 1), atol=1e-5)
 
 
 def test_greedy_decode_stops_at_eos():

@@ -52,6 +52,17 @@ class DecoderBlock(nn.Module):
         x = self.cross(x, memory, memory_mask)  # (B, T, d)
         return x + self.ff(self.ln_2(x))  # (B, T, d)
 
+    def step(self, x, cache: list, memory, memory_mask) -> torch.Tensor:
+        """One new position ``x`` (B, 1, d); ``cache`` holds this block's normed inputs of the
+        earlier positions (appended to here). Equals :meth:`forward`'s last position in eval."""
+        h = self.ln_1(x)  # (B, 1, d)
+        cache.append(h)
+        keys = torch.cat(cache, dim=1)  # (B, t, d): this and every earlier position
+        a, _ = self.attn(h, keys, keys, need_weights=False)  # (B, 1, d)
+        x = x + self.drop(a)  # (B, 1, d)
+        x = self.cross(x, memory, memory_mask)  # (B, 1, d)
+        return x + self.ff(self.ln_2(x))  # (B, 1, d)
+
 
 class Decoder(nn.Module):
     """tokens (B, T) + memory (B, S, d) + memory_mask (B, S) -> logits (B, T, vocab_size)."""
@@ -71,6 +82,15 @@ class Decoder(nn.Module):
             x = block(x, memory, memory_mask)  # (B, T, d)
         return self.head(self.ln_f(x))  # (B, T, V)
 
+    def step(self, token, position: int, memory, memory_mask, caches) -> torch.Tensor:
+        """Logits (B, V) after feeding ``token`` (B,) at ``position``, reusing ``caches`` (one
+        list per block) of the earlier positions: O(T) per token instead of O(T^2). Eval mode."""
+        e = self.embed
+        x = (e.token(token) * e.scale + e.pe[position])[:, None]  # (B, 1, d)
+        for block, cache in zip(self.blocks, caches, strict=True):
+            x = block.step(x, cache, memory, memory_mask)  # (B, 1, d)
+        return self.head(self.ln_f(x))[:, 0]  # (B, V)
+
     @torch.no_grad()
     def greedy_decode(
         self, memory, memory_mask, bos_id: int, eos_id: int, max_len: int | None = None
@@ -85,14 +105,16 @@ class Decoder(nn.Module):
         if max_len > self.max_len:
             raise ValueError(f"max_len {max_len} > max_output_tokens {self.max_len}")
         b = memory.shape[0]
-        tokens = torch.full((b, 1), bos_id, dtype=torch.long, device=memory.device)  # (B, 1)
+        token = torch.full((b,), bos_id, dtype=torch.long, device=memory.device)  # (B,)
         done = torch.zeros(b, dtype=torch.bool, device=memory.device)  # (B,)
-        for _ in range(max_len):
-            logits = self(tokens, memory, memory_mask)[:, -1].clone()  # (B, V)
+        caches = [[] for _ in self.blocks]
+        out = []
+        for position in range(max_len):
+            logits = self.step(token, position, memory, memory_mask, caches).clone()  # (B, V)
             logits[:, [PAD_ID, bos_id]] = float("-inf")
-            nxt = logits.argmax(dim=-1).masked_fill(done, PAD_ID)  # (B,)
-            tokens = torch.cat([tokens, nxt[:, None]], dim=1)  # (B, t + 1)
-            done |= nxt == eos_id
+            token = logits.argmax(dim=-1).masked_fill(done, PAD_ID)  # (B,)
+            out.append(token)
+            done |= token == eos_id
             if done.all():
                 break
-        return tokens[:, 1:]  # (B, T)
+        return torch.stack(out, dim=1)  # (B, T)
