@@ -16,10 +16,12 @@ from hri_demo.data.dataset import SimDataset
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.training.stages import (
     cache_split,
+    detect_split,
+    prior_from,
     train_detector,
     train_encoder_decoder,
 )
-from hri_demo.training.train import CONFIGS, build_vocabulary, prior_counts
+from hri_demo.training.train import CONFIGS, build_vocabulary
 
 
 class Subset:
@@ -57,7 +59,8 @@ def main() -> None:
     n_enc = cfg.batch * args.batches
     sub = Subset(full, n_enc)
     t0 = time.perf_counter()
-    cached = cache_split(model, sub, vocab, prior_counts(model, Subset(full, 32)))
+    detected = detect_split(model, sub)
+    cached = cache_split(model, sub, vocab, prior_from(detected), detected)
     cache_rate = n_enc / (time.perf_counter() - t0)
     t0 = time.perf_counter()
     train_encoder_decoder(model, cached, 1, cfg.batch, cfg.lr, rng, lambda row: None)

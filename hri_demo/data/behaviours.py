@@ -14,7 +14,6 @@ from __future__ import annotations
 import numpy as np
 
 from hri_demo.envs.actions import Move
-from hri_demo.policies.simple import OraclePolicy
 from hri_demo.sim.catalog import DESTINATIONS
 
 BEHAVIOURS = ("oracle", "none", "delayed", "noisy")
@@ -51,7 +50,3 @@ class Behaviour:
             self.queue.remove(due[0])
             return due[0][1]
         return None
-
-
-def oracle_target(oracle: OraclePolicy, observation, session) -> Move | None:
-    return oracle.act(observation, session).move

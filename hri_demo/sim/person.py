@@ -18,6 +18,7 @@ from hri_demo.sim.world import World
 
 WALK, YAW, PITCH, ELBOW, WRIST = range(5)  # joint (and child link) indices in person.urdf
 HAND = WRIST
+FOREARM_LINK = ELBOW  # a link has the index of the joint that moves it
 UPPER_ARM, FOREARM, HAND_LENGTH = 0.32, 0.30, 0.08  # m
 SHOULDER_X = 0.22  # shoulder's x offset from the body axis, m
 
@@ -319,6 +320,3 @@ class Person:
         self.world.last_placed_by[obj] = "person"
         for link in (FOREARM_LINK, HAND):
             c.setCollisionFilterPair(self.body.body, self.sim.bodies[obj], link, -1, 1)
-
-
-FOREARM_LINK = ELBOW

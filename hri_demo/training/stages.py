@@ -96,42 +96,44 @@ def utterance_ids(vocab: Vocabulary, text: str, limit: int) -> torch.Tensor:
     return torch.tensor(ids, dtype=torch.long)
 
 
+def detect_split(model: ViLingMMT, data: SimDataset, batch: int = 32) -> list[tuple]:
+    """The frozen detector's (boxes, classes, pooled features) for every frame of ``data``."""
+    out = []
+    for i in tqdm(range(0, len(data), batch), desc="detecting"):
+        out += detections(model, [data[j].image for j in range(i, min(i + batch, len(data)))])
+    return out
+
+
+def prior_from(detected: list[tuple]) -> CooccurrenceCounts:
+    """Co-occurrence counts of the detected classes over the given frames (the relation prior)."""
+    counts = CooccurrenceCounts.zeros(len(CLASSES))
+    for _, classes, _ in detected:
+        counts.add_frame(classes.tolist())
+    return counts
+
+
 def cache_split(
     model: ViLingMMT,
     data: SimDataset,
     vocab: Vocabulary,
     prior: CooccurrenceCounts,
-    batch: int = 32,
+    detected: list[tuple],
 ) -> list[Cached]:
-    """Run the frozen detector over every frame of ``data`` (episode order)."""
+    """Stage two's inputs for every frame of ``data`` (episode order) from its detections."""
     cfg, out = model.config, []
     episode_counts, last_episode = None, None
     bos, eos = vocab.ids["<bos>"], vocab.ids["<eos>"]
-    for i in tqdm(range(0, len(data), batch), desc="caching features"):
-        samples = [data[j] for j in range(i, min(i + batch, len(data)))]
-        for j, s, (boxes, classes, pooled) in zip(
-            range(i, i + len(samples)),
-            samples,
-            detections(model, [s.image for s in samples]),
-            strict=True,
-        ):
-            episode = data.index[j][0]
-            if episode != last_episode:
-                episode_counts, last_episode = CooccurrenceCounts.zeros(len(CLASSES)), episode
-            episode_counts.add_frame(classes.tolist())
-            rel = torch.from_numpy(relation_matrix(prior + episode_counts))
-            words = target_words(s.references[0], s.intent, s.suggestion)
-            target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
-            out.append(
-                Cached(
-                    pooled,
-                    boxes,
-                    classes,
-                    rel,
-                    utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens),
-                    torch.tensor(target),
-                )
-            )
+    for j, (boxes, classes, pooled) in enumerate(detected):
+        s = data[j]
+        episode = data.index[j][0]
+        if episode != last_episode:
+            episode_counts, last_episode = CooccurrenceCounts.zeros(len(CLASSES)), episode
+        episode_counts.add_frame(classes.tolist())
+        rel = torch.from_numpy(relation_matrix(prior + episode_counts))
+        words = target_words(s.references[0], s.intent, s.suggestion)
+        target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
+        words_in = utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens)
+        out.append(Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target)))
     return out
 
 

@@ -28,7 +28,8 @@ from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
 from hri_demo.training.stages import (
     CLASSES,
     cache_split,
-    detections,
+    detect_split,
+    prior_from,
     train_detector,
     train_encoder_decoder,
 )
@@ -73,16 +74,6 @@ def build_vocabulary(data: SimDataset) -> Vocabulary:
         for r in ep["records"]
     )
     return Vocabulary.build([*data.texts(), *targets])
-
-
-def prior_counts(model: ViLingMMT, data: SimDataset) -> CooccurrenceCounts:
-    """Co-occurrence counts of the frozen detector's detections over the training frames."""
-    counts = CooccurrenceCounts.zeros(len(CLASSES))
-    for i in range(0, len(data), 32):
-        batch = [data[j].image for j in range(i, min(i + 32, len(data)))]
-        for _, classes, _ in detections(model, batch):
-            counts.add_frame(classes.tolist())
-    return counts
 
 
 def main(argv=None) -> int:
@@ -130,7 +121,7 @@ def main(argv=None) -> int:
             anchors=tuple(tuple(float(v) for v in a) for a in anchors),
             num_classes=len(CLASSES),
         )
-        model, start_epoch = ViLingMMT(mcfg), 0
+        model, start_epoch, prior = ViLingMMT(mcfg), 0, None
         train_detector(
             model,
             train,
@@ -141,8 +132,10 @@ def main(argv=None) -> int:
             rng,
             log,
         )
-        prior = prior_counts(model, train)
-    cached = cache_split(model, train, vocab, prior)
+    detected = detect_split(model, train)  # one detector pass serves prior and cache
+    if prior is None:  # a fresh model: the prior is counted over the training detections
+        prior = prior_from(detected)
+    cached = cache_split(model, train, vocab, prior, detected)
     extra = {
         "train_config": {k: v for k, v in asdict(cfg).items() if k != "model"},
         "config_name": args.config,
