@@ -35,6 +35,27 @@ def images_tensor(images: list[np.ndarray], size: int) -> torch.Tensor:
     return batch
 
 
+def cosine_schedule(
+    opt: torch.optim.Optimizer, total_steps: int, done_steps: int = 0
+) -> torch.optim.lr_scheduler.LambdaLR:
+    """Linear warm-up over the first 10 % of steps (at most 100), then cosine decay to 5 %.
+
+    ``done_steps`` are steps an earlier (resumed) run already took, so a resumed run continues
+    the same curve.
+    """
+
+    warmup = max(1, min(100, total_steps // 10))
+
+    def factor(step: int) -> float:
+        t = step + done_steps
+        if t < warmup:
+            return (t + 1) / warmup
+        progress = min(1.0, (t - warmup) / max(1, total_steps - warmup))
+        return 0.05 + 0.95 * 0.5 * (1 + np.cos(np.pi * progress))
+
+    return torch.optim.lr_scheduler.LambdaLR(opt, factor)
+
+
 def train_detector(
     model: ViLingMMT,
     data: SimDataset,
@@ -49,6 +70,8 @@ def train_detector(
     det, size = model.detector, model.config.image_size
     opt = torch.optim.AdamW(det.parameters(), lr=lr, weight_decay=1e-4)
     frames = np.arange(0, len(data), stride)
+    steps_per_epoch = -(-len(frames) // batch)
+    schedule = cosine_schedule(opt, epochs * steps_per_epoch)
     det.train()
     for epoch in range(epochs):
         order, total = rng.permutation(frames), 0.0
@@ -64,6 +87,7 @@ def train_detector(
             opt.zero_grad()
             loss.backward()
             opt.step()
+            schedule.step()
             total += loss.item() * len(samples)
         log({"stage": "detector", "epoch": epoch + 1, "loss": total / len(frames)})
     det.eval()
@@ -160,12 +184,21 @@ def train_encoder_decoder(
     rng: np.random.Generator,
     log,
     on_epoch=None,
+    done_epochs: int = 0,
 ) -> list[float]:
-    """Stage two: teacher-forced cross-entropy of the output sequence; detector frozen."""
+    """Stage two: teacher-forced cross-entropy of the output sequence; detector frozen.
+
+    Trains ``epochs`` more epochs; ``done_epochs`` were taken by an earlier run (resume), so the
+    learning-rate curve spans ``done_epochs + epochs``.
+    """
     for p in model.detector.parameters():
         p.requires_grad_(False)
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=lr, weight_decay=1e-2)
+    steps_per_epoch = -(-len(cached) // batch)
+    schedule = cosine_schedule(
+        opt, (done_epochs + epochs) * steps_per_epoch, done_epochs * steps_per_epoch
+    )
     losses = []
     for epoch in range(epochs):
         model.train()
@@ -181,6 +214,7 @@ def train_encoder_decoder(
             loss.backward()
             torch.nn.utils.clip_grad_norm_(params, 1.0)
             opt.step()
+            schedule.step()
             total += loss.item() * len(t_in)
         losses.append(total / len(cached))
         log({"stage": "encoder_decoder", "epoch": epoch + 1, "loss": losses[-1]})

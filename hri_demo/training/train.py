@@ -41,7 +41,7 @@ class TrainConfig:
     detector_stride: int = 3  # train the detector on every n-th frame
     detector_batch: int = 16
     detector_lr: float = 2e-3
-    epochs: int = 10  # encoder-decoder epochs
+    epochs: int = 8  # encoder-decoder epochs
     batch: int = 64
     lr: float = 1e-3
     seed: int = 0
@@ -76,12 +76,27 @@ def build_vocabulary(data: SimDataset) -> Vocabulary:
     return Vocabulary.build([*data.texts(), *targets])
 
 
+def load_source_detector(path: Path) -> ViLingMMT:
+    """The model of ``--detector``'s checkpoint, or a one-line error naming the flag."""
+    try:
+        model, _ = load_checkpoint(path)
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError) as err:
+        fail(f"--detector {path}: not a readable ViLing-MMT checkpoint ({err})")
+    return model
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m hri_demo.train", description=__doc__)
     ap.add_argument("--config", choices=list(CONFIGS), default="default")
     ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")
     ap.add_argument("--out", type=Path, help="checkpoint file (default runs/train/NAME.pt)")
     ap.add_argument("--no-graph", action="store_true", help="train ViLing-MMT-G (no R_emb)")
+    ap.add_argument(
+        "--detector",
+        type=Path,
+        help="take stage one (detector and its anchors) from this checkpoint instead of training it"
+        " (same data and seed give the same detector, so the ablation can share it)",
+    )
     args = ap.parse_args(argv)
     cfg = CONFIGS[args.config]
     name = "vilingmmt_nograph" if args.no_graph else "vilingmmt"
@@ -121,17 +136,29 @@ def main(argv=None) -> int:
             anchors=tuple(tuple(float(v) for v in a) for a in anchors),
             num_classes=len(CLASSES),
         )
+        if args.detector:
+            source = load_source_detector(args.detector)
+            mcfg = replace(mcfg, anchors=source.config.anchors)
         model, start_epoch, prior = ViLingMMT(mcfg), 0, None
-        train_detector(
-            model,
-            train,
-            cfg.detector_epochs,
-            cfg.detector_stride,
-            cfg.detector_batch,
-            cfg.detector_lr,
-            rng,
-            log,
-        )
+        if args.detector:
+            try:
+                model.detector.load_state_dict(source.detector.state_dict())
+            except RuntimeError:
+                fail(
+                    f"--detector {args.detector}: its detector does not fit --config {args.config}"
+                )
+            log({"stage": "detector", "from": str(args.detector)})
+        else:
+            train_detector(
+                model,
+                train,
+                cfg.detector_epochs,
+                cfg.detector_stride,
+                cfg.detector_batch,
+                cfg.detector_lr,
+                rng,
+                log,
+            )
     detected = detect_split(model, train)  # one detector pass serves prior and cache
     if prior is None:  # a fresh model: the prior is counted over the training detections
         prior = prior_from(detected)
@@ -155,7 +182,9 @@ def main(argv=None) -> int:
         )
 
     remaining = max(0, cfg.epochs - start_epoch)
-    train_encoder_decoder(model, cached, remaining, cfg.batch, cfg.lr, rng, log, checkpoint)
+    train_encoder_decoder(
+        model, cached, remaining, cfg.batch, cfg.lr, rng, log, checkpoint, done_epochs=start_epoch
+    )
     if remaining == 0:
         checkpoint(0)
     log({"checkpoint": str(out)})
