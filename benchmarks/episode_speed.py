@@ -1,11 +1,12 @@
 """Episode wall time over simulated time, and the env's overhead over bare PyBullet.
 
-1. ``run --task make_tea --policy oracle`` with video on: wall seconds / simulated seconds,
-   median of ``--runs`` runs (SPEC §8 target: <= 0.3).
+1. ``run --task make_tea`` with video on, for each of ``--policies`` (default: the learned
+   ``vilingmmt`` and the ``oracle``, side by side): wall seconds / simulated seconds, median of
+   ``--runs`` runs (SPEC §8 target, learned policy in the loop: <= 0.3).
 2. The env's time per ``step`` divided by the time of the bare PyBullet work it wraps: the same
    number of ``stepSimulation`` calls and one camera render, measured in the same world.
 
-    python benchmarks/episode_speed.py [--runs 3]
+    python benchmarks/episode_speed.py [--runs 3] [--policies vilingmmt,oracle]
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ from hri_demo.evaluation.episode import policy_rng, run_episode
 from hri_demo.policies.registry import make_policy
 
 
-def episode_ratio(seed: int, out: Path) -> tuple[float, float]:
+def episode_ratio(policy: str, seed: int, out: Path) -> tuple[float, float]:
     t0 = time.perf_counter()
-    record = run_episode("make_tea", "oracle", seed, video=out / f"s{seed}.webm").record
+    record = run_episode("make_tea", policy, seed, "test", video=out / f"s{seed}.webm").record
     wall = time.perf_counter() - t0
     return wall / record["episode_time_s"], wall
 
@@ -61,15 +62,16 @@ def step_overhead(seed: int, steps: int = 40) -> tuple[float, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--policies", default="vilingmmt,oracle")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        results = [episode_ratio(seed, Path(tmp)) for seed in range(args.runs)]
-    ratios = [r for r, _ in results]
-    print(
-        f"episode wall/sim time, make_tea oracle, video on, {args.runs} runs: "
-        f"median {statistics.median(ratios):.3f} (runs: {', '.join(f'{r:.3f}' for r in ratios)})"
-        f"  target <= 0.3"
-    )
+    for policy in args.policies.split(","):
+        with tempfile.TemporaryDirectory() as tmp:
+            ratios = [episode_ratio(policy, seed, Path(tmp))[0] for seed in range(args.runs)]
+        print(
+            f"episode wall/sim time, make_tea {policy}, video on, {args.runs} runs: "
+            f"median {statistics.median(ratios):.3f} "
+            f"(runs: {', '.join(f'{r:.3f}' for r in ratios)})  target <= 0.3"
+        )
     env_s, bare_s = step_overhead(seed=0)
     print(
         f"env step {env_s * 1e3:.1f} ms vs bare PyBullet stepping+render {bare_s * 1e3:.1f} ms "

@@ -229,7 +229,7 @@ def test_greedy_decode_shape():
 class Rigged(Decoder):
     """Row 0 says 7, then <eos> at its third token; row 1 says 7 forever."""
 
-    def step(self, token, position, memory, memory_mask, caches):
+    def step(self, token, position, states):
         logits = torch.zeros(len(token), CFG.vocab_size)
         logits[:, 7] = 1.0
         if position == 2:
@@ -245,8 +245,8 @@ def test_incremental_steps_equal_the_full_forward():
     tokens = torch.randint(3, CFG.vocab_size, (2, 7))
     with torch.no_grad():
         full = dec(tokens, memory, mask)  # (B, T, V)
-        caches = [[] for _ in dec.blocks]
-        steps = [dec.step(tokens[:, t], t, memory, mask, caches) for t in range(7)]
+        states = dec.start(memory, mask)
+        steps = [dec.step(tokens[:, t], t, states) for t in range(7)]
     assert torch.allclose(full, torch.stack(steps, 1), atol=1e-5)
 
 

@@ -9,36 +9,80 @@ import torch
 from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
+from hri_demo.training.stages import CLASSES
 from hri_demo.training.train import main as train
 
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
     root = tmp_path_factory.mktemp("data")
-    assert (
-        generate_data(["--split", "train", "--episodes", "2", "--out", str(root), "--workers", "1"])
-        == 0
-    )
+    for split, n in (("train", "2"), ("test", "1")):
+        args = ["--split", split, "--episodes", n, "--out", str(root), "--workers", "1"]
+        assert generate_data(args) == 0
     return root
 
 
-def test_tiny_config_trains_and_its_loss_falls(data, tmp_path):
-    out = tmp_path / "v.pt"
+@pytest.fixture(scope="module")
+def trained(data, tmp_path_factory):
+    """A tiny checkpoint, trained once for the tests of this module."""
+    out = tmp_path_factory.mktemp("train") / "v.pt"
     assert train(["--config", "tiny", "--data", str(data), "--out", str(out)]) == 0
-    rows = [json.loads(line) for line in out.with_suffix(".log.jsonl").read_text().splitlines()]
+    return out
+
+
+def _log(path):
+    return [json.loads(line) for line in path.with_suffix(".log.jsonl").read_text().splitlines()]
+
+
+def test_tiny_config_trains_and_its_loss_falls(data, trained):
+    rows = _log(trained)
     losses = [r["loss"] for r in rows if r.get("stage") == "encoder_decoder"]
     assert len(losses) == 6 and losses[-1] < 0.6 * losses[0]
-    model, blob = load_checkpoint(out)
+    model, blob = load_checkpoint(trained)
     assert blob["extra"]["epoch"] == 6 and model.config.use_graph
-    assert train(["--config", "tiny", "--data", str(data), "--out", str(out)]) == 0  # resumes
-    assert "resumed_from_epoch" in out.with_suffix(".log.jsonl").read_text()
+    assert blob["extra"]["train_seconds"] > 0
+    (report,) = [r for r in rows if r.get("stage") == "detector_map"]  # on the test split
+    assert report["split"] == "test" and set(report["ap"]) == set(CLASSES)
+    assert all(ap is None or 0 <= ap <= 1 for ap in report["ap"].values())
 
 
-def test_no_graph_ablation_has_no_relation_encoder(data, tmp_path):
+def test_rerun_resumes_and_ship_writes_a_compact_float16_copy(data, trained, tmp_path):
+    shipped = tmp_path / "shipped.pt"
+    args = ["--config", "tiny", "--data", str(data), "--out", str(trained), "--ship", str(shipped)]
+    assert train(args) == 0
+    assert any("resumed_from_epoch" in r for r in _log(trained))
+    full, _ = load_checkpoint(trained)
+    compact, blob = load_checkpoint(shipped)
+    assert all(
+        v.dtype == torch.float16 for v in blob["state_dict"].values() if v.is_floating_point()
+    )
+    assert shipped.stat().st_size < 0.6 * trained.stat().st_size
+    with torch.no_grad():
+        a, b = full(*_inputs(full.config)), compact(*_inputs(full.config))
+    assert torch.allclose(a, b, atol=0.05, rtol=0.05) and not torch.equal(a, b)
+
+
+def test_no_graph_ablation_can_share_the_trained_detector(data, trained, tmp_path):
     out = tmp_path / "g.pt"
-    assert train(["--config", "tiny", "--data", str(data), "--out", str(out), "--no-graph"]) == 0
+    args = ["--config", "tiny", "--data", str(data), "--out", str(out), "--no-graph"]
+    assert train([*args, "--detector", str(trained)]) == 0
     model, _ = load_checkpoint(out)
+    source, _ = load_checkpoint(trained)
     assert model.relation is None and not model.config.use_graph
+    for (k, v), w in zip(
+        model.detector.state_dict().items(), source.detector.state_dict().values(), strict=True
+    ):
+        assert torch.equal(v, w), k
+    assert not any(r.get("stage") == "detector" and "epoch" in r for r in _log(out))
+
+
+def test_detector_flag_names_an_unreadable_file(data, tmp_path, capsys):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    args = ["--config", "tiny", "--data", str(data), "--out", str(tmp_path / "x.pt")]
+    with pytest.raises(SystemExit) as exit_:
+        train([*args, "--detector", str(bad)])
+    assert exit_.value.code == 2 and "--detector" in capsys.readouterr().err
 
 
 def _inputs(cfg, b=2):
@@ -77,7 +121,7 @@ def test_loading_never_runs_code_from_the_file(tmp_path, monkeypatch):
     assert not (tmp_path / "pwned").exists()
 
 
-def test_learned_policy_and_describe_run_on_a_trained_checkpoint(data, tmp_path, capsys):
+def test_learned_policy_and_describe_run_on_a_trained_checkpoint(trained, tmp_path, capsys):
     import cv2
     import numpy as np
 
@@ -86,8 +130,7 @@ def test_learned_policy_and_describe_run_on_a_trained_checkpoint(data, tmp_path,
     from hri_demo.envs.collab import CollabEnv
     from hri_demo.policies.registry import make_policy
 
-    out = tmp_path / "v.pt"
-    assert train(["--config", "tiny", "--data", str(data), "--out", str(out)]) == 0
+    out = trained
     policy = make_policy(f"vilingmmt={out}")
     assert not policy.privileged
     env = CollabEnv("make_tea")

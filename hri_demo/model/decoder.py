@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 
 from hri_demo.model.coattention import CrossAttention, FeedForward, attention
 from hri_demo.model.config import ModelConfig
@@ -52,16 +53,57 @@ class DecoderBlock(nn.Module):
         x = self.cross(x, memory, memory_mask)  # (B, T, d)
         return x + self.ff(self.ln_2(x))  # (B, T, d)
 
-    def step(self, x, cache: list, memory, memory_mask) -> torch.Tensor:
-        """One new position ``x`` (B, 1, d); ``cache`` holds this block's normed inputs of the
-        earlier positions (appended to here). Equals :meth:`forward`'s last position in eval."""
-        h = self.ln_1(x)  # (B, 1, d)
-        cache.append(h)
-        keys = torch.cat(cache, dim=1)  # (B, t, d): this and every earlier position
-        a, _ = self.attn(h, keys, keys, need_weights=False)  # (B, 1, d)
-        x = x + self.drop(a)  # (B, 1, d)
-        x = self.cross(x, memory, memory_mask)  # (B, 1, d)
+    def start(self, memory, memory_mask) -> dict:
+        """Incremental-decoding state: the cross-attention keys/values of the memory, computed
+        once, and the self-attention keys/values so far (only the learned null at first)."""
+        b, d = memory.shape[0], memory.shape[2]
+        cross = self.cross.attn
+        w, bias = cross.in_proj_weight, cross.in_proj_bias
+        kv = self.cross.ln_kv(memory)  # (B, S, d)
+        k = torch.cat(
+            [F.linear(kv, w[d : 2 * d], bias[d : 2 * d]), cross.bias_k.expand(b, 1, d)], 1
+        )
+        v = torch.cat([F.linear(kv, w[2 * d :], bias[2 * d :]), cross.bias_v.expand(b, 1, d)], 1)
+        keep = torch.cat([~memory_mask, memory_mask.new_ones(b, 1)], 1)  # (B, S + 1)
+        n = cross.num_heads
+        return {
+            "cross_k": _heads(k, n),  # (B, n, S + 1, d / n)
+            "cross_v": _heads(v, n),
+            "cross_keep": keep[:, None, None, :],  # (B, 1, 1, S + 1)
+            "self_k": _heads(self.attn.bias_k.expand(b, 1, d), n),  # (B, n, 1, d / n)
+            "self_v": _heads(self.attn.bias_v.expand(b, 1, d), n),
+        }
+
+    def step(self, x, state: dict) -> torch.Tensor:
+        """One new position ``x`` (B, 1, d) given :meth:`start`'s ``state`` (updated here).
+        Equals :meth:`forward`'s last position in eval mode, with one projection per token."""
+        n, d = self.attn.num_heads, x.shape[-1]
+        q, k, v = F.linear(self.ln_1(x), self.attn.in_proj_weight, self.attn.in_proj_bias).chunk(
+            3, dim=-1
+        )  # 3 x (B, 1, d)
+        state["self_k"] = torch.cat([state["self_k"], _heads(k, n)], 2)  # (B, n, t + 1, d / n)
+        state["self_v"] = torch.cat([state["self_v"], _heads(v, n)], 2)
+        a = F.scaled_dot_product_attention(_heads(q, n), state["self_k"], state["self_v"])
+        x = x + self.attn.out_proj(_merge(a))  # (B, 1, d)
+        cross = self.cross.attn
+        q = F.linear(self.cross.ln_q(x), cross.in_proj_weight[:d], cross.in_proj_bias[:d])
+        a = F.scaled_dot_product_attention(
+            _heads(q, n), state["cross_k"], state["cross_v"], attn_mask=state["cross_keep"]
+        )  # (B, n, 1, d / n)
+        x = x + cross.out_proj(_merge(a))  # (B, 1, d)
         return x + self.ff(self.ln_2(x))  # (B, 1, d)
+
+
+def _heads(x: torch.Tensor, n: int) -> torch.Tensor:
+    """(B, T, d) -> (B, n, T, d / n)."""
+    b, t, d = x.shape
+    return x.view(b, t, n, d // n).transpose(1, 2)
+
+
+def _merge(x: torch.Tensor) -> torch.Tensor:
+    """(B, n, T, d / n) -> (B, T, d)."""
+    b, n, t, dh = x.shape
+    return x.transpose(1, 2).reshape(b, t, n * dh)
 
 
 class Decoder(nn.Module):
@@ -82,13 +124,17 @@ class Decoder(nn.Module):
             x = block(x, memory, memory_mask)  # (B, T, d)
         return self.head(self.ln_f(x))  # (B, T, V)
 
-    def step(self, token, position: int, memory, memory_mask, caches) -> torch.Tensor:
-        """Logits (B, V) after feeding ``token`` (B,) at ``position``, reusing ``caches`` (one
-        list per block) of the earlier positions: O(T) per token instead of O(T^2). Eval mode."""
+    def start(self, memory, memory_mask) -> list[dict]:
+        """Per block the incremental state for :meth:`step` (memory keys/values computed once)."""
+        return [block.start(memory, memory_mask) for block in self.blocks]
+
+    def step(self, token, position: int, states: list[dict]) -> torch.Tensor:
+        """Logits (B, V) after feeding ``token`` (B,) at ``position``; ``states`` from
+        :meth:`start` hold the earlier positions: O(T) per token instead of O(T^2). Eval mode."""
         e = self.embed
         x = (e.token(token) * e.scale + e.pe[position])[:, None]  # (B, 1, d)
-        for block, cache in zip(self.blocks, caches, strict=True):
-            x = block.step(x, cache, memory, memory_mask)  # (B, 1, d)
+        for block, state in zip(self.blocks, states, strict=True):
+            x = block.step(x, state)  # (B, 1, d)
         return self.head(self.ln_f(x))[:, 0]  # (B, V)
 
     @torch.no_grad()
@@ -107,10 +153,10 @@ class Decoder(nn.Module):
         b = memory.shape[0]
         token = torch.full((b,), bos_id, dtype=torch.long, device=memory.device)  # (B,)
         done = torch.zeros(b, dtype=torch.bool, device=memory.device)  # (B,)
-        caches = [[] for _ in self.blocks]
+        states = self.start(memory, memory_mask)
         out = []
         for position in range(max_len):
-            logits = self.step(token, position, memory, memory_mask, caches).clone()  # (B, V)
+            logits = self.step(token, position, states).clone()  # (B, V)
             logits[:, [PAD_ID, bos_id]] = float("-inf")
             token = logits.argmax(dim=-1).masked_fill(done, PAD_ID)  # (B,)
             out.append(token)

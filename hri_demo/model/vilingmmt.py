@@ -56,13 +56,22 @@ class ViLingMMT(nn.Module):
         return self.decoder(target_in, memory, mask)  # (B, T, V)
 
 
-def save_checkpoint(path: Path, model: ViLingMMT, vocab: list[str], prior: dict, extra=None):
-    """Write config, weights, vocabulary and relation prior as plain types."""
+def save_checkpoint(
+    path: Path, model: ViLingMMT, vocab: list[str], prior: dict, extra=None, half: bool = False
+):
+    """Write config, weights, vocabulary and relation prior as plain types.
+
+    ``half``: floating-point weights are stored as float16 (the shipped, compact form; loading
+    casts them back to float32, so the model computes in float32 with rounded weights).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    state = model.state_dict()
+    if half:
+        state = {k: v.half() if v.is_floating_point() else v for k, v in state.items()}
     blob = {
         "config": model.config.to_dict(),
-        "state_dict": model.state_dict(),
+        "state_dict": state,
         "vocab": vocab,
         "prior": prior,
         "extra": extra or {},

@@ -19,7 +19,8 @@ import torch
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.dataset import SimDataset, Vocabulary
-from hri_demo.locations import RUNS_DIR
+from hri_demo.evaluation.detection import detector_map
+from hri_demo.locations import POLICIES_DIR, RUNS_DIR
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.detector import fit_anchors
 from hri_demo.model.relation import CooccurrenceCounts
@@ -85,12 +86,35 @@ def load_source_detector(path: Path) -> ViLingMMT:
     return model
 
 
+def report_detector(model: ViLingMMT, root: Path, log) -> None:
+    """Stage one's report: mAP@0.5 per class on the generated test split, when it is there
+    (a report only: nothing is selected or tuned on it)."""
+    try:
+        test = SimDataset(root, "test")
+    except FileNotFoundError:
+        log({"stage": "detector_map", "skipped": f"no test split under {root}"})
+        return
+    result = detector_map(model, test)
+    log({"stage": "detector_map", "split": "test", "mAP": result["mAP"], "ap": result["ap"]})
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m hri_demo.train", description=__doc__)
     ap.add_argument("--config", choices=list(CONFIGS), default="default")
     ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")
     ap.add_argument("--out", type=Path, help="checkpoint file (default runs/train/NAME.pt)")
     ap.add_argument("--no-graph", action="store_true", help="train ViLing-MMT-G (no R_emb)")
+    ap.add_argument(
+        "--threads", type=int, default=2, help="torch threads (default 2: the 2-core budget)"
+    )
+    ap.add_argument(
+        "--ship",
+        nargs="?",
+        const="",
+        metavar="FILE",
+        help="also write the compact (float16) copy, by default to policies/NAME.pt (the shipped"
+        " checkpoint)",
+    )
     ap.add_argument(
         "--detector",
         type=Path,
@@ -106,7 +130,9 @@ def main(argv=None) -> int:
     except FileNotFoundError as err:
         fail(f"--data: {err}")
     torch.manual_seed(cfg.seed)
-    torch.set_num_threads(2)
+    if args.threads < 1:
+        fail("--threads: must be >= 1")
+    torch.set_num_threads(args.threads)
     rng = np.random.default_rng(cfg.seed)
     log_path = out.with_suffix(".log.jsonl")
     started = time.perf_counter()
@@ -125,6 +151,7 @@ def main(argv=None) -> int:
             blob["extra"].get("epoch", 0),
             CooccurrenceCounts.from_dict(blob["prior"]),
         )
+        earlier_seconds = blob["extra"].get("train_seconds", 0.0)
         log({"resumed_from_epoch": start_epoch})
     else:
         boxes = [b for s in (train[i] for i in range(0, len(train), 4)) for b in s.boxes]
@@ -139,7 +166,7 @@ def main(argv=None) -> int:
         if args.detector:
             source = load_source_detector(args.detector)
             mcfg = replace(mcfg, anchors=source.config.anchors)
-        model, start_epoch, prior = ViLingMMT(mcfg), 0, None
+        model, start_epoch, prior, earlier_seconds = ViLingMMT(mcfg), 0, None, 0.0
         if args.detector:
             try:
                 model.detector.load_state_dict(source.detector.state_dict())
@@ -159,10 +186,7 @@ def main(argv=None) -> int:
                 rng,
                 log,
             )
-    detected = detect_split(model, train)  # one detector pass serves prior and cache
-    if prior is None:  # a fresh model: the prior is counted over the training detections
-        prior = prior_from(detected)
-    cached = cache_split(model, train, vocab, prior, detected)
+            report_detector(model, args.data, log)
     extra = {
         "train_config": {k: v for k, v in asdict(cfg).items() if k != "model"},
         "config_name": args.config,
@@ -177,17 +201,33 @@ def main(argv=None) -> int:
             {
                 **extra,
                 "epoch": start_epoch + epoch,
-                "train_seconds": round(time.perf_counter() - started, 1),
+                "train_seconds": round(earlier_seconds + time.perf_counter() - started, 1),
             },
         )
 
     remaining = max(0, cfg.epochs - start_epoch)
-    train_encoder_decoder(
-        model, cached, remaining, cfg.batch, cfg.lr, rng, log, checkpoint, done_epochs=start_epoch
-    )
-    if remaining == 0:
-        checkpoint(0)
+    if remaining:
+        detected = detect_split(model, train)  # one detector pass serves prior and cache
+        if prior is None:  # a fresh model: the prior is counted over the training detections
+            prior = prior_from(detected)
+        cached = cache_split(model, train, vocab, prior, detected)
+        train_encoder_decoder(
+            model,
+            cached,
+            remaining,
+            cfg.batch,
+            cfg.lr,
+            rng,
+            log,
+            checkpoint,
+            done_epochs=start_epoch,
+        )
     log({"checkpoint": str(out)})
+    if args.ship is not None:
+        shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
+        model, blob = load_checkpoint(out)
+        save_checkpoint(shipped, model, blob["vocab"], blob["prior"], blob["extra"], half=True)
+        log({"shipped": str(shipped), "bytes": shipped.stat().st_size})
     return 0
 
 

@@ -1,0 +1,165 @@
+"""``python -m hri_demo.results``: ``docs/results.md`` and ``docs/results.json``, generated.
+
+Reads an evaluation folder written by ``python -m hri_demo.evaluate`` (its ``results.jsonl``; the
+summary is recomputed from the rows), measures the shipped detector's mAP@0.5 per class on a
+generated split, and writes the paper's Table 1 per split with our columns, the SPEC §8 targets
+with the measured values, the graph ablation's gap, and the detector table. ``results.json``
+keeps the summary and one compact row per learned-policy episode (no captions) so that CI can
+rerun a few episodes and compare.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from hri_demo.cli.errors import fail
+from hri_demo.data.dataset import SimDataset
+from hri_demo.evaluation.batch import read_rows
+from hri_demo.evaluation.detection import detector_map
+from hri_demo.evaluation.regression import compact_row
+from hri_demo.evaluation.summary import latest_rows, summarize, to_markdown
+from hri_demo.locations import POLICIES_DIR, ROOT, RUNS_DIR
+from hri_demo.model.vilingmmt import load_checkpoint
+
+DOCS = ROOT / "docs"
+LEARNED = ("vilingmmt", "vilingmmt_nograph")
+#: SPEC §8 targets on the held-out splits: (metric key, label, threshold per split).
+TARGETS = (
+    ("f1", "proactive F1", {"test": 0.95, "shifted": 0.90}),
+    ("bleu4", "BLEU-4", {"test": 0.70}),
+    ("completion_rate", "task completion", {"test": 1.0}),
+    ("mean_speedup", "speedup", {"test": 0.30}),
+)
+
+
+def targets_table(summary: dict) -> list[str]:
+    out = ["| split | metric | target | vilingmmt | met |", "|---|---|---|---|---|"]
+    for key, label, thresholds in TARGETS:
+        for split, threshold in thresholds.items():
+            value = summary.get(split, {}).get("vilingmmt", {}).get(key)
+            met = "—" if value is None else ("yes" if value >= threshold else "**no**")
+            shown = "—" if value is None else f"{value:.3f}"
+            out.append(f"| {split} | {label} | ≥ {threshold:.2f} | {shown} | {met} |")
+    return out
+
+
+def ablation_lines(summary: dict) -> list[str]:
+    out = [
+        "| split | metric | vilingmmt | vilingmmt_nograph | gap (graph − no graph) |",
+        "|---|---|---|---|---|",
+    ]
+    for split, by_policy in summary.items():
+        if not all(p in by_policy for p in LEARNED):
+            continue
+        for key, label in (("f1", "F1"), ("bleu4", "BLEU-4"), ("mean_speedup", "speedup")):
+            a, b = (by_policy[p][key] for p in LEARNED)
+            gap = "—" if a is None or b is None else f"{a - b:+.3f}"
+            fa, fb = ("—" if v is None else f"{v:.3f}" for v in (a, b))
+            out.append(f"| {split} | {label} | {fa} | {fb} | {gap} |")
+    return out
+
+
+def detector_lines(result: dict, checkpoint: Path, data: Path, split: str) -> list[str]:
+    out = [
+        f"Checkpoint `{checkpoint.name}`, split `{split}` of `{data}` ({result['frames']} frames); "
+        f"mAP@0.5 over classes with ground truth: **{result['mAP']:.3f}**.",
+        "",
+        "| class | AP@0.5 | boxes |",
+        "|---|---|---|",
+    ]
+    for cls, ap in result["ap"].items():
+        out.append(f"| {cls} | {'—' if ap is None else f'{ap:.3f}'} | {result['boxes'][cls]} |")
+    return out
+
+
+def commands(rows: list[dict], args) -> list[str]:
+    splits = sorted({r["split"] for r in rows})
+    tasks = sorted({r["task"] for r in rows})
+    policies = sorted({r["policy"] for r in rows})
+    indices = sorted({r["index"] for r in rows})
+    seeds = (
+        f"{indices[0]}-{indices[-1]}"
+        if indices == list(range(indices[0], indices[-1] + 1))
+        else ",".join(map(str, indices))
+    )
+    return [
+        "```",
+        f"python -m hri_demo.generate_data --split {args.split} --episodes "
+        f"{args.map_episodes or 'N'} --out {args.data}",
+        f"python -m hri_demo.evaluate --tasks {','.join(tasks)} --policies {','.join(policies)} "
+        f"--seeds {seeds} --split {','.join(splits)} --out {args.eval}",
+        f"python -m hri_demo.results --eval {args.eval} --data {args.data} --split {args.split}",
+        "```",
+    ]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m hri_demo.results", description=__doc__)
+    ap.add_argument("--eval", type=Path, default=RUNS_DIR / "results", help="evaluate's --out")
+    ap.add_argument("--checkpoint", type=Path, default=POLICIES_DIR / "vilingmmt.pt")
+    ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")
+    ap.add_argument("--split", default="test", help="generated split for the detector's mAP")
+    ap.add_argument("--out", type=Path, default=DOCS / "results.md")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    rows = latest_rows(read_rows(args.eval / "results.jsonl"))
+    if not rows:
+        fail(f"--eval {args.eval}: no results.jsonl rows (run python -m hri_demo.evaluate)")
+    try:
+        data = SimDataset(args.data, args.split)
+    except FileNotFoundError as err:
+        fail(f"--data: {err}")
+    args.map_episodes = len(data.episodes)
+    try:
+        model, _ = load_checkpoint(args.checkpoint)
+    except (OSError, RuntimeError, KeyError) as err:
+        fail(f"--checkpoint {args.checkpoint}: cannot load ({err})")
+    summary = summarize(rows)
+    detection = detector_map(model, data)
+    lines = [
+        "# Results",
+        "",
+        "Generated by `python -m hri_demo.results`; do not edit by hand. Reproduce with:",
+        "",
+        *commands(rows, args),
+        "",
+        "Every episode here uses seeds of the held-out splits (SPEC §7): never used in training "
+        "or model selection. Decision metrics are micro averages; BLEU is corpus-level over all "
+        "decision steps; speedup is against the `none` row of the same task and seed.",
+        "",
+        "## Targets (SPEC §8)",
+        "",
+        *targets_table(summary),
+        "",
+        "## Table 1 on our splits",
+        "",
+        to_markdown(summary).replace("## split:", "### split:"),
+        "## Graph ablation (ViLing-MMT vs ViLing-MMT-G)",
+        "",
+        *ablation_lines(summary),
+        "",
+        "## Detector (stage one): AP@0.5 per class",
+        "",
+        *detector_lines(detection, args.checkpoint, args.data, args.split),
+        "",
+    ]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines))
+    blob = {
+        "summary": summary,
+        "detector": detection,
+        "episodes": [compact_row(r) for r in rows if r["policy"] in LEARNED],
+    }
+    args.out.with_suffix(".json").write_text(json.dumps(blob, indent=1) + "\n")
+    print(f"wrote {args.out} and {args.out.with_suffix('.json')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

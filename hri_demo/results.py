@@ -1,0 +1,8 @@
+"""Entry point of ``python -m hri_demo.results`` (the code is in :mod:`hri_demo.cli.results`)."""
+
+import sys
+
+from hri_demo.cli.results import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,47 @@
+"""The shipped checkpoints: compact, safe to load, registered, and still what the model card says.
+
+A few episodes of the recorded evaluation (docs/results.json, written by
+``python -m hri_demo.results``) are rerun with the shipped files and compared within a tolerance.
+"""
+
+import pytest
+import torch
+
+from hri_demo.evaluation.batch import Job, run_job
+from hri_demo.evaluation.regression import RESULTS_JSON, compact_row, compare, recorded_rows
+from hri_demo.model.vilingmmt import load_checkpoint
+from hri_demo.policies.learned import CHECKPOINTS
+from hri_demo.policies.registry import DEFAULT_POLICY, policy_names
+
+MB = 1 << 20
+RERUN = (("make_tea", 0), ("set_table", 0))  # (task, test-split index) rerun per checkpoint
+
+
+def test_both_checkpoints_ship_and_are_compact():
+    sizes = {name: path.stat().st_size for name, path in CHECKPOINTS.items()}
+    assert sum(sizes.values()) <= 40 * MB, sizes
+
+
+@pytest.mark.parametrize("name", list(CHECKPOINTS))
+def test_shipped_checkpoint_loads_with_its_config_vocabulary_and_prior(name):
+    model, blob = load_checkpoint(CHECKPOINTS[name])  # weights_only=True inside
+    assert model.config.use_graph == (name == "vilingmmt")
+    assert (model.relation is None) == (name == "vilingmmt_nograph")
+    assert len(blob["vocab"]) == model.config.vocab_size
+    assert blob["prior"]["n"] and blob["extra"]["config_name"] == "default"
+    assert blob["extra"]["train_seconds"] > 0
+    floats = [v for v in blob["state_dict"].values() if v.is_floating_point()]
+    assert all(v.dtype == torch.float16 for v in floats)  # compact on disk
+    assert all(p.dtype == torch.float32 for p in model.parameters())  # computes in float32
+    assert name in policy_names()
+
+
+def test_run_defaults_to_the_learned_policy():
+    assert DEFAULT_POLICY == "vilingmmt"
+
+
+@pytest.mark.parametrize("name", list(CHECKPOINTS))
+def test_short_evaluation_matches_the_recorded_results(name):
+    rows = [compact_row(run_job(Job(task, name, "test", i))) for task, i in RERUN]
+    problems = compare(rows, recorded_rows(RESULTS_JSON))
+    assert not problems, problems
