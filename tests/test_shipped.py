@@ -4,6 +4,10 @@ A few episodes of the recorded evaluation (docs/results.json, written by
 ``python -m hri_demo.results``) are rerun with the shipped files and compared within a tolerance.
 """
 
+import json
+import subprocess
+import sys
+
 import pytest
 import torch
 
@@ -36,8 +40,16 @@ def test_shipped_checkpoint_loads_with_its_config_vocabulary_and_prior(name):
     assert name in policy_names()
 
 
-def test_run_defaults_to_the_learned_policy():
+def test_run_make_tea_defaults_to_the_learned_policy(tmp_path):
+    """README's main command, as is (but headless and without the person-alone rerun)."""
     assert DEFAULT_POLICY == "vilingmmt"
+    out = tmp_path / "tea"
+    cmd = [sys.executable, "-m", "hri_demo.run", "--task", "make_tea", "--out", str(out)]
+    proc = subprocess.run([*cmd, "--no-video"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads((out / "episode.json").read_text())
+    assert record["policy"] == "vilingmmt" and record["completed"]
+    assert all(c["generated"] for c in record["captions"])
 
 
 @pytest.mark.parametrize("name", list(CHECKPOINTS))

@@ -57,6 +57,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seeds", default="0-9", help="episode indices within the split, e.g. 0-9")
     ap.add_argument("--split", default="test", help=f"one or more of {', '.join(SPLITS)}")
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        help="torch threads per worker (default: 2 cores shared by the workers, at least 1)",
+    )
     ap.add_argument("--out", type=Path, default=RUNS_DIR / "evaluate", help="output folder")
     return ap
 
@@ -79,13 +84,16 @@ def main(argv=None) -> int:
     seeds = parse_seeds(args.seeds)
     if args.workers < 1:
         fail("--workers: must be >= 1")
+    threads = max(1, 2 // args.workers) if args.threads is None else args.threads
+    if threads < 1:
+        fail("--threads: must be >= 1")
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         fail(f"--out {args.out}: cannot create the folder ({err.strerror})")
     jobs = [Job(t, p, sp, i) for sp in splits for t in names for i in seeds for p in policies]
     try:
-        rows = run_jobs(jobs, args.out / "results.jsonl", args.workers)
+        rows = run_jobs(jobs, args.out / "results.jsonl", args.workers, threads)
     except ValueError as err:
         fail(str(err))
     wanted = {j.key() for j in jobs}

@@ -79,8 +79,18 @@ def _rewrite_clean(path: Path, rows: list[dict]) -> None:
     path.write_text("".join(json.dumps(r) + "\n" for r in rows))
 
 
-def run_jobs(jobs: list[Job], results: Path, workers: int) -> list[dict]:
-    """Run what is not done yet, appending each row as it finishes; returns all rows."""
+def set_threads(threads: int) -> None:
+    """Torch's intra-op threads in this process (the learned policies' inference)."""
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def run_jobs(jobs: list[Job], results: Path, workers: int, threads: int = 1) -> list[dict]:
+    """Run what is not done yet, appending each row as it finishes; returns all rows.
+
+    ``threads``: torch threads per worker (more threads than cores makes every worker slower).
+    """
     rows = read_rows(results)
     _rewrite_clean(results, rows)
     todo = pending_jobs(jobs, rows)
@@ -94,10 +104,11 @@ def run_jobs(jobs: list[Job], results: Path, workers: int) -> list[dict]:
             bar.update()
 
         if workers <= 1:
+            set_threads(threads)
             for job in todo:
                 keep(run_job(job))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            with ProcessPoolExecutor(workers, initializer=set_threads, initargs=(threads,)) as pool:
                 for future in as_completed([pool.submit(run_job, j) for j in todo]):
                     keep(future.result())
     bar.close()

@@ -12,7 +12,7 @@ from hri_demo.policies.simple import NonePolicy, OraclePolicy, RandomPolicy
 POLICIES: dict[str, type[Policy]] = {
     p.name: p for p in (OraclePolicy, HandcraftedPolicy, ReactivePolicy, RandomPolicy, NonePolicy)
 }
-DEFAULT_POLICY = "oracle"  # until the learned policy ships
+DEFAULT_POLICY = "vilingmmt"  # the shipped learned policy (policies/vilingmmt.pt)
 
 
 class UnknownPolicyError(ValueError):
