@@ -103,3 +103,39 @@ def test_bad_flags_give_one_line_errors(flag, value, message, capsys, tmp_path):
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def _compact(task, f1_counts, completed=True, bleu=0.5):
+    correct, wrong, missed = f1_counts
+    counts = {
+        "interventions": correct + wrong,
+        "correct": correct,
+        "wrong": wrong,
+        "opportunities": correct + missed,
+        "helped": correct,
+        "missed": missed,
+    }
+    return {
+        "split": "test",
+        "task": task,
+        "policy": "vilingmmt",
+        "index": 0,
+        "status": "ok",
+        "completed": completed,
+        "counts": counts,
+        "bleu4": bleu,
+    }
+
+
+def test_regression_compare_flags_what_moved_beyond_tolerance():
+    from hri_demo.evaluation.regression import compare
+
+    then = {("test", t, "vilingmmt", 0): _compact(t, (3, 0, 0)) for t in ("a", "b")}
+    same = [_compact("a", (3, 0, 0)), _compact("b", (3, 0, 0))]
+    assert compare(same, then) == []
+    assert compare([_compact("a", (3, 0, 0)), _compact("b", (2, 0, 1))], then) == []  # in tolerance
+    worse = [_compact("a", (1, 2, 2)), _compact("b", (1, 2, 2))]
+    assert any(p.startswith("F1") for p in compare(worse, then))
+    assert any("BLEU" in p for p in compare([_compact("a", (3, 0, 0), bleu=0.3)], then))
+    assert any("completed" in p for p in compare([_compact("a", (3, 0, 0), False)], then))
+    assert "not in the recorded results" in compare([_compact("c", (3, 0, 0))], then)[0]

@@ -168,3 +168,27 @@ def test_learned_policy_and_describe_run_on_a_trained_checkpoint(trained, tmp_pa
     )
     rows = json.loads((tmp_path / "d.json").read_text())
     assert rows[0]["frame"] == "a.png" and "suggestion" in rows[0]
+
+
+def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, capsys):
+    from hri_demo.cli.results import main as results
+    from hri_demo.evaluation.batch import Job, run_job
+    from hri_demo.evaluation.regression import compare, recorded_rows
+
+    rows = [run_job(Job("make_tea", p, "test", 0)) for p in (f"vilingmmt={trained}", "none")]
+    rows[0]["policy"] = "vilingmmt"  # as the shipped checkpoint is named
+    folder = tmp_path / "eval"
+    folder.mkdir()
+    (folder / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    out = tmp_path / "results.md"
+    args = ["--eval", str(folder), "--checkpoint", str(trained), "--data", str(data)]
+    assert results([*args, "--out", str(out)]) == 0
+    text = out.read_text()
+    for part in ("## Targets (SPEC §8)", "| test | proactive F1 | ≥ 0.95 |", "AP@0.5", "paper"):
+        assert part in text
+    recorded = recorded_rows(out.with_suffix(".json"))
+    assert list(recorded) == [("test", "make_tea", "vilingmmt", 0)]
+    assert compare(list(recorded.values()), recorded) == []
+    with pytest.raises(SystemExit) as exit_:
+        results(["--eval", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x.md")])
+    assert exit_.value.code == 2 and "--eval" in capsys.readouterr().err

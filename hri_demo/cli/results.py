@@ -14,6 +14,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from pickle import UnpicklingError
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.dataset import SimDataset
@@ -118,7 +119,7 @@ def main(argv=None) -> int:
     args.map_episodes = len(data.episodes)
     try:
         model, _ = load_checkpoint(args.checkpoint)
-    except (OSError, RuntimeError, KeyError) as err:
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError, UnpicklingError) as err:
         fail(f"--checkpoint {args.checkpoint}: cannot load ({err})")
     summary = summarize(rows)
     detection = detector_map(model, data)

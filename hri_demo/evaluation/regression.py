@@ -38,7 +38,7 @@ def recorded_rows(path: Path = RESULTS_JSON) -> dict[tuple, dict]:
     return {tuple(r[k] for k in KEY): r for r in rows}
 
 
-def _aggregate(rows: list[dict]) -> tuple[float, float | None]:
+def _aggregate(rows: list[dict]) -> tuple[float | None, float | None]:
     counts = sum((Counts(**r["counts"]) for r in rows), Counts())
     bleus = [r["bleu4"] for r in rows if r["bleu4"] is not None]
     return decision_metrics(counts).f1, statistics.fmean(bleus) if bleus else None
@@ -62,7 +62,7 @@ def compare(
     if not then or problems:
         return problems or ["no episodes to compare"]
     (f1, bleu), (f1_then, bleu_then) = _aggregate(rows), _aggregate(then)
-    if abs(f1 - f1_then) > f1_tol:
+    if (f1 is None) != (f1_then is None) or (f1 is not None and abs(f1 - f1_then) > f1_tol):
         problems.append(f"F1 {f1:.3f} vs recorded {f1_then:.3f} (tolerance {f1_tol})")
     if (bleu is None) != (bleu_then is None) or (
         bleu is not None and abs(bleu - bleu_then) > bleu_tol

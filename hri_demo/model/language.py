@@ -40,6 +40,10 @@ class LanguageEmbedding(nn.Module):
         self.max_len = max_len or config.max_utterance_tokens
         self.scale = math.sqrt(config.d_model)
         self.token = nn.Embedding(config.vocab_size, config.d_model)
+        # std d^-1/2: after the sqrt(d) scale a token's embedding has unit-variance entries, and
+        # a head tied to these weights starts with logits of about unit scale (N(0, 1) weights
+        # would start the decoder's cross-entropy near 30 instead of near ln(vocab_size)).
+        nn.init.normal_(self.token.weight, std=config.d_model**-0.5)
         self.register_buffer(
             "pe", sinusoidal_encoding(self.max_len, config.d_model), persistent=False
         )

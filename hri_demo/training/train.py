@@ -13,6 +13,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from pickle import UnpicklingError
 
 import numpy as np
 import torch
@@ -81,7 +82,7 @@ def load_source_detector(path: Path) -> ViLingMMT:
     """The model of ``--detector``'s checkpoint, or a one-line error naming the flag."""
     try:
         model, _ = load_checkpoint(path)
-    except (OSError, RuntimeError, KeyError, TypeError, ValueError) as err:
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError, UnpicklingError) as err:
         fail(f"--detector {path}: not a readable ViLing-MMT checkpoint ({err})")
     return model
 
@@ -133,7 +134,8 @@ def main(argv=None) -> int:
     if args.threads < 1:
         fail("--threads: must be >= 1")
     torch.set_num_threads(args.threads)
-    rng = np.random.default_rng(cfg.seed)
+    # one stream per use: stage two draws the same with or without --detector
+    anchor_rng, detector_rng, stage2_rng = np.random.default_rng(cfg.seed).spawn(3)
     log_path = out.with_suffix(".log.jsonl")
     started = time.perf_counter()
 
@@ -155,7 +157,7 @@ def main(argv=None) -> int:
         log({"resumed_from_epoch": start_epoch})
     else:
         boxes = [b for s in (train[i] for i in range(0, len(train), 4)) for b in s.boxes]
-        anchors = fit_anchors(boxes, 9, rng) if boxes else cfg.model.anchors
+        anchors = fit_anchors(boxes, 9, anchor_rng) if boxes else cfg.model.anchors
         mcfg = replace(
             cfg.model,
             vocab_size=len(vocab),
@@ -174,6 +176,7 @@ def main(argv=None) -> int:
                 fail(
                     f"--detector {args.detector}: its detector does not fit --config {args.config}"
                 )
+            model.detector.eval()  # frozen from here on, as after stage one
             log({"stage": "detector", "from": str(args.detector)})
         else:
             train_detector(
@@ -183,7 +186,7 @@ def main(argv=None) -> int:
                 cfg.detector_stride,
                 cfg.detector_batch,
                 cfg.detector_lr,
-                rng,
+                detector_rng,
                 log,
             )
             report_detector(model, args.data, log)
@@ -217,7 +220,7 @@ def main(argv=None) -> int:
             remaining,
             cfg.batch,
             cfg.lr,
-            rng,
+            stage2_rng,
             log,
             checkpoint,
             done_epochs=start_epoch,
