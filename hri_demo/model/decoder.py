@@ -139,13 +139,22 @@ class Decoder(nn.Module):
 
     @torch.no_grad()
     def greedy_decode(
-        self, memory, memory_mask, bos_id: int, eos_id: int, max_len: int | None = None
+        self,
+        memory,
+        memory_mask,
+        bos_id: int,
+        eos_id: int,
+        max_len: int | None = None,
+        adjust=None,
     ) -> torch.Tensor:
         """Greedy tokens (B, T), T <= max_len, without ``<bos>``.
 
         Each row ends at its first ``<eos>`` (included), and is padded with 0 after it; decoding
         stops when every row has ended or after ``max_len`` tokens (default and maximum:
-        ``config.max_output_tokens``). ``<pad>`` and ``<bos>`` are never chosen.
+        ``config.max_output_tokens``). ``<pad>`` and ``<bos>`` are never chosen. ``adjust``, if
+        given, is called as ``adjust(logits (B, V), previous tokens (B,))`` before each choice
+        (``<bos>`` first) and may change the logits in place: a decision rule on top of the
+        model, such as a bias on one choice.
         """
         max_len = self.max_len if max_len is None else max_len
         if max_len > self.max_len:
@@ -158,6 +167,8 @@ class Decoder(nn.Module):
         for position in range(max_len):
             logits = self.step(token, position, states).clone()  # (B, V)
             logits[:, [PAD_ID, bos_id]] = float("-inf")
+            if adjust is not None:
+                adjust(logits, token)
             token = logits.argmax(dim=-1).masked_fill(done, PAD_ID)  # (B,)
             out.append(token)
             done |= token == eos_id
