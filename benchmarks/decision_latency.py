@@ -48,14 +48,8 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     rel = torch.from_numpy(relation_matrix(policy.prior + policy.counts))[None]
     words = utterance_ids(policy.vocab, "I'll boil some water.", cfg.max_utterance_tokens)[None]
     memory, mask = timed(parts, "encoder", lambda: m.memory(pooled, [boxes], [classes], rel, words))
-    ids = timed(
-        parts,
-        "decoder",
-        lambda: m.decoder.greedy_decode(
-            memory, mask, policy.vocab.ids["<bos>"], policy.vocab.ids["<eos>"]
-        )[0],
-    )
-    timed(parts, "parsing", lambda: parse_output(decode_words(ids.tolist(), policy.vocab)))
+    ids = timed(parts, "decoder", lambda: policy.decode(memory, mask))  # drafted greedy decoding
+    timed(parts, "parsing", lambda: parse_output(decode_words(ids, policy.vocab)))
 
 
 def matmul_rate(n: int = 1024, reps: int = 5) -> float:

@@ -347,3 +347,35 @@ def test_encode_decode_words():
     ids = encode_words(words, vocab)
     assert ids == [5, 6, 4, 3, 4, 7]
     assert decode_words([1, *ids, 2, 5, 0], vocab) == ["a", "cup", SEP, "<unk>", SEP, "none"]
+
+
+@torch.no_grad()
+def test_decoding_from_a_draft_gives_the_greedy_output():
+    torch.manual_seed(5)
+    dec = Decoder(CFG).eval()
+    memory, mask = torch.randn(1, 5, CFG.d_model), torch.zeros(1, 5, dtype=torch.bool)
+    plain = dec.greedy_decode(memory, mask, bos_id=1, eos_id=2, max_len=20)[0].tolist()
+    wrong_token = [(t + 1) % CFG.vocab_size or 3 for t in plain]
+    drafts = {
+        "the output itself": plain,
+        "a different middle": plain[:3] + wrong_token[3:4] + plain[4:],
+        "too short": plain[:2],
+        "all different": wrong_token,
+        "longer than the output": plain + [5, 6, 7],
+    }
+    for name, draft in drafts.items():
+        got = dec.greedy_decode(memory, mask, bos_id=1, eos_id=2, max_len=20, draft=draft)
+        assert got[0].tolist() == plain, name
+
+
+def test_extending_by_several_positions_equals_the_full_forward():
+    torch.manual_seed(4)
+    dec = Decoder(CFG).eval()
+    memory, mask = torch.randn(2, 5, CFG.d_model), torch.zeros(2, 5, dtype=torch.bool)
+    mask[0, 4:] = True
+    tokens = torch.randint(3, CFG.vocab_size, (2, 8))
+    with torch.no_grad():
+        full = dec(tokens, memory, mask)  # (B, T, V)
+        states = dec.start(memory, mask)
+        parts = [dec.extend(tokens[:, :5], 0, states), dec.extend(tokens[:, 5:], 5, states)]
+    torch.testing.assert_close(torch.cat(parts, 1), full, atol=1e-5, rtol=1e-4)

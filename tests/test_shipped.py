@@ -57,3 +57,13 @@ def test_short_evaluation_matches_the_recorded_results(name):
     rows = [compact_row(run_job(Job(task, name, "test", i))) for task, i in RERUN]
     problems = compare(rows, recorded_rows(RESULTS_JSON))
     assert not problems, problems
+
+
+def test_decision_rules_can_be_switched_by_name():
+    from hri_demo.policies.registry import UnknownPolicyError, make_policy
+
+    policy = make_policy("vilingmmt:intent_first=0")
+    assert not policy.intent_first and policy.once_per_move
+    assert make_policy("vilingmmt_nograph").model.relation is None
+    with pytest.raises(UnknownPolicyError, match="policy option 'bogus=1'"):
+        make_policy("vilingmmt:bogus=1")

@@ -12,10 +12,10 @@ SIZES_RATIONALE = (
     "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48; about 65 "
     "decision frames each at 128x128. Measured on 2 CPU cores: generating the training split "
     "takes about 15 minutes with 2 workers (17 frames/s, benchmarks/data_throughput.py), and the "
-    "default training recipe is estimated from benchmarks/train_throughput.py at about 65 minutes "
-    "(detector 3 epochs on every 3rd frame at 19 samples/s, feature caching at 78 frames/s, "
-    "encoder-decoder 10 epochs at 57 samples/s), about 80 minutes in all, inside the 90-minute "
-    "retraining budget of SPEC §8."
+    "default training recipe took 49 minutes (policies/README.md: detector 3 epochs on every 3rd "
+    "frame, 8 min; its test mAP, detection and feature caching, 4 min; encoder-decoder 8 epochs, "
+    "about 4.5 min each), about 65 minutes in all, inside the 90-minute retraining budget of "
+    "SPEC §8."
 )
 
 

@@ -15,6 +15,7 @@ from hri_demo.evaluation.captions import corpus_bleu_scores, intent_accuracy
 from hri_demo.evaluation.descriptions import references
 from hri_demo.evaluation.scoring import decision_metrics, score_episode, speedup
 from hri_demo.evaluation.video import VideoWriter
+from hri_demo.policies.base import Policy
 from hri_demo.policies.registry import make_policy
 from hri_demo.sim.world import WorldConfig
 
@@ -41,17 +42,19 @@ def policy_rng(seed: int) -> np.random.Generator:
 
 def run_episode(
     task: str,
-    policy: str,
+    policy: str | Policy,
     seed: int,
     split: str = "train",
     video: Path | None = None,
     video_fps: float = 4.0,
     gui: bool = False,
 ) -> EpisodeResult:
-    """Run ``policy`` on ``task`` with ``seed`` until completion or the time limit."""
+    """Run ``policy`` (a registry name, or a policy object) on ``task`` with ``seed`` until
+    completion or the time limit."""
     config = SessionConfig(world=WorldConfig(gui=gui))
     env = CollabEnv(task=task, split=split, video_fps=video_fps if video else 0.0, config=config)
-    agent = make_policy(policy)
+    agent = make_policy(policy) if isinstance(policy, str) else policy
+    policy = policy if isinstance(policy, str) else agent.name
     writer = None
     try:
         obs, info = env.reset(seed=seed)

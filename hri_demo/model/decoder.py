@@ -74,24 +74,39 @@ class DecoderBlock(nn.Module):
             "self_v": _heads(self.attn.bias_v.expand(b, 1, d), n),
         }
 
-    def step(self, x, state: dict) -> torch.Tensor:
-        """One new position ``x`` (B, 1, d) given :meth:`start`'s ``state`` (updated here).
-        Equals :meth:`forward`'s last position in eval mode, with one projection per token."""
-        n, d = self.attn.num_heads, x.shape[-1]
+    def extend(self, x, state: dict) -> torch.Tensor:
+        """New positions ``x`` (B, T, d) after those in :meth:`start`'s ``state`` (updated
+        here). Equals :meth:`forward` at those positions in eval mode, one projection per token."""
+        n, d, t = self.attn.num_heads, x.shape[-1], x.shape[1]
         q, k, v = F.linear(self.ln_1(x), self.attn.in_proj_weight, self.attn.in_proj_bias).chunk(
             3, dim=-1
-        )  # 3 x (B, 1, d)
-        state["self_k"] = torch.cat([state["self_k"], _heads(k, n)], 2)  # (B, n, t + 1, d / n)
+        )  # 3 x (B, T, d)
+        state["self_k"] = torch.cat([state["self_k"], _heads(k, n)], 2)  # (B, n, S, d / n)
         state["self_v"] = torch.cat([state["self_v"], _heads(v, n)], 2)
-        a = F.scaled_dot_product_attention(_heads(q, n), state["self_k"], state["self_v"])
-        x = x + self.attn.out_proj(_merge(a))  # (B, 1, d)
+        allowed = None  # one new position sees every key
+        if (
+            t > 1
+        ):  # the new positions see the earlier ones, the null key and not each other's future
+            keys = state["self_k"].shape[2]
+            allowed = ~causal_mask(t, x.device)  # (T, T)
+            allowed = torch.cat([allowed.new_ones(t, keys - t), allowed], 1)  # (T, S)
+        a = F.scaled_dot_product_attention(
+            _heads(q, n), state["self_k"], state["self_v"], attn_mask=allowed
+        )  # (B, n, T, d / n)
+        x = x + self.attn.out_proj(_merge(a))  # (B, T, d)
         cross = self.cross.attn
         q = F.linear(self.cross.ln_q(x), cross.in_proj_weight[:d], cross.in_proj_bias[:d])
         a = F.scaled_dot_product_attention(
             _heads(q, n), state["cross_k"], state["cross_v"], attn_mask=state["cross_keep"]
-        )  # (B, n, 1, d / n)
-        x = x + cross.out_proj(_merge(a))  # (B, 1, d)
-        return x + self.ff(self.ln_2(x))  # (B, 1, d)
+        )  # (B, n, T, d / n)
+        x = x + cross.out_proj(_merge(a))  # (B, T, d)
+        return x + self.ff(self.ln_2(x))  # (B, T, d)
+
+    @staticmethod
+    def truncate(state: dict, positions: int) -> None:
+        """Keep the null and the first ``positions`` positions' self keys/values."""
+        state["self_k"] = state["self_k"][:, :, : 1 + positions]
+        state["self_v"] = state["self_v"][:, :, : 1 + positions]
 
 
 def _heads(x: torch.Tensor, n: int) -> torch.Tensor:
@@ -128,14 +143,35 @@ class Decoder(nn.Module):
         """Per block the incremental state for :meth:`step` (memory keys/values computed once)."""
         return [block.start(memory, memory_mask) for block in self.blocks]
 
-    def step(self, token, position: int, states: list[dict]) -> torch.Tensor:
-        """Logits (B, V) after feeding ``token`` (B,) at ``position``; ``states`` from
+    def extend(self, tokens, position: int, states: list[dict]) -> torch.Tensor:
+        """Logits (B, T, V) after feeding ``tokens`` (B, T) from ``position`` on; ``states`` from
         :meth:`start` hold the earlier positions: O(T) per token instead of O(T^2). Eval mode."""
         e = self.embed
-        x = (e.token(token) * e.scale + e.pe[position])[:, None]  # (B, 1, d)
+        x = e.token(tokens) * e.scale + e.pe[position : position + tokens.shape[1]]  # (B, T, d)
         for block, state in zip(self.blocks, states, strict=True):
-            x = block.step(x, state)  # (B, 1, d)
-        return self.head(self.ln_f(x))[:, 0]  # (B, V)
+            x = block.extend(x, state)  # (B, T, d)
+        return self.head(self.ln_f(x))  # (B, T, V)
+
+    def step(self, token, position: int, states: list[dict]) -> torch.Tensor:
+        """Logits (B, V) after feeding ``token`` (B,) at ``position`` (see :meth:`extend`)."""
+        return self.extend(token[:, None], position, states)[:, 0]  # (B, V)
+
+    def _verify(self, draft: list[int], bos_id: int, eos_id: int, states, max_len: int):
+        """Greedy tokens that agree with ``draft`` in one parallel pass, then the first greedy
+        token where they differ; ``states`` are left holding exactly the positions fed."""
+        draft = draft[:max_len]
+        fed = torch.tensor([[bos_id, *draft[:-1]]])  # (1, T)
+        logits = self.extend(fed, 0, states)[0]  # (T, V)
+        out = []
+        for t in range(len(draft)):
+            row = logits[t : t + 1].clone()  # (1, V)
+            row[:, [PAD_ID, bos_id]] = float("-inf")
+            out.append(row.argmax(dim=-1))  # (1,)
+            if int(out[-1]) != draft[t] or int(out[-1]) == eos_id:
+                break
+        for block, state in zip(self.blocks, states, strict=True):
+            block.truncate(state, len(out))
+        return out
 
     @torch.no_grad()
     def greedy_decode(
@@ -145,16 +181,18 @@ class Decoder(nn.Module):
         bos_id: int,
         eos_id: int,
         max_len: int | None = None,
-        adjust=None,
+        draft: list[int] | None = None,
     ) -> torch.Tensor:
         """Greedy tokens (B, T), T <= max_len, without ``<bos>``.
 
         Each row ends at its first ``<eos>`` (included), and is padded with 0 after it; decoding
         stops when every row has ended or after ``max_len`` tokens (default and maximum:
-        ``config.max_output_tokens``). ``<pad>`` and ``<bos>`` are never chosen. ``adjust``, if
-        given, is called as ``adjust(logits (B, V), previous tokens (B,))`` before each choice
-        (``<bos>`` first) and may change the logits in place: a decision rule on top of the
-        model, such as a bias on one choice.
+        ``config.max_output_tokens``). ``<pad>`` and ``<bos>`` are never chosen.
+
+        ``draft`` (one row only): a guess of the output, e.g. the previous frame's. Its tokens
+        are checked in one parallel pass and kept as long as they are what greedy decoding
+        would choose; decoding goes on token by token from the first difference. The result is
+        greedy decoding's (up to float rounding), in far fewer steps when the guess is close.
         """
         max_len = self.max_len if max_len is None else max_len
         if max_len > self.max_len:
@@ -164,11 +202,15 @@ class Decoder(nn.Module):
         done = torch.zeros(b, dtype=torch.bool, device=memory.device)  # (B,)
         states = self.start(memory, memory_mask)
         out = []
-        for position in range(max_len):
+        if draft and b == 1:
+            out = self._verify(draft, bos_id, eos_id, states, max_len)
+            token = out[-1]
+            done |= token == eos_id
+            if done.all() or len(out) == max_len:
+                return torch.stack(out, dim=1)  # (1, T)
+        for position in range(len(out), max_len):
             logits = self.step(token, position, states).clone()  # (B, V)
             logits[:, [PAD_ID, bos_id]] = float("-inf")
-            if adjust is not None:
-                adjust(logits, token)
             token = logits.argmax(dim=-1).masked_fill(done, PAD_ID)  # (B,)
             out.append(token)
             done |= token == eos_id

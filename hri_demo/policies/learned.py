@@ -26,44 +26,36 @@ CHECKPOINTS = {
 }
 
 
-class MoveBias:
-    """Adds ``bias`` to the logit of "move" where the suggestion begins (right after the second
-    ``<sep>``): the one choice between "move ..." and "none". 0 is plain greedy decoding; a
-    positive bias helps more readily (a threshold on P(move) below one half)."""
-
-    def __init__(self, vocab: Vocabulary, bias: float, batch: int = 1) -> None:
-        self.sep, self.move, self.bias = vocab.ids["<sep>"], vocab.ids["move"], bias
-        self.seps = torch.zeros(batch, dtype=torch.long)  # (B,) separators written so far
-
-    def __call__(self, logits: torch.Tensor, previous: torch.Tensor) -> None:
-        after_sep = previous == self.sep  # (B,)
-        self.seps += after_sep
-        logits[after_sep & (self.seps == 2), self.move] += self.bias
-
-
 class ViLingPolicy(Policy):
-    """``once_per_move``: the policy remembers the moves it has started this episode and does not
-    start the same one again (its own memory, not a trigger: the model still decides every move;
-    without it the model tends to redo a step it already did while the scene still looks alike)."""
+    """The model's suggestion becomes the robot's move, with two rules on the model's own output
+    and memory (the model still decides every move; no rule reads the scene):
+
+    * ``intent_first``: no move while the model's own intent says it is not yet clear what the
+      person is doing (tasks share their openings, so a move before the cue is a guess);
+    * ``once_per_move``: the policy remembers the moves it started this episode and does not start
+      the same one again (the model tends to redo a step while the scene still looks alike).
+    """
 
     name = "vilingmmt"
 
     def __init__(
-        self, checkpoint: Path, once_per_move: bool = True, move_bias: float | None = None
+        self,
+        checkpoint: Path,
+        once_per_move: bool = True,
+        intent_first: bool = True,
     ) -> None:
-        self.once_per_move = once_per_move
+        self.once_per_move, self.intent_first = once_per_move, intent_first
         self.model, blob = load_checkpoint(checkpoint)
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
         self.checkpoint = Path(checkpoint)
-        # the decision rule's bias, chosen on the val split and stored with the checkpoint
-        self.move_bias = blob["extra"].get("move_bias", 0.0) if move_bias is None else move_bias
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
 
     def reset(self, task, rng: np.random.Generator) -> None:
         super().reset(task, rng)
         self.counts = CooccurrenceCounts.zeros(len(CLASSES))
         self.started: set = set()  # moves this policy started in this episode
+        self.previous: list[int] = []  # the last output's ids: the next decoding's draft
 
     @torch.no_grad()
     def describe(self, image: np.ndarray, utterances: str):
@@ -74,17 +66,29 @@ class ViLingPolicy(Policy):
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
         words = utterance_ids(self.vocab, utterances, cfg.max_utterance_tokens)[None]  # (1, L)
         memory, mask = self.model.memory([pooled], [boxes], [classes], rel, words)
-        bias = MoveBias(self.vocab, self.move_bias) if self.move_bias else None
-        ids = self.model.decoder.greedy_decode(
-            memory, mask, self.vocab.ids["<bos>"], self.vocab.ids["<eos>"], adjust=bias
-        )[0]
-        parsed = parse_output(decode_words(ids.tolist(), self.vocab))
+        parsed = parse_output(decode_words(self.decode(memory, mask), self.vocab))
         self.unparsed += not parsed.parse_ok
         return parsed
+
+    @torch.no_grad()
+    def decode(self, memory: torch.Tensor, mask: torch.Tensor) -> list[int]:
+        """Greedy output ids for one frame's memory (1, M, d), drafted from the previous
+        frame's output (consecutive frames mostly say the same: same result, fewer steps)."""
+        ids = self.model.decoder.greedy_decode(
+            memory,
+            mask,
+            self.vocab.ids["<bos>"],
+            self.vocab.ids["<eos>"],
+            draft=self.previous,
+        )[0].tolist()
+        self.previous = ids
+        return ids
 
     def act(self, observation, truth=None) -> Decision:
         out = self.describe(observation["image"], observation["utterances"])
         move = None if observation.get("robot_busy") else out.move
+        if self.intent_first and not out.intent:
+            move = None
         if move is not None and self.once_per_move:
             if move in self.started:
                 move = None

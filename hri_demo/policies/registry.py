@@ -30,10 +30,29 @@ def policy_names() -> list[str]:
     return [*POLICIES, *learned_policies()]
 
 
+#: Switches of the learned policy's decision rules (``hri_demo.policies.learned.ViLingPolicy``).
+LEARNED_OPTIONS = ("intent_first", "once_per_move")
+
+
+def learned_options(text: str) -> dict[str, bool]:
+    """``"intent_first=0,once_per_move=1"`` -> keyword arguments of the learned policy."""
+    out = {}
+    for part in filter(None, text.split(",")):
+        key, _, value = part.partition("=")
+        if key not in LEARNED_OPTIONS or value not in ("0", "1"):
+            raise UnknownPolicyError(
+                f"policy option {part!r}: use {' or '.join(LEARNED_OPTIONS)} with =0 or =1"
+            )
+        out[key] = value == "1"
+    return out
+
+
 def make_policy(name: str) -> Policy:
-    """A policy by name; ``vilingmmt=PATH`` loads a learned policy from another checkpoint."""
+    """A policy by name. Learned ones also take ``vilingmmt=PATH`` (another checkpoint) and
+    ``vilingmmt:intent_first=0`` (decision-rule switches, see :data:`LEARNED_OPTIONS`)."""
     if name in POLICIES:
         return POLICIES[name]()
+    name, _, options = name.partition(":")
     base, _, path = name.partition("=")
     checkpoint = Path(path) if path else learned_policies().get(base)
     if base in ("vilingmmt", "vilingmmt_nograph") and checkpoint is not None:
@@ -41,7 +60,7 @@ def make_policy(name: str) -> Policy:
             raise UnknownPolicyError(f"policy {base!r}: checkpoint {checkpoint} does not exist")
         from hri_demo.policies.learned import ViLingPolicy
 
-        return ViLingPolicy(checkpoint)
+        return ViLingPolicy(checkpoint, **learned_options(options))
     hint = (
         " (learned policies need their checkpoint in policies/)"
         if base.startswith("viling")
