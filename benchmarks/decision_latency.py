@@ -21,6 +21,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from hri_demo.envs.collab import CollabEnv
+from hri_demo.model.detector import decode
 from hri_demo.model.relation import relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
@@ -40,8 +41,6 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     image = timed(parts, "render", lambda: env.session.world.render().rgb)
     x = images_tensor([image], cfg.image_size)
     outputs, feats = timed(parts, "detector", lambda: m.detector(x))
-    from hri_demo.model.detector import decode
-
     ((boxes, _, classes),) = timed(parts, "detector", lambda: decode(outputs, cfg))
     pooled = timed(parts, "regions", lambda: m.regions.pool(feats, [boxes]))
     policy.counts.add_frame(classes.tolist())

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -46,8 +47,6 @@ def main() -> None:
     cfg = CONFIGS[args.config]
     full = SimDataset(args.data, "train")
     vocab = build_vocabulary(full)
-    from dataclasses import replace
-
     model = ViLingMMT(replace(cfg.model, vocab_size=len(vocab)))
     rng = np.random.default_rng(0)
     n_det = cfg.detector_batch * args.batches

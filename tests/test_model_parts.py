@@ -237,17 +237,27 @@ class Rigged(Decoder):
         return logits
 
 
-def test_incremental_steps_equal_the_full_forward():
+@pytest.mark.parametrize(
+    "chunks", [(1,) * 7, (5, 3)], ids=["one token at a time", "several at once"]
+)
+def test_incremental_decoding_equals_the_full_forward(chunks):
     torch.manual_seed(3)
     dec = Decoder(CFG).eval()
     memory, mask = torch.randn(2, 5, CFG.d_model), torch.zeros(2, 5, dtype=torch.bool)
     mask[1, 3:] = True
-    tokens = torch.randint(3, CFG.vocab_size, (2, 7))
+    tokens = torch.randint(3, CFG.vocab_size, (2, sum(chunks)))
     with torch.no_grad():
         full = dec(tokens, memory, mask)  # (B, T, V)
-        states = dec.start(memory, mask)
-        steps = [dec.step(tokens[:, t], t, states) for t in range(7)]
-    assert torch.allclose(full, torch.stack(steps, 1), atol=1e-5)
+        states, parts, at = dec.start(memory, mask), [], 0
+        for n in chunks:
+            part = tokens[:, at : at + n]
+            parts.append(
+                dec.step(part[:, 0], at, states)[:, None]
+                if n == 1
+                else dec.extend(part, at, states)
+            )
+            at += n
+    assert torch.allclose(full, torch.cat(parts, 1), atol=1e-5)
 
 
 def test_greedy_decode_stops_at_eos():
@@ -366,16 +376,3 @@ def test_decoding_from_a_draft_gives_the_greedy_output():
     for name, draft in drafts.items():
         got = dec.greedy_decode(memory, mask, bos_id=1, eos_id=2, max_len=20, draft=draft)
         assert got[0].tolist() == plain, name
-
-
-def test_extending_by_several_positions_equals_the_full_forward():
-    torch.manual_seed(4)
-    dec = Decoder(CFG).eval()
-    memory, mask = torch.randn(2, 5, CFG.d_model), torch.zeros(2, 5, dtype=torch.bool)
-    mask[0, 4:] = True
-    tokens = torch.randint(3, CFG.vocab_size, (2, 8))
-    with torch.no_grad():
-        full = dec(tokens, memory, mask)  # (B, T, V)
-        states = dec.start(memory, mask)
-        parts = [dec.extend(tokens[:, :5], 0, states), dec.extend(tokens[:, 5:], 5, states)]
-    torch.testing.assert_close(torch.cat(parts, 1), full, atol=1e-5, rtol=1e-4)

@@ -14,7 +14,6 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from pickle import UnpicklingError
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.dataset import SimDataset
@@ -23,7 +22,7 @@ from hri_demo.evaluation.detection import detector_map
 from hri_demo.evaluation.regression import compact_row
 from hri_demo.evaluation.summary import latest_rows, summarize, to_markdown
 from hri_demo.locations import POLICIES_DIR, ROOT, RUNS_DIR
-from hri_demo.model.vilingmmt import load_checkpoint
+from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
 
 DOCS = ROOT / "docs"
 LEARNED = ("vilingmmt", "vilingmmt_nograph")
@@ -119,7 +118,7 @@ def main(argv=None) -> int:
     args.map_episodes = len(data.episodes)
     try:
         model, _ = load_checkpoint(args.checkpoint)
-    except (OSError, RuntimeError, KeyError, TypeError, ValueError, UnpicklingError) as err:
+    except CHECKPOINT_ERRORS as err:
         fail(f"--checkpoint {args.checkpoint}: cannot load ({err})")
     summary = summarize(rows)
     detection = detector_map(model, data)

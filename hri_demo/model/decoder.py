@@ -84,9 +84,7 @@ class DecoderBlock(nn.Module):
         state["self_k"] = torch.cat([state["self_k"], _heads(k, n)], 2)  # (B, n, S, d / n)
         state["self_v"] = torch.cat([state["self_v"], _heads(v, n)], 2)
         allowed = None  # one new position sees every key
-        if (
-            t > 1
-        ):  # the new positions see the earlier ones, the null key and not each other's future
+        if t > 1:  # new positions see the earlier ones and the null, not each other's future
             keys = state["self_k"].shape[2]
             allowed = ~causal_mask(t, x.device)  # (T, T)
             allowed = torch.cat([allowed.new_ones(t, keys - t), allowed], 1)  # (T, S)
@@ -113,6 +111,13 @@ def _heads(x: torch.Tensor, n: int) -> torch.Tensor:
     """(B, T, d) -> (B, n, T, d / n)."""
     b, t, d = x.shape
     return x.view(b, t, n, d // n).transpose(1, 2)
+
+
+def _choose(logits: torch.Tensor, bos_id: int) -> torch.Tensor:
+    """Greedy token ids (B,) from logits (B, V); ``<pad>`` and ``<bos>`` are never chosen."""
+    logits = logits.clone()
+    logits[:, [PAD_ID, bos_id]] = float("-inf")
+    return logits.argmax(dim=-1)
 
 
 def _merge(x: torch.Tensor) -> torch.Tensor:
@@ -164,9 +169,7 @@ class Decoder(nn.Module):
         logits = self.extend(fed, 0, states)[0]  # (T, V)
         out = []
         for t in range(len(draft)):
-            row = logits[t : t + 1].clone()  # (1, V)
-            row[:, [PAD_ID, bos_id]] = float("-inf")
-            out.append(row.argmax(dim=-1))  # (1,)
+            out.append(_choose(logits[t : t + 1], bos_id))  # (1,)
             if int(out[-1]) != draft[t] or int(out[-1]) == eos_id:
                 break
         for block, state in zip(self.blocks, states, strict=True):
@@ -209,9 +212,8 @@ class Decoder(nn.Module):
             if done.all() or len(out) == max_len:
                 return torch.stack(out, dim=1)  # (1, T)
         for position in range(len(out), max_len):
-            logits = self.step(token, position, states).clone()  # (B, V)
-            logits[:, [PAD_ID, bos_id]] = float("-inf")
-            token = logits.argmax(dim=-1).masked_fill(done, PAD_ID)  # (B,)
+            logits = self.step(token, position, states)  # (B, V)
+            token = _choose(logits, bos_id).masked_fill(done, PAD_ID)  # (B,)
             out.append(token)
             done |= token == eos_id
             if done.all():

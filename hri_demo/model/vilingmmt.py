@@ -10,6 +10,7 @@ Checkpoints are plain dicts (config, state dict, vocabulary, relation prior) loa
 from __future__ import annotations
 
 from pathlib import Path
+from pickle import UnpicklingError
 
 import torch
 from torch import nn
@@ -79,6 +80,11 @@ def save_checkpoint(
     tmp = path.with_suffix(".tmp")
     torch.save(blob, tmp)
     tmp.replace(path)
+
+
+#: What :func:`load_checkpoint` raises for a file that is not a readable ViLing-MMT checkpoint
+#: (missing, truncated, not a torch file, refused by ``weights_only``, wrong fields or shapes).
+CHECKPOINT_ERRORS = (OSError, RuntimeError, KeyError, TypeError, ValueError, UnpicklingError)
 
 
 def load_checkpoint(path: Path) -> tuple[ViLingMMT, dict]:

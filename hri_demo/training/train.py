@@ -13,7 +13,6 @@ import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from pickle import UnpicklingError
 
 import numpy as np
 import torch
@@ -26,7 +25,12 @@ from hri_demo.model.config import ModelConfig
 from hri_demo.model.detector import fit_anchors
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.suggestion import target_words
-from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
+from hri_demo.model.vilingmmt import (
+    CHECKPOINT_ERRORS,
+    ViLingMMT,
+    load_checkpoint,
+    save_checkpoint,
+)
 from hri_demo.training.stages import (
     CLASSES,
     cache_split,
@@ -82,7 +86,7 @@ def load_source_detector(path: Path) -> ViLingMMT:
     """The model of ``--detector``'s checkpoint, or a one-line error naming the flag."""
     try:
         model, _ = load_checkpoint(path)
-    except (OSError, RuntimeError, KeyError, TypeError, ValueError, UnpicklingError) as err:
+    except CHECKPOINT_ERRORS as err:
         fail(f"--detector {path}: not a readable ViLing-MMT checkpoint ({err})")
     return model
 
