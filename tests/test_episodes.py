@@ -77,8 +77,9 @@ def test_run_make_tea_with_the_oracle(tmp_path):
         (["--task", "make_tea", "--policy", "psychic"], "argument --policy: invalid choice"),
         (["--task", "make_tea", "--seed", "-3"], "argument --seed: must be >= 0"),
         (["--task", "make_tea", "--seed", "x"], "argument --seed: invalid int value"),
+        (["--task", "make_tea", "--video-fps", "0"], "argument --video-fps: must be > 0"),
     ],
-    ids=["task", "policy", "negative-seed", "non-int-seed"],
+    ids=["task", "policy", "negative-seed", "non-int-seed", "video-fps"],
 )
 def test_run_rejects_bad_flags_with_one_line(args, message):
     proc = subprocess.run(
@@ -87,3 +88,20 @@ def test_run_rejects_bad_flags_with_one_line(args, message):
     assert proc.returncode == 2
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize(("fps", "per_step"), [(2.0, 1), (4.0, 2)], ids=["decision-rate", "4fps"])
+def test_video_at_the_decision_rate_renders_no_extra_frames(fps, per_step):
+    """At 2 fps (run's default) the video is the observed frames themselves; 4 fps adds one."""
+    from hri_demo.envs.collab import CollabEnv
+
+    env = CollabEnv("make_tea", video_fps=fps)
+    try:
+        obs, _ = env.reset(seed=0)
+        env.frames.clear()
+        for _ in range(3):
+            obs, *_ = env.step(0)
+        assert len(env.frames) == 3 * per_step
+        assert env.frames[-1] is obs["image"]  # the observed frame, not a second render
+    finally:
+        env.close()

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from hri_demo.cli.errors import fail
-from hri_demo.evaluation.episode import add_speedup, run_episode
+from hri_demo.evaluation.episode import DEFAULT_VIDEO_FPS, add_speedup, run_episode
 from hri_demo.evaluation.splits import SPLITS
 from hri_demo.evaluation.timeline import format_summary, format_timeline
 from hri_demo.locations import RUNS_DIR
@@ -48,6 +48,13 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     ap.add_argument("--gui", action="store_true", help="open the PyBullet window")
     ap.add_argument("--no-video", action="store_true", help="do not write video.webm")
     ap.add_argument(
+        "--video-fps",
+        type=float,
+        default=DEFAULT_VIDEO_FPS,
+        help=f"video frame rate (default {DEFAULT_VIDEO_FPS:g}: the frames the policy sees, no"
+        " extra rendering; a higher rate renders frames in between and slows the episode)",
+    )
+    ap.add_argument(
         "--no-baseline", action="store_true", help="skip the person-alone run (no speedup)"
     )
     args = ap.parse_args(argv)
@@ -58,6 +65,8 @@ def parse_args(argv, task_names) -> argparse.Namespace:
         )
     if args.seed < 0:
         ap.error("argument --seed: must be >= 0")
+    if not 0 < args.video_fps <= 30:
+        ap.error("argument --video-fps: must be > 0 and <= 30")
     if args.gui and not os.environ.get("DISPLAY"):
         ap.error("argument --gui: no display here (DISPLAY is not set); run headless instead")
     return args
@@ -79,7 +88,15 @@ def main(argv=None) -> int:
     except UnknownPolicyError as err:
         fail(f"--policy: {err}")
     video = None if args.no_video else out / "video.webm"
-    result = run_episode(args.task, args.policy, args.seed, args.split, video=video, gui=args.gui)
+    result = run_episode(
+        args.task,
+        args.policy,
+        args.seed,
+        args.split,
+        video=video,
+        video_fps=args.video_fps,
+        gui=args.gui,
+    )
     record = result.record
     if not args.no_baseline:
         alone = run_episode(args.task, "none", args.seed, args.split).record

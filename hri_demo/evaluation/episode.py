@@ -20,6 +20,9 @@ from hri_demo.policies.registry import make_policy
 from hri_demo.sim.world import WorldConfig
 
 POLICY_STREAM = 1  # spawn key of the policy's random stream under the episode seed
+# the decision rate: the video is the frames the policy sees, with no extra rendering (the
+# camera render is most of an episode's time, and the Panda's meshes most of a render's)
+DEFAULT_VIDEO_FPS = 2.0
 
 
 @dataclass
@@ -46,7 +49,7 @@ def run_episode(
     seed: int,
     split: str = "train",
     video: Path | None = None,
-    video_fps: float = 4.0,
+    video_fps: float = DEFAULT_VIDEO_FPS,
     gui: bool = False,
 ) -> EpisodeResult:
     """Run ``policy`` (a registry name, or a policy object) on ``task`` with ``seed`` until

@@ -15,16 +15,19 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from hri_demo.data.dataset import SimDataset, Vocabulary
+from hri_demo.data.dataset import SPECIALS, SimDataset, Vocabulary
 from hri_demo.model.detector import target_tensor, yolo_loss
 from hri_demo.model.language import PAD_ID
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import encode_words, target_words
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.sim.catalog import OBJECTS
+from hri_demo.training.augment import ImageJitter, jitter_image, mask_words
 
 CLASSES: tuple[str, ...] = (*OBJECTS, "person")  # detector class ids
 CLASS_INDEX = {name: i for i, name in enumerate(CLASSES)}
+UNK_ID = SPECIALS.index("<unk>")  # every Vocabulary starts with SPECIALS
+SEP_ID = SPECIALS.index("<sep>")
 
 
 def images_tensor(images: list[np.ndarray], size: int) -> torch.Tensor:
@@ -103,6 +106,14 @@ class Cached:
     relations: torch.Tensor  # (C, C)
     words: torch.Tensor  # (L,) utterance token ids
     target: torch.Tensor  # (T,) <bos> ... <eos>
+    segment: torch.Tensor  # (T - 1,) part of each predicted token: 0 description, 1 intent, 2 move
+
+
+def segments(target: list[int]) -> torch.Tensor:
+    """(T - 1,) part of each predicted token ``target[1:]``: the number of ``<sep>`` before it
+    (a ``<sep>`` opens the part it introduces; ``<eos>`` belongs to the suggestion)."""
+    seps = np.cumsum([t == SEP_ID for t in target[1:]])
+    return torch.from_numpy(np.minimum(seps, 2)).long()
 
 
 @torch.no_grad()
@@ -120,11 +131,21 @@ def utterance_ids(vocab: Vocabulary, text: str, limit: int) -> torch.Tensor:
     return torch.tensor(ids, dtype=torch.long)
 
 
-def detect_split(model: ViLingMMT, data: SimDataset, batch: int = 32) -> list[tuple]:
-    """The frozen detector's (boxes, classes, pooled features) for every frame of ``data``."""
+def detect_split(
+    model: ViLingMMT,
+    data: SimDataset,
+    batch: int = 32,
+    jitter: ImageJitter | None = None,
+    rng: np.random.Generator | None = None,
+) -> list[tuple]:
+    """The frozen detector's (boxes, classes, pooled features) for every frame of ``data``,
+    each frame jittered first (:func:`jitter_image`, from ``rng``) when ``jitter`` is given."""
     out = []
     for i in tqdm(range(0, len(data), batch), desc="detecting"):
-        out += detections(model, [data[j].image for j in range(i, min(i + batch, len(data)))])
+        images = [data[j].image for j in range(i, min(i + batch, len(data)))]
+        if jitter is not None:
+            images = [jitter_image(im, rng, jitter) for im in images]
+        out += detections(model, images)
     return out
 
 
@@ -157,7 +178,9 @@ def cache_split(
         words = target_words(s.references[0], s.intent, s.suggestion)
         target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
         words_in = utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens)
-        out.append(Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target)))
+        out.append(
+            Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target), segments(target))
+        )
     return out
 
 
@@ -172,7 +195,18 @@ def collate(items: list[Cached]):
         pad([c.words for c in items]),
         target[:, :-1],
         target[:, 1:],
+        pad([c.segment for c in items]),  # (B, T)
     )
+
+
+def weighted_loss(logits, t_out, segment, weights) -> tuple[torch.Tensor, torch.Tensor]:
+    """(optimised loss, plain mean cross-entropy): per-token cross-entropy of ``logits``
+    (B, T, V) against ``t_out`` (B, T), weighted by ``weights[segment]`` (description, intent,
+    suggestion), averaged over the non-pad tokens' weights."""
+    ce = F.cross_entropy(logits.transpose(1, 2), t_out, ignore_index=PAD_ID, reduction="none")
+    real = (t_out != PAD_ID).float()  # (B, T)
+    w = torch.tensor(weights, dtype=ce.dtype)[segment] * real  # (B, T)
+    return (ce * w).sum() / w.sum(), (ce * real).sum() / real.sum()
 
 
 def train_encoder_decoder(
@@ -185,11 +219,15 @@ def train_encoder_decoder(
     log,
     on_epoch=None,
     done_epochs: int = 0,
+    loss_weights: tuple[float, float, float] = (1.0, 1.0, 1.0),
+    word_dropout: float = 0.0,
 ) -> list[float]:
     """Stage two: teacher-forced cross-entropy of the output sequence; detector frozen.
 
     Trains ``epochs`` more epochs; ``done_epochs`` were taken by an earlier run (resume), so the
-    learning-rate curve spans ``done_epochs + epochs``.
+    learning-rate curve spans ``done_epochs + epochs``. ``loss_weights`` weight the tokens of the
+    description, intent and suggestion (:func:`weighted_loss`); ``word_dropout`` is
+    :func:`mask_words`' largest rate. Returns the plain cross-entropy per epoch.
     """
     for p in model.detector.parameters():
         p.requires_grad_(False)
@@ -203,21 +241,30 @@ def train_encoder_decoder(
     for epoch in range(epochs):
         model.train()
         model.detector.eval()
-        order, total = rng.permutation(len(cached)), 0.0
+        order, total, total_w = rng.permutation(len(cached)), 0.0, 0.0
         for i in tqdm(range(0, len(order), batch), desc=f"encoder-decoder {epoch + 1}/{epochs}"):
-            pooled, boxes, classes, rel, words, t_in, t_out = collate(
+            pooled, boxes, classes, rel, words, t_in, t_out, segment = collate(
                 [cached[int(j)] for j in order[i : i + batch]]
             )
+            words = mask_words(words, rng, UNK_ID, word_dropout, PAD_ID)  # (B, L)
             logits = model(pooled, boxes, classes, rel, words, t_in)  # (B, T, V)
-            loss = F.cross_entropy(logits.flatten(0, 1), t_out.flatten(), ignore_index=PAD_ID)
+            loss, plain = weighted_loss(logits, t_out, segment, loss_weights)
             opt.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(params, 1.0)
             opt.step()
             schedule.step()
-            total += loss.item() * len(t_in)
+            total += plain.item() * len(t_in)
+            total_w += loss.item() * len(t_in)
         losses.append(total / len(cached))
-        log({"stage": "encoder_decoder", "epoch": epoch + 1, "loss": losses[-1]})
+        log(
+            {
+                "stage": "encoder_decoder",
+                "epoch": epoch + 1,
+                "loss": losses[-1],
+                "weighted_loss": total_w / len(cached),
+            }
+        )
         if on_epoch:
             on_epoch(epoch + 1)
     model.eval()

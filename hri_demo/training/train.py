@@ -31,6 +31,7 @@ from hri_demo.model.vilingmmt import (
     load_checkpoint,
     save_checkpoint,
 )
+from hri_demo.training.augment import ImageJitter
 from hri_demo.training.stages import (
     CLASSES,
     cache_split,
@@ -50,6 +51,11 @@ class TrainConfig:
     epochs: int = 8  # encoder-decoder epochs
     batch: int = 64
     lr: float = 1e-3
+    # stage two's loss weights of the description, intent and suggestion tokens: the move is a
+    # few tokens at the end of a ~30-token sequence, yet it is what the robot acts on
+    loss_weights: tuple[float, float, float] = (1.0, 2.0, 4.0)
+    word_dropout: float = 0.8  # largest per-sample rate of utterance tokens masked to <unk>
+    image_jitter: ImageJitter = ImageJitter()  # frames of the stage-two cache (augment.py)
     seed: int = 0
     model: ModelConfig = ModelConfig()
 
@@ -139,7 +145,7 @@ def main(argv=None) -> int:
         fail("--threads: must be >= 1")
     torch.set_num_threads(args.threads)
     # one stream per use: stage two draws the same with or without --detector
-    anchor_rng, detector_rng, stage2_rng = np.random.default_rng(cfg.seed).spawn(3)
+    anchor_rng, detector_rng, stage2_rng, jitter_rng = np.random.default_rng(cfg.seed).spawn(4)
     log_path = out.with_suffix(".log.jsonl")
     started = time.perf_counter()
 
@@ -214,7 +220,8 @@ def main(argv=None) -> int:
 
     remaining = max(0, cfg.epochs - start_epoch)
     if remaining:
-        detected = detect_split(model, train)  # one detector pass serves prior and cache
+        # one detector pass serves prior and cache
+        detected = detect_split(model, train, jitter=cfg.image_jitter, rng=jitter_rng)
         if prior is None:  # a fresh model: the prior is counted over the training detections
             prior = prior_from(detected)
         cached = cache_split(model, train, vocab, prior, detected)
@@ -228,6 +235,8 @@ def main(argv=None) -> int:
             log,
             checkpoint,
             done_epochs=start_epoch,
+            loss_weights=cfg.loss_weights,
+            word_dropout=cfg.word_dropout,
         )
     log({"checkpoint": str(out)})
     if args.ship is not None:

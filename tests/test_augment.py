@@ -1,0 +1,100 @@
+"""Stage two's augmentations and token weighting (hri_demo.training.augment, stages)."""
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from hri_demo.model.language import PAD_ID
+from hri_demo.training.augment import ImageJitter, jitter_image, mask_words
+from hri_demo.training.stages import SEP_ID, UNK_ID, segments, weighted_loss
+
+BOS, EOS = 1, 2
+
+
+def _words(rows=200, length=30):
+    g = torch.Generator().manual_seed(0)
+    words = torch.randint(5, 50, (rows, length), generator=g)
+    words[:, -5:] = PAD_ID  # padded tail
+    return words
+
+
+def test_mask_words_with_rate_zero_changes_nothing():
+    words = _words()
+    assert torch.equal(mask_words(words, np.random.default_rng(0), UNK_ID, 0.0, PAD_ID), words)
+
+
+def test_mask_words_masks_a_spread_of_rates_and_never_padding():
+    words = _words()
+    masked = mask_words(words, np.random.default_rng(0), UNK_ID, 0.8, PAD_ID)
+    assert torch.equal(masked[:, -5:], words[:, -5:])  # padding kept
+    changed = masked != words
+    assert torch.all(masked[changed] == UNK_ID)
+    per_row = changed[:, :-5].float().mean(1)  # share masked per row
+    assert 0.3 < per_row.mean() < 0.5  # E = 0.4 for U(0, 0.8)
+    assert per_row.min() < 0.1 and per_row.max() > 0.6  # some rows nearly clean, some mostly unk
+
+
+def test_mask_words_is_reproducible_from_the_generator():
+    words = _words()
+    a = mask_words(words, np.random.default_rng(3), UNK_ID, 0.8, PAD_ID)
+    b = mask_words(words, np.random.default_rng(3), UNK_ID, 0.8, PAD_ID)
+    assert torch.equal(a, b)
+
+
+def _image():
+    rng = np.random.default_rng(0)
+    return rng.integers(40, 200, (32, 32, 3), dtype=np.uint8)
+
+
+def test_jitter_image_keeps_shape_and_changes_pixels_when_drawn():
+    image = _image()
+    out = jitter_image(image, np.random.default_rng(1), ImageJitter(probability=1.0))
+    assert out.shape == image.shape and out.dtype == np.uint8
+    assert np.abs(out.astype(int) - image).mean() > 1
+
+
+def test_jitter_image_probability_zero_returns_the_image():
+    image = _image()
+    assert jitter_image(image, np.random.default_rng(1), ImageJitter(probability=0.0)) is image
+
+
+def test_jitter_image_is_reproducible_and_jitters_about_its_share():
+    image, jitter = _image(), ImageJitter(probability=0.5)
+    a = [jitter_image(image, np.random.default_rng(s), jitter) for s in range(40)]
+    b = [jitter_image(image, np.random.default_rng(s), jitter) for s in range(40)]
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    jittered = sum(x is not image for x in a)
+    assert 10 < jittered < 30
+
+
+def test_segments_mark_description_intent_and_suggestion():
+    # <bos> a b <sep> c d <sep> e <eos>: predicted tokens are everything after <bos>
+    target = [BOS, 10, 11, SEP_ID, 12, 13, SEP_ID, 14, EOS]
+    assert segments(target).tolist() == [0, 0, 1, 1, 1, 2, 2, 2]
+
+
+def test_weighted_loss_with_equal_weights_is_the_plain_cross_entropy():
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(2, 5, 20, generator=g)  # (B, T, V)
+    t_out = torch.tensor([[5, 6, 7, 8, 9], [5, 6, 7, PAD_ID, PAD_ID]])
+    segment = torch.tensor([[0, 0, 1, 2, 2], [0, 1, 2, 0, 0]])
+    loss, plain = weighted_loss(logits, t_out, segment, (1.0, 1.0, 1.0))
+    expected = F.cross_entropy(logits.flatten(0, 1), t_out.flatten(), ignore_index=PAD_ID)
+    assert loss.item() == pytest.approx(expected.item(), rel=1e-6)
+    assert plain.item() == pytest.approx(expected.item(), rel=1e-6)
+
+
+def test_weighted_loss_with_only_the_suggestion_weighted_reads_only_its_tokens():
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(1, 4, 20, generator=g)
+    t_out = torch.tensor([[5, 6, 7, 8]])
+    segment = torch.tensor([[0, 1, 2, 2]])
+    loss, _ = weighted_loss(logits, t_out, segment, (0.0, 0.0, 1.0))
+    expected = F.cross_entropy(logits[0, 2:], t_out[0, 2:])
+    assert loss.item() == pytest.approx(expected.item(), rel=1e-6)
+    changed = logits.clone()
+    changed[0, :2] += 5.0  # description and intent logits only
+    assert weighted_loss(changed, t_out, segment, (0.0, 0.0, 1.0))[0].item() == pytest.approx(
+        loss.item(), rel=1e-6
+    )
