@@ -58,11 +58,21 @@ def main() -> None:
     n_enc = cfg.batch * args.batches
     sub = Subset(full, n_enc)
     t0 = time.perf_counter()
-    detected = detect_split(model, sub)
+    detected = detect_split(model, sub, jitter=cfg.image_jitter, rng=rng)
     cached = cache_split(model, sub, vocab, prior_from(detected), detected)
     cache_rate = n_enc / (time.perf_counter() - t0)
     t0 = time.perf_counter()
-    train_encoder_decoder(model, cached, 1, cfg.batch, cfg.lr, rng, lambda row: None)
+    train_encoder_decoder(
+        model,
+        cached,
+        1,
+        cfg.batch,
+        cfg.lr,
+        rng,
+        lambda row: None,
+        loss_weights=cfg.loss_weights,
+        word_dropout=cfg.word_dropout,
+    )
     enc_rate = n_enc / (time.perf_counter() - t0)
     print(
         f"config {args.config}: detector training {det_rate:.1f} samples/s, feature caching "

@@ -99,3 +99,36 @@ def test_person_fetches_an_object_from_where_the_robot_misplaced_it(session):
     run_until(session, lambda: session.completed, limit=150)
     assert session.world.location("cup") == "counter_left"
     assert session.done_by["get_cup"] == "person"
+
+
+def test_culled_renders_equal_full_renders_pixel_for_pixel():
+    """The robot's unseen links are left out of renders (sim.culling): same RGB, depth and mask
+    as the full render, at home and while the arm reaches into view."""
+    from hri_demo.envs.actions import encode
+    from hri_demo.envs.collab import CollabEnv
+    from hri_demo.policies.simple import OraclePolicy
+
+    env = CollabEnv("make_tea", split="shifted")  # shifted: a moved camera too
+    try:
+        obs, _ = env.reset(seed=1)
+        oracle = OraclePolicy()
+        oracle.reset(env.task, np.random.default_rng(0))
+        world, culled_links, in_view = env.session.world, 0, 0
+        for _ in range(60):
+            culler = world._cullers["robot"]
+            hidden = culler.hidden(world.camera.view_projection)
+            culled_links += len(hidden)
+            full = world.camera.render(depth=True, segmentation=True)
+            fast = world.render(depth=True, segmentation=True)
+            assert np.array_equal(full.rgb, fast.rgb)
+            assert np.array_equal(full.depth, fast.depth)
+            assert np.array_equal(full.segmentation, fast.segmentation)
+            in_view += int(np.any(full.segmentation == world.sim.bodies["robot"]))
+            obs, _, terminated, truncated, _ = env.step(encode(oracle.act(obs, env.session).move))
+            if terminated or truncated:
+                break
+        assert culled_links > 0 and in_view > 10  # both cases were met
+        after = [d[7] for d in world.sim.client.getVisualShapeData(world.sim.bodies["robot"])]
+        assert all(rgba[3] == 1.0 for rgba in after)  # colours restored
+    finally:
+        env.close()

@@ -46,6 +46,13 @@ class Camera:
             c.fov_deg, c.width / c.height, c.near, c.far
         )
 
+    @property
+    def view_projection(self) -> np.ndarray:
+        """(4, 4) world -> clip-space matrix (OpenGL convention; pybullet's lists are
+        column-major)."""
+        view = np.asarray(self.view).reshape(4, 4).T
+        return np.asarray(self.projection).reshape(4, 4).T @ view
+
     def render(self, depth: bool = False, segmentation: bool = False) -> Frame:
         c = self.config
         flags = 0 if segmentation else p.ER_NO_SEGMENTATION_MASK

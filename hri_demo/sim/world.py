@@ -6,6 +6,7 @@ person's side to the robot's side. Metres, seconds (simulation time).
 
 from __future__ import annotations
 
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,11 +15,13 @@ from hri_demo.locations import OBJECT_URDF_DIR
 from hri_demo.sim.bullet import Sim
 from hri_demo.sim.camera import Camera, CameraConfig, Frame
 from hri_demo.sim.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
+from hri_demo.sim.culling import BodyCuller
 
 COUNTER_HALF = (0.62, 0.25, 0.375)  # half extents of the counter block, m
 COUNTER_CENTRE = (0.12, 0.0, -0.375)
 STORAGE_X_MIN = 0.44  # objects with x beyond this lie in storage, m
 RESTING_HEIGHT = 0.03  # an object whose bottom is within this of the counter top rests on it, m
+CULLED_BODIES = ("robot",)  # bodies whose unseen links renders leave out (sim.culling)
 
 
 @dataclass(frozen=True)
@@ -27,6 +30,7 @@ class WorldConfig:
     time_step: float = 1.0 / 120.0  # s
     camera: CameraConfig = field(default_factory=CameraConfig)
     counter_rgba: tuple[float, float, float, float] = (0.78, 0.70, 0.58, 1.0)
+    cull: bool = True  # leave links the camera cannot see out of renders (same pixels, faster)
 
 
 class World:
@@ -46,6 +50,7 @@ class World:
         self.last_placed_by: dict[str, str] = {}  # object -> who put it down last
         self.reserved: dict[str, np.ndarray] = {}  # object -> slot (x, y) it is being carried to
         self.claimed_by_robot: str | None = None  # object the robot's current skill is handling
+        self._cullers: dict[str, BodyCuller] = {}  # made at the first render (robot loaded)
 
     # --- construction ---------------------------------------------------------------------------
     def _build_scene(self) -> None:
@@ -113,7 +118,16 @@ class World:
         self.reserved.pop(obj, None)
 
     def render(self, depth: bool = False, segmentation: bool = False) -> Frame:
-        return self.camera.render(depth=depth, segmentation=segmentation)
+        """The camera's frame; the robot's links it cannot see are culled (``config.cull``)."""
+        if not self.config.cull or self.config.gui:  # (a window would show the arm flicker)
+            return self.camera.render(depth=depth, segmentation=segmentation)
+        for name in CULLED_BODIES:
+            if name in self.sim.bodies and name not in self._cullers:
+                self._cullers[name] = BodyCuller(self.sim.client, self.sim.bodies[name])
+        with ExitStack() as stack:
+            for culler in self._cullers.values():
+                stack.enter_context(culler.culled(self.camera.view_projection))
+            return self.camera.render(depth=depth, segmentation=segmentation)
 
     def close(self) -> None:
         self.sim.close()
