@@ -297,3 +297,30 @@ def test_region_encoder_pools_from_the_right_place():
     # bilinear sampling at aligned cell centres: the box edge at 16 px lies between cells 1 and 2
     assert torch.allclose(pooled[0], torch.full_like(pooled[0], (7.5 / 8) ** 2))
     assert torch.allclose(pooled[1], torch.zeros_like(pooled[1]))
+
+
+def test_folding_batchnorm_keeps_the_detector_outputs():
+    from hri_demo.model.backbone import fuse_batchnorm
+    from hri_demo.model.detector import Detector
+
+    torch.manual_seed(0)
+    det = Detector(ModelConfig.tiny())
+    with torch.no_grad():  # non-trivial statistics, as after training
+        for m in det.modules():
+            if isinstance(m, nn.BatchNorm2d):
+                m.running_mean.uniform_(-0.5, 0.5)
+                m.running_var.uniform_(0.5, 2.0)
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.uniform_(-0.2, 0.2)
+    x = torch.rand(2, 3, 64, 64)
+    with pytest.raises(ValueError, match="eval"):
+        fuse_batchnorm(det)
+    det.eval()
+    with torch.no_grad():
+        before, _ = det(x)
+        n_bn = sum(isinstance(m, nn.BatchNorm2d) for m in det.modules())
+        assert n_bn >= 52 and fuse_batchnorm(det) == n_bn
+        after, _ = det(x)
+    assert not any(isinstance(m, nn.BatchNorm2d) for m in det.modules())
+    for a, b in zip(before, after, strict=True):
+        torch.testing.assert_close(a, b, atol=1e-4, rtol=1e-4)

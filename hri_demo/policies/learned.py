@@ -13,6 +13,7 @@ import torch
 
 from hri_demo.data.dataset import Vocabulary
 from hri_demo.locations import POLICIES_DIR
+from hri_demo.model.backbone import fuse_batchnorm
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.model.vilingmmt import load_checkpoint
@@ -46,6 +47,7 @@ class ViLingPolicy(Policy):
     ) -> None:
         self.once_per_move, self.intent_first = once_per_move, intent_first
         self.model, blob = load_checkpoint(checkpoint)
+        fuse_batchnorm(self.model.detector)  # inference only from here on
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
         self.checkpoint = Path(checkpoint)
