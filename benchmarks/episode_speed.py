@@ -1,10 +1,13 @@
 """Episode wall time over simulated time, and the env's overhead over bare PyBullet.
 
-1. ``run --task make_tea`` with video on, for each of ``--policies`` (default: the learned
-   ``vilingmmt`` and the ``oracle``, side by side): wall seconds / simulated seconds, median of
-   ``--runs`` runs (SPEC §8 target, learned policy in the loop: <= 0.3).
+1. ``run --task make_tea`` with video on (run's default rate: the observed frames), for each
+   of ``--policies`` (default: the learned ``vilingmmt`` and the ``oracle``, side by side): wall
+   seconds / simulated seconds, median of ``--runs`` runs (SPEC §8 target, learned policy in the
+   loop: <= 0.3).
 2. The env's time per ``step`` divided by the time of the bare PyBullet work it wraps: the same
    number of ``stepSimulation`` calls and one camera render, measured in the same world.
+3. One camera render with the robot's unseen links culled (``World.render``) against the full
+   render (``Camera.render``), alternated along an oracle episode: medians and their ratio.
 
     python benchmarks/episode_speed.py [--runs 3] [--policies vilingmmt,oracle]
 """
@@ -59,6 +62,27 @@ def step_overhead(seed: int, steps: int = 40) -> tuple[float, float]:
     return statistics.median(env_times), statistics.median(bare)
 
 
+def render_times(seed: int, steps: int = 60) -> tuple[float, float]:
+    """Median seconds of a full and of a culled render, alternated at each step of an episode."""
+    env = CollabEnv("make_tea", split="test")
+    obs, _ = env.reset(seed=seed)
+    policy = make_policy("oracle")
+    policy.reset(env.task, policy_rng(seed))
+    world, full, culled = env.session.world, [], []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        world.camera.render()
+        t1 = time.perf_counter()
+        world.render()
+        culled.append(time.perf_counter() - t1)
+        full.append(t1 - t0)
+        obs, _, term, trunc, _ = env.step(encode(policy.act(obs, env.session).move))
+        if term or trunc:
+            break
+    env.close()
+    return statistics.median(full), statistics.median(culled)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
@@ -76,6 +100,11 @@ def main() -> None:
     print(
         f"env step {env_s * 1e3:.1f} ms vs bare PyBullet stepping+render {bare_s * 1e3:.1f} ms "
         f"per 0.5 s decision interval: ratio {env_s / bare_s:.2f}"
+    )
+    full_s, culled_s = render_times(seed=0)
+    print(
+        f"camera render {full_s * 1e3:.1f} ms full vs {culled_s * 1e3:.1f} ms with the robot's "
+        f"unseen links culled: ratio {culled_s / full_s:.2f}"
     )
     print(f"numpy {np.__version__}")
 

@@ -202,7 +202,11 @@ def collate(items: list[Cached]):
 def weighted_loss(logits, t_out, segment, weights) -> tuple[torch.Tensor, torch.Tensor]:
     """(optimised loss, plain mean cross-entropy): per-token cross-entropy of ``logits``
     (B, T, V) against ``t_out`` (B, T), weighted by ``weights[segment]`` (description, intent,
-    suggestion), averaged over the non-pad tokens' weights."""
+    suggestion), averaged over the non-pad tokens' weights. Equal weights give exactly the plain
+    mean (the same float operations as before weights existed, so the recipe reproduces)."""
+    if len(set(weights)) == 1:
+        plain = F.cross_entropy(logits.flatten(0, 1), t_out.flatten(), ignore_index=PAD_ID)
+        return plain, plain
     ce = F.cross_entropy(logits.transpose(1, 2), t_out, ignore_index=PAD_ID, reduction="none")
     real = (t_out != PAD_ID).float()  # (B, T)
     w = torch.tensor(weights, dtype=ce.dtype)[segment] * real  # (B, T)

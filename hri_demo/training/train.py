@@ -51,17 +51,21 @@ class TrainConfig:
     epochs: int = 8  # encoder-decoder epochs
     batch: int = 64
     lr: float = 1e-3
-    # stage two's loss weights of the description, intent and suggestion tokens: the move is a
-    # few tokens at the end of a ~30-token sequence, yet it is what the robot acts on
-    loss_weights: tuple[float, float, float] = (1.0, 2.0, 4.0)
-    word_dropout: float = 0.8  # largest per-sample rate of utterance tokens masked to <unk>
-    image_jitter: ImageJitter = ImageJitter()  # frames of the stage-two cache (augment.py)
+    # stage two's loss weights of the description, intent and suggestion tokens
+    loss_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    word_dropout: float = 0.0  # largest per-sample rate of utterance tokens masked to <unk>
+    image_jitter: ImageJitter | None = None  # jitter of the stage-two cache's frames (augment.py)
     seed: int = 0
     model: ModelConfig = ModelConfig()
 
 
 CONFIGS = {
-    "default": TrainConfig(),
+    "default": TrainConfig(),  # the shipped checkpoints' recipe
+    # default plus stage two's augmentations and token weights: tried for the held-out
+    # paraphrases and the shifted look, and not shipped (worse on val; policies/README.md)
+    "augmented": TrainConfig(
+        loss_weights=(1.0, 2.0, 4.0), word_dropout=0.8, image_jitter=ImageJitter()
+    ),
     "tiny": TrainConfig(
         detector_epochs=1,
         detector_stride=4,
