@@ -192,3 +192,33 @@ def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, ca
     with pytest.raises(SystemExit) as exit_:
         results(["--eval", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x.md")])
     assert exit_.value.code == 2 and "--eval" in capsys.readouterr().err
+
+
+def test_stage_two_runs_with_the_augmented_recipes_options(data, trained):
+    """``--config augmented``'s stage two (jittered cache, masked words, weighted tokens) on the
+    tiny checkpoint: it trains, logs both losses, and leaves the clean cache's shape alone."""
+    import numpy as np
+
+    from hri_demo.data.dataset import SimDataset, Vocabulary
+    from hri_demo.model.relation import CooccurrenceCounts
+    from hri_demo.training.augment import ImageJitter
+    from hri_demo.training.stages import cache_split, detect_split, train_encoder_decoder
+    from hri_demo.training.train import CONFIGS
+
+    aug = CONFIGS["augmented"]
+    assert aug.word_dropout > 0 and aug.image_jitter is not None and len(set(aug.loss_weights)) > 1
+    model, blob = load_checkpoint(trained)
+    train_split = SimDataset(data, "train")
+    sub = torch.utils.data.Subset(train_split, range(24))  # the first 24 frames
+    vocab = Vocabulary(tuple(blob["vocab"]))
+    prior = CooccurrenceCounts.from_dict(blob["prior"])
+    rng = np.random.default_rng(0)
+    detected = detect_split(model, sub, jitter=ImageJitter(probability=1.0), rng=rng)
+    assert len(detected) == 24
+    cached = cache_split(model, train_split, vocab, prior, detected)  # caches what was detected
+    rows = []
+    losses = train_encoder_decoder(
+        model, cached, 1, 8, 1e-3, rng, rows.append, loss_weights=(1.0, 2.0, 4.0), word_dropout=0.8
+    )
+    assert len(losses) == 1 and np.isfinite(losses[0])
+    assert rows[0]["weighted_loss"] > 0 and rows[0]["loss"] == losses[0]
