@@ -6,8 +6,8 @@
    loop: <= 0.3).
 2. The env's time per ``step`` divided by the time of the bare PyBullet work it wraps: the same
    number of ``stepSimulation`` calls and one camera render, measured in the same world.
-3. One camera render with the robot's unseen links culled (``World.render``) against the full
-   render (``Camera.render``), alternated along an oracle episode: medians and their ratio.
+3. In the same episode, one camera render with the robot's unseen links culled
+   (``World.render``) against the full render (``Camera.render``), alternated: medians, ratio.
 
     python benchmarks/episode_speed.py [--runs 3] [--policies vilingmmt,oracle]
 """
@@ -35,21 +35,29 @@ def episode_ratio(policy: str, seed: int, out: Path) -> tuple[float, float]:
     return wall / record["episode_time_s"], wall
 
 
-def step_overhead(seed: int, steps: int = 40) -> tuple[float, float]:
-    """Median seconds per env step (oracle acting) and per bare physics+render interval."""
+def step_overhead(seed: int, steps: int = 40) -> tuple[float, float, float, float]:
+    """Median seconds per env step (oracle acting), per bare physics+render interval, and per
+    full and culled render (alternated before each step, so the arm is seen at home and at work).
+    """
     env = CollabEnv("make_tea")
     obs, _ = env.reset(seed=seed)
     policy = make_policy("oracle")
     policy.reset(env.task, policy_rng(seed))
-    env_times = []
+    world = env.session.world
+    env_times, full, culled = [], [], []
     for _ in range(steps):
+        t0 = time.perf_counter()
+        world.camera.render()
+        t1 = time.perf_counter()
+        world.render()
+        culled.append(time.perf_counter() - t1)
+        full.append(t1 - t0)
         action = encode(policy.act(obs, env.session).move)
         t0 = time.perf_counter()
         obs, _, term, trunc, _ = env.step(action)
         env_times.append(time.perf_counter() - t0)
         if term or trunc:
             break
-    world = env.session.world
     ticks = round(env.decision_interval / world.sim.time_step)
     bare = []
     for _ in range(len(env_times)):
@@ -59,28 +67,8 @@ def step_overhead(seed: int, steps: int = 40) -> tuple[float, float]:
         world.render()
         bare.append(time.perf_counter() - t0)
     env.close()
-    return statistics.median(env_times), statistics.median(bare)
-
-
-def render_times(seed: int, steps: int = 60) -> tuple[float, float]:
-    """Median seconds of a full and of a culled render, alternated at each step of an episode."""
-    env = CollabEnv("make_tea", split="test")
-    obs, _ = env.reset(seed=seed)
-    policy = make_policy("oracle")
-    policy.reset(env.task, policy_rng(seed))
-    world, full, culled = env.session.world, [], []
-    for _ in range(steps):
-        t0 = time.perf_counter()
-        world.camera.render()
-        t1 = time.perf_counter()
-        world.render()
-        culled.append(time.perf_counter() - t1)
-        full.append(t1 - t0)
-        obs, _, term, trunc, _ = env.step(encode(policy.act(obs, env.session).move))
-        if term or trunc:
-            break
-    env.close()
-    return statistics.median(full), statistics.median(culled)
+    medians = (statistics.median(x) for x in (env_times, bare, full, culled))
+    return tuple(medians)
 
 
 def main() -> None:
@@ -96,12 +84,11 @@ def main() -> None:
             f"median {statistics.median(ratios):.3f} "
             f"(runs: {', '.join(f'{r:.3f}' for r in ratios)})  target <= 0.3"
         )
-    env_s, bare_s = step_overhead(seed=0)
+    env_s, bare_s, full_s, culled_s = step_overhead(seed=0)
     print(
         f"env step {env_s * 1e3:.1f} ms vs bare PyBullet stepping+render {bare_s * 1e3:.1f} ms "
         f"per 0.5 s decision interval: ratio {env_s / bare_s:.2f}"
     )
-    full_s, culled_s = render_times(seed=0)
     print(
         f"camera render {full_s * 1e3:.1f} ms full vs {culled_s * 1e3:.1f} ms with the robot's "
         f"unseen links culled: ratio {culled_s / full_s:.2f}"

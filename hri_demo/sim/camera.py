@@ -45,13 +45,10 @@ class Camera:
         self.projection = client.computeProjectionMatrixFOV(
             c.fov_deg, c.width / c.height, c.near, c.far
         )
-
-    @property
-    def view_projection(self) -> np.ndarray:
-        """(4, 4) world -> clip-space matrix (OpenGL convention; pybullet's lists are
-        column-major)."""
-        view = np.asarray(self.view).reshape(4, 4).T
-        return np.asarray(self.projection).reshape(4, 4).T @ view
+        # (4, 4) world -> clip space, OpenGL convention (pybullet's lists are column-major)
+        self.view_projection = (
+            np.asarray(self.projection).reshape(4, 4).T @ np.asarray(self.view).reshape(4, 4).T
+        )
 
     def render(self, depth: bool = False, segmentation: bool = False) -> Frame:
         c = self.config

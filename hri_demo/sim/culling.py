@@ -34,7 +34,7 @@ class BodyCuller:
 
     def __init__(self, client, body: int) -> None:
         self.client, self.body = client, body
-        self.links: dict[int, tuple[np.ndarray, np.ndarray, list[float]]] = {}
+        self.links: dict[int, tuple[np.ndarray, list[float]]] = {}  # link -> (corners, rgba)
         for shape in client.getVisualShapeData(body):
             link, geometry, scale, path = shape[1], shape[2], shape[3], shape[4]
             offset_pos, offset_orn = shape[5], shape[6]
