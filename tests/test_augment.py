@@ -7,7 +7,16 @@ import torch.nn.functional as F
 
 from hri_demo.model.language import PAD_ID
 from hri_demo.training.augment import ImageJitter, jitter_image, mask_words
-from hri_demo.training.stages import SEP_ID, UNK_ID, segments, weighted_loss
+from hri_demo.training.stages import (
+    IGNORED,
+    SEP_ID,
+    UNK_ID,
+    Cached,
+    collate,
+    ignore_move,
+    segments,
+    weighted_loss,
+)
 
 BOS, EOS = 1, 2
 
@@ -97,4 +106,34 @@ def test_weighted_loss_with_only_the_suggestion_weighted_reads_only_its_tokens()
     changed[0, :2] += 5.0  # description and intent logits only
     assert weighted_loss(changed, t_out, segment, (0.0, 0.0, 1.0))[0].item() == pytest.approx(
         loss.item(), rel=1e-6
+    )
+
+
+def _cached(target, segment):
+    return Cached(
+        torch.zeros(1, 4), torch.zeros(1, 4), torch.zeros(1, dtype=torch.long),
+        torch.zeros(2, 2), torch.tensor([5]), torch.tensor(target), segment,
+    )  # fmt: skip
+
+
+def test_an_ignored_move_is_fed_to_the_decoder_but_left_out_of_the_loss():
+    target = [BOS, 10, 11, SEP_ID, 12, SEP_ID, 14, EOS]
+    ignored = ignore_move(segments(target))
+    assert ignored.tolist() == [0, 0, 1, 1, IGNORED, IGNORED, IGNORED]
+    *_, t_in, t_out, segment = collate(
+        [_cached(target, segments(target)), _cached(target, ignored)]
+    )
+    assert t_in[0].tolist() == t_in[1].tolist() == target[:-1]  # teacher forcing unchanged
+    assert t_out[0].tolist() == target[1:]
+    assert t_out[1].tolist() == [10, 11, SEP_ID, 12, PAD_ID, PAD_ID, PAD_ID]
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(2, 7, 20, generator=g)  # (B, T, V)
+    changed = logits.clone()
+    changed[1, 4:] += torch.randn(3, 20, generator=g) * 5  # the ignored move's logits only
+    for weights in ((1.0, 1.0, 1.0), (1.0, 2.0, 4.0)):
+        loss = weighted_loss(logits, t_out, segment, weights)[0].item()
+        assert weighted_loss(changed, t_out, segment, weights)[0].item() == pytest.approx(loss)
+    changed[0, 4:] += torch.randn(3, 20, generator=g) * 5  # the same, where the move is learned
+    assert weighted_loss(changed, t_out, segment, (1.0, 1.0, 1.0))[0].item() != pytest.approx(
+        weighted_loss(logits, t_out, segment, (1.0, 1.0, 1.0))[0].item()
     )

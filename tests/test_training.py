@@ -222,3 +222,27 @@ def test_stage_two_runs_with_the_augmented_recipes_options(data, trained):
     )
     assert len(losses) == 1 and np.isfinite(losses[0])
     assert rows[0]["weighted_loss"] > 0 and rows[0]["loss"] == losses[0]
+
+
+def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, trained):
+    """``ignore_busy_moves`` (on in ``--config default``) marks the suggestion tokens of exactly
+    the frames recorded while the robot was busy; description and intent stay learned."""
+    from hri_demo.data.dataset import SimDataset, Vocabulary
+    from hri_demo.model.relation import CooccurrenceCounts
+    from hri_demo.training.stages import IGNORED, cache_split, detect_split
+    from hri_demo.training.train import CONFIGS
+
+    assert CONFIGS["default"].ignore_busy_moves and not CONFIGS["unmasked"].ignore_busy_moves
+    model, blob = load_checkpoint(trained)
+    train_split = SimDataset(data, "train")
+    vocab, prior = Vocabulary(tuple(blob["vocab"])), CooccurrenceCounts.from_dict(blob["prior"])
+    detected = detect_split(model, train_split)
+    plain = cache_split(model, train_split, vocab, prior, detected)
+    masked = cache_split(model, train_split, vocab, prior, detected, ignore_busy_moves=True)
+    busy = [train_split[j].meta["robot_busy"] for j in range(len(train_split))]
+    assert 0 < sum(busy) < len(busy)  # the tiny data has both kinds of frame
+    for b, p, m in zip(busy, plain, masked, strict=True):
+        assert IGNORED not in p.segment.tolist()
+        expected = torch.where(p.segment == 2, IGNORED, p.segment) if b else p.segment
+        assert m.segment.tolist() == expected.tolist()
+        assert (m.segment < 2).sum() == (p.segment < 2).sum()  # description and intent kept

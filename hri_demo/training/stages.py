@@ -28,6 +28,8 @@ CLASSES: tuple[str, ...] = (*OBJECTS, "person")  # detector class ids
 CLASS_INDEX = {name: i for i, name in enumerate(CLASSES)}
 UNK_ID = SPECIALS.index("<unk>")  # every Vocabulary starts with SPECIALS
 SEP_ID = SPECIALS.index("<sep>")
+#: segment of suggestion tokens left out of the loss (frames taken while the robot was busy)
+IGNORED = 3
 
 
 def images_tensor(images: list[np.ndarray], size: int) -> torch.Tensor:
@@ -106,7 +108,8 @@ class Cached:
     relations: torch.Tensor  # (C, C)
     words: torch.Tensor  # (L,) utterance token ids
     target: torch.Tensor  # (T,) <bos> ... <eos>
-    segment: torch.Tensor  # (T - 1,) part of each predicted token: 0 description, 1 intent, 2 move
+    segment: torch.Tensor  # (T - 1,) part of each predicted token: 0 description, 1 intent,
+    # 2 move, IGNORED a move the loss leaves out
 
 
 def segments(target: list[int]) -> torch.Tensor:
@@ -114,6 +117,11 @@ def segments(target: list[int]) -> torch.Tensor:
     (a ``<sep>`` opens the part it introduces; ``<eos>`` belongs to the suggestion)."""
     seps = np.cumsum([t == SEP_ID for t in target[1:]])
     return torch.from_numpy(np.minimum(seps, 2)).long()
+
+
+def ignore_move(segment: torch.Tensor) -> torch.Tensor:
+    """``segment`` with its suggestion tokens (``<eos>`` included) marked :data:`IGNORED`."""
+    return torch.where(segment == 2, IGNORED, segment)
 
 
 @torch.no_grad()
@@ -163,8 +171,14 @@ def cache_split(
     vocab: Vocabulary,
     prior: CooccurrenceCounts,
     detected: list[tuple],
+    ignore_busy_moves: bool = False,
 ) -> list[Cached]:
-    """Stage two's inputs for every frame of ``data`` (episode order) from its detections."""
+    """Stage two's inputs for every frame of ``data`` (episode order) from its detections.
+
+    ``ignore_busy_moves`` leaves the suggestion of frames taken while the robot was busy out of
+    the loss: the recorded target there is "no move" only because the robot cannot take one
+    (the policy's move is ignored then too), while the scene often looks like an idle frame whose
+    target is a move; description and intent are still learned from those frames."""
     cfg, out = model.config, []
     episode_counts, last_episode = None, None
     bos, eos = vocab.ids["<bos>"], vocab.ids["<eos>"]
@@ -178,15 +192,18 @@ def cache_split(
         words = target_words(s.references[0], s.intent, s.suggestion)
         target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
         words_in = utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens)
-        out.append(
-            Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target), segments(target))
-        )
+        segment = segments(target)
+        if ignore_busy_moves and s.meta.get("robot_busy"):
+            segment = ignore_move(segment)
+        out.append(Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target), segment))
     return out
 
 
 def collate(items: list[Cached]):
     pad = lambda seqs: torch.nn.utils.rnn.pad_sequence(seqs, True, PAD_ID)  # noqa: E731
     target = pad([c.target for c in items])  # (B, T + 1)
+    segment = pad([c.segment for c in items])  # (B, T)
+    t_out = target[:, 1:].masked_fill(segment == IGNORED, PAD_ID)  # (B, T): ignored -> no loss
     return (
         [c.pooled for c in items],
         [c.boxes for c in items],
@@ -194,8 +211,8 @@ def collate(items: list[Cached]):
         torch.stack([c.relations for c in items]),
         pad([c.words for c in items]),
         target[:, :-1],
-        target[:, 1:],
-        pad([c.segment for c in items]),  # (B, T)
+        t_out,
+        segment,
     )
 
 
@@ -209,7 +226,7 @@ def weighted_loss(logits, t_out, segment, weights) -> tuple[torch.Tensor, torch.
         return plain, plain
     ce = F.cross_entropy(logits.transpose(1, 2), t_out, ignore_index=PAD_ID, reduction="none")
     real = (t_out != PAD_ID).float()  # (B, T)
-    w = torch.tensor(weights, dtype=ce.dtype)[segment] * real  # (B, T)
+    w = torch.tensor((*weights, 0.0), dtype=ce.dtype)[segment] * real  # (B, T); IGNORED: 0
     return (ce * w).sum() / w.sum(), (ce * real).sum() / real.sum()
 
 

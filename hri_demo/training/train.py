@@ -55,12 +55,16 @@ class TrainConfig:
     loss_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     word_dropout: float = 0.0  # largest per-sample rate of utterance tokens masked to <unk>
     image_jitter: ImageJitter | None = None  # jitter of the stage-two cache's frames (augment.py)
+    # leave the suggestion of robot-busy frames out of stage two's loss (stages.cache_split)
+    ignore_busy_moves: bool = False
     seed: int = 0
     model: ModelConfig = ModelConfig()
 
 
 CONFIGS = {
-    "default": TrainConfig(),  # the shipped checkpoints' recipe
+    "default": TrainConfig(ignore_busy_moves=True),  # the shipped checkpoints' recipe
+    # the recipe of the checkpoints shipped before: robot-busy frames' "no move" targets learned
+    "unmasked": TrainConfig(),
     # default plus stage two's augmentations and token weights: tried for the held-out
     # paraphrases and the shifted look, and not shipped (worse on val; policies/README.md)
     "augmented": TrainConfig(
@@ -73,6 +77,7 @@ CONFIGS = {
         epochs=6,
         batch=16,
         lr=3e-3,
+        ignore_busy_moves=True,
         model=ModelConfig.tiny(),
     ),
 }
@@ -228,7 +233,7 @@ def main(argv=None) -> int:
         detected = detect_split(model, train, jitter=cfg.image_jitter, rng=jitter_rng)
         if prior is None:  # a fresh model: the prior is counted over the training detections
             prior = prior_from(detected)
-        cached = cache_split(model, train, vocab, prior, detected)
+        cached = cache_split(model, train, vocab, prior, detected, cfg.ignore_busy_moves)
         train_encoder_decoder(
             model,
             cached,
