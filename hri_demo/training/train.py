@@ -65,7 +65,7 @@ CONFIGS = {
     "default": TrainConfig(ignore_busy_moves=True),  # the shipped checkpoints' recipe
     # the recipe of the checkpoints shipped before: robot-busy frames' "no move" targets learned
     "unmasked": TrainConfig(),
-    # default plus stage two's augmentations and token weights: tried for the held-out
+    # unmasked plus stage two's augmentations and token weights: tried for the held-out
     # paraphrases and the shifted look, and not shipped (worse on val; policies/README.md)
     "augmented": TrainConfig(
         loss_weights=(1.0, 2.0, 4.0), word_dropout=0.8, image_jitter=ImageJitter()
