@@ -229,7 +229,7 @@ def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, tr
     the frames recorded while the robot was busy; description and intent stay learned."""
     from hri_demo.data.dataset import SimDataset, Vocabulary
     from hri_demo.model.relation import CooccurrenceCounts
-    from hri_demo.training.stages import IGNORED, cache_split, detect_split
+    from hri_demo.training.stages import IGNORED, cache_split, detect_split, ignore_move
     from hri_demo.training.train import CONFIGS
 
     assert CONFIGS["default"].ignore_busy_moves and not CONFIGS["unmasked"].ignore_busy_moves
@@ -243,6 +243,6 @@ def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, tr
     assert 0 < sum(busy) < len(busy)  # the tiny data has both kinds of frame
     for b, p, m in zip(busy, plain, masked, strict=True):
         assert IGNORED not in p.segment.tolist()
-        expected = torch.where(p.segment == 2, IGNORED, p.segment) if b else p.segment
+        expected = ignore_move(p.segment) if b else p.segment
         assert m.segment.tolist() == expected.tolist()
         assert (m.segment < 2).sum() == (p.segment < 2).sum()  # description and intent kept

@@ -28,8 +28,9 @@ CLASSES: tuple[str, ...] = (*OBJECTS, "person")  # detector class ids
 CLASS_INDEX = {name: i for i, name in enumerate(CLASSES)}
 UNK_ID = SPECIALS.index("<unk>")  # every Vocabulary starts with SPECIALS
 SEP_ID = SPECIALS.index("<sep>")
-#: segment of suggestion tokens left out of the loss (frames taken while the robot was busy)
-IGNORED = 3
+#: segments of the output tokens: description 0, intent 1, MOVE; IGNORED marks a move's tokens
+#: that the loss leaves out (frames taken while the robot was busy)
+MOVE, IGNORED = 2, 3
 
 
 def images_tensor(images: list[np.ndarray], size: int) -> torch.Tensor:
@@ -109,19 +110,19 @@ class Cached:
     words: torch.Tensor  # (L,) utterance token ids
     target: torch.Tensor  # (T,) <bos> ... <eos>
     segment: torch.Tensor  # (T - 1,) part of each predicted token: 0 description, 1 intent,
-    # 2 move, IGNORED a move the loss leaves out
+    # MOVE, IGNORED a move the loss leaves out
 
 
 def segments(target: list[int]) -> torch.Tensor:
     """(T - 1,) part of each predicted token ``target[1:]``: the number of ``<sep>`` before it
     (a ``<sep>`` opens the part it introduces; ``<eos>`` belongs to the suggestion)."""
     seps = np.cumsum([t == SEP_ID for t in target[1:]])
-    return torch.from_numpy(np.minimum(seps, 2)).long()
+    return torch.from_numpy(np.minimum(seps, MOVE)).long()
 
 
 def ignore_move(segment: torch.Tensor) -> torch.Tensor:
     """``segment`` with its suggestion tokens (``<eos>`` included) marked :data:`IGNORED`."""
-    return torch.where(segment == 2, IGNORED, segment)
+    return torch.where(segment == MOVE, IGNORED, segment)
 
 
 @torch.no_grad()
