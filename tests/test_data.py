@@ -120,3 +120,14 @@ def test_cli_is_resumable_and_the_reader_reads_it_back(tmp_path, capsys):
 def test_reader_without_data_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no episodes"):
         SimDataset(tmp_path, "train")
+
+
+def test_stemmed_encoding_maps_unknown_words_to_a_known_stem_only():
+    vocab = Vocabulary.build(["Let me get a glass.", "I'm making toast.", "Where are the teabags?"])
+    unk = vocab.ids["<unk>"]
+    plain = vocab.encode("Where are the glasses? Toasted teabags, zyzzyva.")
+    stemmed = vocab.encode("Where are the glasses? Toasted teabags, zyzzyva.", stems=True)
+    assert vocab.decode(stemmed) == "where are the glass toast teabags"
+    assert plain.count(unk) == 3 and stemmed.count(unk) == 1
+    # a known word keeps its own id, even where a shorter word shares its stem
+    assert vocab.encode("making toast", stems=True) == vocab.encode("making toast")

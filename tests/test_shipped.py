@@ -64,6 +64,9 @@ def test_decision_rules_can_be_switched_by_name():
 
     policy = make_policy("vilingmmt:intent_first=0")
     assert not policy.intent_first and policy.once_per_move
+    assert policy.stem_words  # on by default
+    policy = make_policy("vilingmmt:once_per_move=0+stem_words=0")  # + joins options
+    assert policy.intent_first and not policy.once_per_move and not policy.stem_words
     assert make_policy("vilingmmt_nograph").model.relation is None
     with pytest.raises(UnknownPolicyError, match="policy option 'bogus=1'"):
         make_policy("vilingmmt:bogus=1")

@@ -5,7 +5,7 @@ import pytest
 
 from hri_demo.envs.session import Session
 from hri_demo.sim.catalog import STORAGE_NAME
-from hri_demo.sim.robot import Robot
+from hri_demo.sim.robot import Robot, RobotConfig
 from hri_demo.sim.world import World
 
 
@@ -55,6 +55,47 @@ def test_robot_moves_an_object_by_a_contact_checked_grasp():
         w.sim.step()
     assert w.location("cup") == "tray"
     w.close()
+
+
+def drop_mid_carry(regrasps: int):
+    """A cup move whose grasp lets go 0.3 s after the lift-off began: the skill's result, the
+    cup's place 1 s later and how many times the gripper took hold of it."""
+    w = World({"cup": 0})
+    r = Robot(w, RobotConfig(regrasps=regrasps))
+    r.start_move("cup", "tray")
+    result, grasps, dropped, held_ticks = None, 0, False, 0
+    for _ in range(6000):
+        was_holding = r.holding
+        result = r.tick()
+        w.sim.step()
+        grasps += r.holding == "cup" and was_holding is None
+        held_ticks = held_ticks + 1 if r.holding else 0
+        if not dropped and held_ticks == int(0.3 / w.sim.time_step):
+            w.sim.detach(r._constraint)  # the grasp fails: the cup falls from the fingers
+            r._constraint, dropped = None, True
+            r._open_fingers()
+        if result is not None:
+            break
+    for _ in range(240):
+        r.tick()
+        w.sim.step()
+    place = w.location("cup")
+    w.close()
+    return result, place, grasps
+
+
+def test_a_slipped_object_is_picked_up_again_and_placed():
+    result, place, grasps = drop_mid_carry(regrasps=1)
+    assert result.ok, result
+    assert place == "tray"
+    assert grasps == 2
+
+
+def test_without_regrasps_a_slip_ends_the_skill():
+    result, place, grasps = drop_mid_carry(regrasps=0)
+    assert not result.ok and result.reason == "slipped"
+    assert place != "tray"
+    assert grasps == 1
 
 
 def test_grasp_out_of_reach_fails_cleanly_and_leaves_the_object():

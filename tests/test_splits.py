@@ -43,6 +43,15 @@ def test_test_split_says_held_out_paraphrases(tasks):
     assert not train & held_out
 
 
+def test_val_split_says_its_own_held_out_paraphrases(tasks):
+    """Val selects models on sentences neither training nor the test split says."""
+    val = set().union(*(_said(tasks, "val", seed) for seed in range(5)))
+    steps = tasks["make_tea"].steps
+    own = {u for st in steps for u in st.val_utterances}
+    assert val <= own and val
+    assert not own & {u for st in steps for u in (*st.utterances, *st.test_utterances)}
+
+
 def test_cue_steps(tasks):
     assert cue_step(tasks["make_tea"], tasks) == "get_teabag"
     assert cue_step(tasks["make_coffee"], tasks) == "get_coffee"

@@ -35,6 +35,7 @@ def test_shipped_task_steps_follow_design_rules(path):
     for step in task.steps:
         assert 2 <= len(step.utterances) <= 4, step.id
         assert 1 <= len(step.test_utterances) <= 2, step.id
+        assert len(step.val_utterances) == (0 if step.request else 1), step.id
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
@@ -211,6 +212,16 @@ BROKEN = [
         "test-utterance-not-held-out",
         step2(test_utterances=["i need a cup."]),
         CUP + "field 'test_utterances': 'i need a cup.' is also in 'utterances'",
+    ),
+    (
+        "val-utterance-not-held-out",
+        step2(val_utterances=["I need a cup."]),
+        CUP + "field 'val_utterances': 'I need a cup.' is also in 'utterances'",
+    ),
+    (
+        "val-utterance-also-test",
+        step2(test_utterances=["Cups, please."], val_utterances=["cups, please."]),
+        CUP + "field 'val_utterances': 'cups, please.' is also in 'test_utterances'",
     ),
     (
         "time-limit-zero",

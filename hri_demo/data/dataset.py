@@ -14,6 +14,7 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
+from nltk.stem.porter import PorterStemmer
 from torch.utils.data import Dataset
 
 from hri_demo.data.generate import decode_frame
@@ -93,9 +94,25 @@ class Vocabulary:
     def ids(self) -> dict[str, int]:
         return {w: i for i, w in enumerate(self.words)}
 
-    def encode(self, text: str) -> list[int]:
-        unk = self.ids["<unk>"]
-        return [self.ids.get(w, unk) for w in tokenize(text)]
+    @cached_property
+    def stem_ids(self) -> dict[str, int]:
+        """Porter stem -> id of the shortest vocabulary word with that stem."""
+        stem, out = PorterStemmer().stem, {}
+        for w in sorted(self.words[len(SPECIALS) :], key=len):
+            out.setdefault(stem(w), self.ids[w])
+        return out
+
+    def encode(self, text: str, stems: bool = False) -> list[int]:
+        """Ids of ``text``'s words, ``<unk>`` for a word outside the vocabulary; with ``stems``
+        such a word first takes the id of a vocabulary word with its Porter stem ("glasses" ->
+        "glass", "toasted" -> "toast"). Words inside the vocabulary keep their own id."""
+        unk, stem = self.ids["<unk>"], PorterStemmer().stem
+        if not stems:
+            return [self.ids.get(w, unk) for w in tokenize(text)]
+        return [
+            self.ids[w] if w in self.ids else self.stem_ids.get(stem(w), unk)
+            for w in tokenize(text)
+        ]
 
     def decode(self, ids) -> str:
         return " ".join(self.words[i] for i in ids if self.words[i] not in SPECIALS)

@@ -29,7 +29,7 @@ class SessionConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     person: PersonConfig = field(default_factory=PersonConfig)
     pace: PersonPace = field(default_factory=PersonPace)
-    split: str = "train"  # train, val or test: paraphrases and layout family (evaluation.splits)
+    split: str = "train"  # a split of evaluation.splits: paraphrases and layout family
     cue_step: str | None = None  # step from which the intent can be known (tasks.cues)
 
 
@@ -80,6 +80,8 @@ class Session:
     def _utterances_of(self, step: Step) -> tuple[str, ...]:
         if self.config.split in HELD_OUT and step.test_utterances:
             return step.test_utterances
+        if self.config.split == "val" and step.val_utterances:
+            return step.val_utterances
         return step.utterances
 
     # --- state ----------------------------------------------------------------------------------

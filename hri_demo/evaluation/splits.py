@@ -2,7 +2,9 @@
 
 A split's episode ``i`` runs with seed ``SPLIT_SEED_BASE[split] + i``, so no two splits share a
 seed. The ``test`` and ``shifted`` splits' person says the task files' ``test_utterances``
-(never used in training), and their storage layouts come from a family training never sees; the
+(never used in training or model selection), and their storage layouts come from a family
+training never sees; the ``val`` split, on which models are chosen, says the ``val_utterances``
+(held out from training too, and from test) with training layouts; the
 ``shifted`` split also changes what the camera sees (:mod:`hri_demo.sim.appearance`). A layout (the
 storage slot of each task object and distractor, in task-file order) belongs to the test family
 when the CRC-32 of its slot list is divisible by ``TEST_LAYOUT_MODULUS``; other splits only draw

@@ -35,6 +35,10 @@ class ViLingPolicy(Policy):
       person is doing (tasks share their openings, so a move before the cue is a guess);
     * ``once_per_move``: the policy remembers the moves it started this episode and does not start
       the same one again (the model tends to redo a step while the scene still looks alike).
+
+    One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
+    the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
+    ``<unk>`` (on by default: chosen on the val split's held-out paraphrases, policies/README.md).
     """
 
     name = "vilingmmt"
@@ -44,8 +48,10 @@ class ViLingPolicy(Policy):
         checkpoint: Path,
         once_per_move: bool = True,
         intent_first: bool = True,
+        stem_words: bool = True,
     ) -> None:
         self.once_per_move, self.intent_first = once_per_move, intent_first
+        self.stem_words = stem_words
         self.model, blob = load_checkpoint(checkpoint)
         fuse_batchnorm(self.model.detector)  # inference only from here on
         self.vocab = Vocabulary(tuple(blob["vocab"]))
@@ -66,7 +72,8 @@ class ViLingPolicy(Policy):
         ((boxes, classes, pooled),) = detections(self.model, [image])
         self.counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
-        words = utterance_ids(self.vocab, utterances, cfg.max_utterance_tokens)[None]  # (1, L)
+        limit = cfg.max_utterance_tokens
+        words = utterance_ids(self.vocab, utterances, limit, self.stem_words)[None]  # (1, L)
         memory, mask = self.model.memory([pooled], [boxes], [classes], rel, words)
         parsed = parse_output(decode_words(self.decode(memory, mask), self.vocab))
         self.unparsed += not parsed.parse_ok

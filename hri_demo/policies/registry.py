@@ -31,13 +31,14 @@ def policy_names() -> list[str]:
 
 
 #: Switches of the learned policy's decision rules (``hri_demo.policies.learned.ViLingPolicy``).
-LEARNED_OPTIONS = ("intent_first", "once_per_move")
+LEARNED_OPTIONS = ("intent_first", "once_per_move", "stem_words")
 
 
 def learned_options(text: str) -> dict[str, bool]:
-    """``"intent_first=0,once_per_move=1"`` -> keyword arguments of the learned policy."""
+    """``"intent_first=0+once_per_move=1"`` -> keyword arguments of the learned policy (``+``
+    joins options: a comma separates policies in ``--policies``)."""
     out = {}
-    for part in filter(None, text.split(",")):
+    for part in filter(None, text.split("+")):
         key, _, value = part.partition("=")
         if key not in LEARNED_OPTIONS or value not in ("0", "1"):
             raise UnknownPolicyError(

@@ -41,6 +41,8 @@ class RobotConfig:
     segment_timeout: float = 4.0  # s to reach one waypoint before the skill fails
     safety_distance: float = 0.05  # the arm backs off when the person is closer than this, m
     blocked_timeout: float = 12.0  # s of backing off before the skill gives up
+    regrasps: int = 1  # times a move picks its object up again after it slipped from the gripper
+    settle_time: float = 0.6  # s a dropped object is left to come to rest before the re-grasp
 
 
 @dataclass(frozen=True)
@@ -181,15 +183,23 @@ class Robot:
 
     # --- the pick-and-place skill ---------------------------------------------------------------
     def _move(self, obj: str, destination: str) -> Generator[None, None, SkillResult]:
-        """Pick ``obj`` and place it at ``destination``; ends once the gripper has let go."""
+        """Pick ``obj`` and place it at ``destination``; ends once the gripper has let go. An
+        object that slips from the gripper is left to settle and picked up again, up to
+        ``config.regrasps`` times (where it landed may be out of the person's reach)."""
         self.world.claimed_by_robot = obj
-        try:
-            yield from self._pick(obj)
-            yield from self._place(obj, destination)
-            result = SkillResult(True)
-        except SkillFailure as failure:
-            self._release()
-            result = SkillResult(False, failure.reason)
+        for attempt in range(self.config.regrasps + 1):
+            try:
+                yield from self._pick(obj)
+                yield from self._place(obj, destination)
+                result = SkillResult(True)
+                break
+            except SkillFailure as failure:
+                self._release()
+                result = SkillResult(False, failure.reason)
+                if failure.reason != "slipped" or attempt == self.config.regrasps:
+                    break
+                for _ in range(int(self.config.settle_time / self.sim.time_step)):
+                    yield
         self.world.claimed_by_robot = None
         return result
 

@@ -22,7 +22,14 @@ from hri_demo.tasks.schema import Step, Task, TaskFileError
 TASK_REQUIRED = ("name", "intent", "objects", "time_limit_s", "steps")
 TASK_FIELDS = (*TASK_REQUIRED, "distractors")
 STEP_REQUIRED = ("id", "object", "destination", "helpable")
-STEP_FIELDS = (*STEP_REQUIRED, "utterances", "test_utterances", "ready_after", "request")
+STEP_FIELDS = (
+    *STEP_REQUIRED,
+    "utterances",
+    "test_utterances",
+    "val_utterances",
+    "ready_after",
+    "request",
+)
 
 _TOML_TYPES = {str: "string", bool: "boolean", int: "integer", float: "float", list: "array"}
 
@@ -210,6 +217,7 @@ def _parse_step(raw: dict, number: int, objects: tuple[str, ...], where: _Where)
         helpable=_bool(raw["helpable"], at, "helpable"),
         ready_after=_strings(raw.get("ready_after", []), at, "ready_after"),
         request=_bool(raw.get("request", False), at, "request"),
+        val_utterances=_strings(raw.get("val_utterances", []), at, "val_utterances"),
     )
     _check_held_out(step, at)
     _check_request(step, at)
@@ -227,11 +235,15 @@ def _check_request(step: Step, at: _Where):
 
 
 def _check_held_out(step: Step, at: _Where):
-    """Test utterances are held out: none may also be a training utterance."""
-    seen = {u.strip().lower() for u in step.utterances}
-    for utterance in step.test_utterances:
-        if utterance.strip().lower() in seen:
-            raise at.error("test_utterances", f"{utterance!r} is also in 'utterances'")
+    """Held-out utterances are held out: no test or val utterance is also a training utterance,
+    and none is both a val and a test utterance."""
+    seen = {u.strip().lower(): "utterances" for u in step.utterances}
+    for field in ("test_utterances", "val_utterances"):
+        for utterance in getattr(step, field):
+            key = utterance.strip().lower()
+            if key in seen:
+                raise at.error(field, f"{utterance!r} is also in {seen[key]!r}")
+        seen.update({u.strip().lower(): field for u in getattr(step, field)})
 
 
 def _check_steps(task: Task, where: _Where):

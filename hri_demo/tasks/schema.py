@@ -24,6 +24,7 @@ class Step:
     helpable: bool  # the robot may do this step proactively
     ready_after: tuple[str, ...]  # ids of earlier steps to be completed before help is appropriate
     request: bool = False  # the person explicitly asks the robot to do this step
+    val_utterances: tuple[str, ...] = ()  # held-out paraphrases of the val split (model selection)
 
 
 @dataclass(frozen=True)

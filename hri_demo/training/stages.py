@@ -135,8 +135,9 @@ def detections(model: ViLingMMT, images: list[np.ndarray]):
     return [(b, c, p) for (b, _, c), p in zip(decoded, pooled, strict=True)]
 
 
-def utterance_ids(vocab: Vocabulary, text: str, limit: int) -> torch.Tensor:
-    ids = vocab.encode(text)[-limit:] or [vocab.ids["<unk>"]]
+def utterance_ids(vocab: Vocabulary, text: str, limit: int, stems: bool = False) -> torch.Tensor:
+    """(L,) ids of the last ``limit`` words of ``text`` (``Vocabulary.encode``), at least one."""
+    ids = vocab.encode(text, stems)[-limit:] or [vocab.ids["<unk>"]]
     return torch.tensor(ids, dtype=torch.long)
 
 

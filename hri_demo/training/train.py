@@ -70,6 +70,9 @@ CONFIGS = {
     "augmented": TrainConfig(
         loss_weights=(1.0, 2.0, 4.0), word_dropout=0.8, image_jitter=ImageJitter()
     ),
+    # default plus utterance words masked to <unk> (rate per sample from U(0, 0.8)): for the
+    # held-out paraphrases, whose content words are mostly outside the vocabulary
+    "words": TrainConfig(ignore_busy_moves=True, word_dropout=0.8),
     "tiny": TrainConfig(
         detector_epochs=1,
         detector_stride=4,
