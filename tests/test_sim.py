@@ -173,3 +173,17 @@ def test_culled_renders_equal_full_renders_pixel_for_pixel():
         assert all(rgba[3] == 1.0 for rgba in after)  # colours restored
     finally:
         env.close()
+
+
+def test_an_object_fallen_off_the_counter_goes_back_to_its_storage_slot():
+    w = World({"cup": 3, "milk": 5})
+    slot = w.storage_xy["milk"]
+    w.sim.set_base_pose("milk", (1.4, 0.0, -0.5))  # beyond the counter's end, above the floor
+    for _ in range(120):
+        w.sim.step()
+    assert w.position("milk")[2] < -0.6 and w.return_fallen() == ["milk"]
+    for _ in range(60):
+        w.sim.step()
+    assert np.allclose(w.position("milk")[:2], slot, atol=0.01)
+    assert w.location("milk") == STORAGE_NAME and w.return_fallen() == []
+    w.close()

@@ -174,8 +174,13 @@ class Session:
             self.person.tick()
             sim.step()
             self._collect_person_events()
-            if sim.steps % DONE_CHECK_EVERY == 0 and self._check_steps():
-                return
+            if sim.steps % DONE_CHECK_EVERY == 0:
+                for name in self.world.return_fallen():
+                    self._log(
+                        "task", "returned", None, f"{name} fell off the counter: back in storage"
+                    )
+                if self._check_steps():
+                    return
 
     def _skill_finished(self, result) -> None:
         t, obj, dest, request = self.current_skill

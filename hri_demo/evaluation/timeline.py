@@ -24,6 +24,8 @@ def format_event(event: dict, outcomes: dict[float, str]) -> str:
         line = text
     elif kind == "step_done":
         line = f"{step} is done {text}"
+    elif kind == "returned":
+        line = text
     else:
         line = f"task {kind} {text}"
     return f"{t:7.2f} s  {actor:<6}  {line}"

@@ -21,6 +21,7 @@ COUNTER_HALF = (0.62, 0.25, 0.375)  # half extents of the counter block, m
 COUNTER_CENTRE = (0.12, 0.0, -0.375)
 STORAGE_X_MIN = 0.44  # objects with x beyond this lie in storage, m
 RESTING_HEIGHT = 0.03  # an object whose bottom is within this of the counter top rests on it, m
+FALLEN_Z = -0.2  # an object whose centre is this far below the counter top has fallen off, m
 CULLED_BODIES = ("robot",)  # bodies whose unseen links renders leave out (sim.culling)
 
 
@@ -42,6 +43,7 @@ class World:
         self.sim = Sim(gui=config.gui, time_step=config.time_step)
         self._build_scene()
         self.objects = tuple(objects)
+        self.storage_xy = {name: STORAGE_SLOTS[slot] for name, slot in objects.items()}
         self.heights: dict[str, float] = {}
         for name, slot in objects.items():
             self._load_object(name, STORAGE_SLOTS[slot])
@@ -74,6 +76,18 @@ class World:
         lo, hi = self.sim.get_aabb(name)
         self.heights[name] = float(hi[2] - lo[2])
         self.sim.set_base_pose(name, (xy[0], xy[1], self.heights[name] / 2 + 1e-4))
+
+    def return_fallen(self) -> list[str]:
+        """Put every object that has fallen off the counter (nobody in the scene can pick it up
+        from the floor) back upright in its storage slot, at rest; returns their names."""
+        fallen = [
+            o for o in self.objects if o not in self.holder and self.position(o)[2] < FALLEN_Z
+        ]
+        for name in fallen:
+            xy = self.storage_xy[name]
+            self.sim.set_base_pose(name, (xy[0], xy[1], self.heights[name] / 2 + 1e-4))
+            self.sim.client.resetBaseVelocity(self.sim.bodies[name], [0, 0, 0], [0, 0, 0])
+        return fallen
 
     # --- queries --------------------------------------------------------------------------------
     def position(self, name: str) -> np.ndarray:
