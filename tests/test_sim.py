@@ -142,6 +142,31 @@ def test_person_fetches_an_object_from_where_the_robot_misplaced_it(session):
     assert session.done_by["get_cup"] == "person"
 
 
+def test_culling_leaves_the_physics_alone():
+    """Episodes with and without culling see the same frames: deciding what to hide must not
+    touch the state the robot's controller reads (it once refreshed the links' kinematics)."""
+    from hri_demo.envs.actions import encode
+    from hri_demo.envs.collab import CollabEnv
+    from hri_demo.envs.session import SessionConfig
+    from hri_demo.policies.simple import OraclePolicy
+    from hri_demo.sim.world import WorldConfig
+
+    images = []
+    for cull in (True, False):
+        env = CollabEnv("make_toast", config=SessionConfig(world=WorldConfig(cull=cull)))
+        try:
+            obs, _ = env.reset(seed=3)
+            oracle, frames = OraclePolicy(), []
+            oracle.reset(env.task, np.random.default_rng(0))
+            for _ in range(24):
+                frames.append(obs["image"])
+                obs, *_ = env.step(encode(oracle.act(obs, env.session).move))
+            images.append(np.stack(frames))
+        finally:
+            env.close()
+    assert np.array_equal(*images)
+
+
 def test_culled_renders_equal_full_renders_pixel_for_pixel():
     """The robot's unseen links are left out of renders (sim.culling): same RGB, depth and mask
     as the full render, at home and while the arm reaches into view."""

@@ -29,7 +29,9 @@ from hri_demo.evaluation.descriptions import references
 from hri_demo.evaluation.splits import episode_seed
 from hri_demo.policies.simple import OraclePolicy
 
-GENERATOR_VERSION = "1"
+# 2: the robot re-grasps an object that slipped, and objects fallen off the counter go back to
+# storage (episodes without a slip or a fall are as version 1 wrote them)
+GENERATOR_VERSION = "2"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 

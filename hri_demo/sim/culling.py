@@ -5,7 +5,8 @@ Panda's visual meshes (~100k triangles) are most of a frame's cost. A link whose
 bounding box (the box of its mesh vertices, in the link's URDF frame, grown by ``MARGIN``) lies
 wholly outside one plane of the camera's view volume cannot put a pixel in the frame, so hiding
 it for that render (alpha 0, which the renderer skips) gives the same image, depth and
-segmentation mask, faster. Tests compare culled and full renders pixel for pixel.
+segmentation mask, faster. Tests compare culled and full renders pixel for pixel, and culled and
+unculled episodes frame for frame.
 """
 
 from __future__ import annotations
@@ -52,7 +53,9 @@ class BodyCuller:
             inv_pos, inv_orn = c.invertTransform(local_pos, local_orn)
             pos, orn = c.multiplyTransforms(pos, orn, inv_pos, inv_orn)
         else:
-            state = c.getLinkState(self.body, link, computeForwardKinematics=True)
+            # the transforms of the last step, not computeForwardKinematics=True: recomputing
+            # them would change what the robot's controller reads next and so the episode
+            state = c.getLinkState(self.body, link)
             pos, orn = state[4], state[5]
         return np.asarray(pos), np.array(c.getMatrixFromQuaternion(orn)).reshape(3, 3)
 
