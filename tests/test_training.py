@@ -85,6 +85,16 @@ def test_detector_flag_names_an_unreadable_file(data, tmp_path, capsys):
     assert exit_.value.code == 2 and "--detector" in capsys.readouterr().err
 
 
+def test_resuming_with_another_recipe_is_a_clear_error(data, trained, capsys):
+    before = trained.read_bytes()
+    with pytest.raises(SystemExit) as exit_:
+        train(["--config", "default", "--data", str(data), "--out", str(trained)])
+    err = capsys.readouterr().err.strip()
+    assert exit_.value.code == 2 and len(err.splitlines()) == 1
+    assert err.startswith(f"error: --out {trained}: trained with --config tiny")
+    assert trained.read_bytes() == before  # nothing lost
+
+
 def _inputs(cfg, b=2):
     torch.manual_seed(1)
     c3 = 16

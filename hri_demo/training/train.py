@@ -100,6 +100,11 @@ def build_vocabulary(data: SimDataset) -> Vocabulary:
     return Vocabulary.build([*data.texts(), *targets])
 
 
+def same_recipe(a: dict | None, b: dict) -> bool:
+    """Whether two stored training configs are equal (tuples and lists alike)."""
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
 def load_source_detector(path: Path) -> ViLingMMT:
     """The model of ``--detector``'s checkpoint, or a one-line error naming the flag."""
     try:
@@ -169,8 +174,14 @@ def main(argv=None) -> int:
 
     vocab = build_vocabulary(train)
     out.parent.mkdir(parents=True, exist_ok=True)
+    recipe = {k: v for k, v in asdict(cfg).items() if k != "model"}
     if out.exists():
         model, blob = load_checkpoint(out)
+        if not same_recipe(blob["extra"].get("train_config"), recipe):
+            fail(
+                f"--out {out}: trained with --config {blob['extra'].get('config_name')}, "
+                f"not --config {args.config}'s recipe (use another --out)"
+            )
         start_epoch, prior = (
             blob["extra"].get("epoch", 0),
             CooccurrenceCounts.from_dict(blob["prior"]),
@@ -212,10 +223,7 @@ def main(argv=None) -> int:
                 log,
             )
             report_detector(model, args.data, log)
-    extra = {
-        "train_config": {k: v for k, v in asdict(cfg).items() if k != "model"},
-        "config_name": args.config,
-    }
+    extra = {"train_config": recipe, "config_name": args.config}
 
     def checkpoint(epoch: int) -> None:
         save_checkpoint(
