@@ -7,7 +7,6 @@ A few episodes of the recorded evaluation (docs/results.json, written by
 import json
 import subprocess
 import sys
-from dataclasses import asdict
 
 import pytest
 import torch
@@ -17,7 +16,7 @@ from hri_demo.evaluation.regression import RESULTS_JSON, compact_row, compare, r
 from hri_demo.model.vilingmmt import load_checkpoint
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.registry import DEFAULT_POLICY, policy_names
-from hri_demo.training.train import CONFIGS, same_recipe
+from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
 
 MB = 1 << 20
 RERUN = (("make_tea", 0), ("set_table", 0))  # (task, test-split index) rerun per checkpoint
@@ -35,8 +34,8 @@ def test_shipped_checkpoint_loads_with_its_config_vocabulary_and_prior(name):
     assert (model.relation is None) == (name == "vilingmmt_nograph")
     assert len(blob["vocab"]) == model.config.vocab_size
     assert blob["prior"]["n"]
-    default = {k: v for k, v in asdict(CONFIGS["default"]).items() if k != "model"}
-    assert same_recipe(blob["extra"]["train_config"], default)  # the --config default recipe
+    recipe = recipe_of(CONFIGS["default"])
+    assert same_recipe(blob["extra"]["train_config"], recipe)  # the --config default recipe
     assert blob["extra"]["train_seconds"] > 0
     floats = [v for v in blob["state_dict"].values() if v.is_floating_point()]
     assert all(v.dtype == torch.float16 for v in floats)  # compact on disk

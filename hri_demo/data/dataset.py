@@ -22,6 +22,7 @@ from hri_demo.data.records import Box, Sample
 from hri_demo.evaluation.captions import tokenize
 
 SPECIALS = ("<pad>", "<bos>", "<eos>", "<unk>", "<sep>")
+_stem = PorterStemmer().stem  # one stemmer for every vocabulary (it keeps no state per call)
 
 
 class SimDataset(Dataset):
@@ -97,20 +98,20 @@ class Vocabulary:
     @cached_property
     def stem_ids(self) -> dict[str, int]:
         """Porter stem -> id of the shortest vocabulary word with that stem."""
-        stem, out = PorterStemmer().stem, {}
+        out = {}
         for w in sorted(self.words[len(SPECIALS) :], key=len):
-            out.setdefault(stem(w), self.ids[w])
+            out.setdefault(_stem(w), self.ids[w])
         return out
 
     def encode(self, text: str, stems: bool = False) -> list[int]:
         """Ids of ``text``'s words, ``<unk>`` for a word outside the vocabulary; with ``stems``
         such a word first takes the id of a vocabulary word with its Porter stem ("glasses" ->
         "glass", "toasted" -> "toast"). Words inside the vocabulary keep their own id."""
-        unk, stem = self.ids["<unk>"], PorterStemmer().stem
+        unk = self.ids["<unk>"]
         if not stems:
             return [self.ids.get(w, unk) for w in tokenize(text)]
         return [
-            self.ids[w] if w in self.ids else self.stem_ids.get(stem(w), unk)
+            self.ids[w] if w in self.ids else self.stem_ids.get(_stem(w), unk)
             for w in tokenize(text)
         ]
 

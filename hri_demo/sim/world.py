@@ -45,8 +45,8 @@ class World:
         self.objects = tuple(objects)
         self.storage_xy = {name: STORAGE_SLOTS[slot] for name, slot in objects.items()}
         self.heights: dict[str, float] = {}
-        for name, slot in objects.items():
-            self._load_object(name, STORAGE_SLOTS[slot])
+        for name in self.objects:
+            self._load_object(name)
         self.camera = Camera(self.sim.client, config.camera)
         self.holder: dict[str, str] = {}  # object -> "robot" / "person" while held
         self.last_placed_by: dict[str, str] = {}  # object -> who put it down last
@@ -70,12 +70,18 @@ class World:
         body = c.createMultiBody(0, -1, vis, basePosition=[xy[0], xy[1], 0.001])
         self.sim.register(f"marker_{name}", body)
 
-    def _load_object(self, name: str, xy) -> None:
-        path = OBJECT_URDF_DIR / f"{name}.urdf"
-        self.sim.load_urdf(name, path, (xy[0], xy[1], 0.5))
+    def _load_object(self, name: str) -> None:
+        xy = self.storage_xy[name]
+        self.sim.load_urdf(name, OBJECT_URDF_DIR / f"{name}.urdf", (xy[0], xy[1], 0.5))
         lo, hi = self.sim.get_aabb(name)
         self.heights[name] = float(hi[2] - lo[2])
+        self._put_in_storage(name)
+
+    def _put_in_storage(self, name: str) -> None:
+        """Stand the object upright, at rest, on its storage slot."""
+        xy = self.storage_xy[name]
         self.sim.set_base_pose(name, (xy[0], xy[1], self.heights[name] / 2 + 1e-4))
+        self.sim.client.resetBaseVelocity(self.sim.bodies[name], [0, 0, 0], [0, 0, 0])
 
     def return_fallen(self) -> list[str]:
         """Put every object that has fallen off the counter (nobody in the scene can pick it up
@@ -84,9 +90,7 @@ class World:
             o for o in self.objects if o not in self.holder and self.position(o)[2] < FALLEN_Z
         ]
         for name in fallen:
-            xy = self.storage_xy[name]
-            self.sim.set_base_pose(name, (xy[0], xy[1], self.heights[name] / 2 + 1e-4))
-            self.sim.client.resetBaseVelocity(self.sim.bodies[name], [0, 0, 0], [0, 0, 0])
+            self._put_in_storage(name)
         return fallen
 
     # --- queries --------------------------------------------------------------------------------

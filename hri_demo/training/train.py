@@ -100,6 +100,11 @@ def build_vocabulary(data: SimDataset) -> Vocabulary:
     return Vocabulary.build([*data.texts(), *targets])
 
 
+def recipe_of(cfg: TrainConfig) -> dict:
+    """The training config as checkpoints store it (``extra["train_config"]``), model aside."""
+    return {k: v for k, v in asdict(cfg).items() if k != "model"}
+
+
 def same_recipe(a: dict | None, b: dict) -> bool:
     """Whether two stored training configs are equal (tuples and lists alike)."""
     return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
@@ -174,7 +179,7 @@ def main(argv=None) -> int:
 
     vocab = build_vocabulary(train)
     out.parent.mkdir(parents=True, exist_ok=True)
-    recipe = {k: v for k, v in asdict(cfg).items() if k != "model"}
+    recipe = recipe_of(cfg)
     if out.exists():
         model, blob = load_checkpoint(out)
         if not same_recipe(blob["extra"].get("train_config"), recipe):
