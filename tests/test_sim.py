@@ -3,8 +3,11 @@
 import numpy as np
 import pytest
 
+from hri_demo.envs.actions import Move, encode
+from hri_demo.envs.collab import CollabEnv
 from hri_demo.envs.session import Session
-from hri_demo.sim.catalog import STORAGE_NAME
+from hri_demo.sim.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
+from hri_demo.sim.person import PersonBody
 from hri_demo.sim.robot import Robot, RobotConfig
 from hri_demo.sim.world import World
 
@@ -212,3 +215,59 @@ def test_an_object_fallen_off_the_counter_goes_back_to_its_storage_slot():
     assert np.allclose(w.position("milk")[:2], slot, atol=0.01)
     assert w.location("milk") == STORAGE_NAME and w.return_fallen() == []
     w.close()
+
+
+def test_the_robot_reaches_every_slot_but_not_the_counter_by_its_base():
+    r = Robot(w := World({"cup": 0}))
+    for xy in [
+        *STORAGE_SLOTS,
+        *(np.add((p.x, p.y), d) for p in PLACES.values() for d in PLACE_SLOTS),
+    ]:
+        assert r.reachable(xy), xy
+    base = np.array(r.config.base_position[:2])
+    assert not r.reachable(base + (0.1, -0.18))  # 0.21 m from the axis: the arm cannot point down
+    assert not r.reachable((-0.6, -0.2))  # beyond its reach
+    w.close()
+
+
+def test_the_person_reaches_across_the_counter_only_to_the_middle():
+    w = World({"napkin": 0})
+    body = PersonBody(w)
+    assert body.can_reach((0.27, 0.0, 0.012)) and body.can_reach((-0.4, -0.2, 0.012))
+    assert not body.can_reach((0.27, 0.216, 0.012))  # by the robot's base
+    w.close()
+
+
+@pytest.mark.parametrize(
+    "xy, returned",
+    [((0.272, 0.216), True), ((0.08, 0.0), False), ((0.30, -0.17), False)],
+    ids=["by-the-robot-base", "between-places", "on-the-person-side"],
+)
+def test_an_object_out_of_everyones_reach_goes_back_to_storage(tasks, xy, returned):
+    s = Session(tasks["pour_juice"], np.random.default_rng(0))
+    w = s.world
+    w.sim.set_base_pose("napkin", (*xy, w.heights["napkin"] / 2 + 0.002))
+    s.advance(0.5)
+    in_storage = w.location("napkin") == STORAGE_NAME
+    assert in_storage == returned
+    lines = [e.text for e in s.events if e.kind == "returned"]
+    assert lines == (["napkin out of everyone's reach: back in storage"] if returned else [])
+    s.close()
+
+
+def test_a_napkin_dropped_by_the_robot_base_does_not_stall_the_task():
+    """Test pour_juice 2000000: the person's arm knocks the napkin out of the gripper; it lands
+    by the robot's base, where neither can pick it up. The person used to try for ever."""
+    env = CollabEnv(task="pour_juice", split="test")
+    env.reset(seed=2000000)
+    moves = {12: Move("napkin", "tray"), 29: Move("bread", "counter_left")}
+    texts = []
+    for i in range(120):
+        *_, terminated, _, info = env.step(encode(moves.get(i)))
+        texts += [f"{e['kind']}: {e['text']}" for e in info["events"]]
+        if terminated:
+            break
+    assert "skill: move(napkin, tray) failed: unreachable" in texts
+    assert "returned: napkin out of everyone's reach: back in storage" in texts
+    assert env.unwrapped.session.completed
+    env.close()

@@ -30,8 +30,10 @@ from hri_demo.evaluation.splits import episode_seed
 from hri_demo.policies.simple import OraclePolicy
 
 # 2: the robot re-grasps an object that slipped, and objects fallen off the counter go back to
-# storage (episodes without a slip or a fall are as version 1 wrote them)
-GENERATOR_VERSION = "2"
+# storage (episodes without a slip or a fall are as version 1 wrote them); 3: an object at rest
+# where neither the robot nor the person can pick it up goes back to storage, and the robot's
+# reach has an inner limit (episodes without such a drop are as version 2 wrote them)
+GENERATOR_VERSION = "3"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 

@@ -175,12 +175,19 @@ class Session:
             sim.step()
             self._collect_person_events()
             if sim.steps % DONE_CHECK_EVERY == 0:
-                for name in self.world.return_fallen():
-                    self._log(
-                        "task", "returned", None, f"{name} fell off the counter: back in storage"
-                    )
+                self._return_lost_objects()
                 if self._check_steps():
                     return
+
+    def _return_lost_objects(self) -> None:
+        """Objects nobody in the scene can pick up any more go back to storage (a task line)."""
+        for name in self.world.return_fallen():
+            self._log("task", "returned", None, f"{name} fell off the counter: back in storage")
+        for name in self.world.return_stranded(self._can_be_picked):
+            self._log("task", "returned", None, f"{name} out of everyone's reach: back in storage")
+
+    def _can_be_picked(self, top) -> bool:
+        return self.robot.reachable(top[:2]) or self.person.body.can_reach(top)
 
     def _skill_finished(self, result) -> None:
         t, obj, dest, request = self.current_skill

@@ -83,6 +83,13 @@ class PersonBody:
         )
         return np.array(pos)
 
+    def can_reach(self, grip) -> bool:
+        """Whether the hand's grip point can get to ``grip`` (world m): the body walks along the
+        counter (x), so only the shoulder's distance across it (y) and height (z) limit it."""
+        wrist = np.asarray(grip, dtype=float) + np.array([0.0, 0.0, HAND_LENGTH])
+        across = wrist[1:] - self.shoulder()[1:]  # (y, z) from the shoulder
+        return float(np.linalg.norm(across)) <= UPPER_ARM + FOREARM
+
     def _ik(self, grip: np.ndarray):
         return arm_ik(self.shoulder(), grip)
 

@@ -36,6 +36,7 @@ class RobotConfig:
     speed: float = 0.9  # end-effector speed, m/s
     hover: float = 0.14  # approach height above the grasp or place point, m
     reach: float = 0.74  # horizontal reach from the base axis, m
+    min_reach: float = 0.30  # nearer the base, the gripper cannot point down at counter height, m
     home: tuple[float, float, float] = (0.17, 0.30, 0.42)  # end effector, outside the camera view
     tolerance: float = 0.015  # end-effector position error accepted at a waypoint, m
     segment_timeout: float = 4.0  # s to reach one waypoint before the skill fails
@@ -146,8 +147,11 @@ class Robot:
             self.sim.client.setJointMotorControl2(self.body, j, 2, targetPosition=0.0, force=30)
 
     def reachable(self, xy) -> bool:
+        """Whether the gripper can reach down to the counter at ``xy`` (world x, y in m): between
+        ``min_reach`` and ``reach`` from the base axis (every place slot and storage slot is)."""
         base = np.asarray(self.config.base_position[:2])
-        return float(np.linalg.norm(np.asarray(xy) - base)) <= self.config.reach
+        distance = float(np.linalg.norm(np.asarray(xy) - base))
+        return self.config.min_reach <= distance <= self.config.reach
 
     # --- skill driver ---------------------------------------------------------------------------
     @property

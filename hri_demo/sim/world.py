@@ -93,6 +93,33 @@ class World:
             self._put_in_storage(name)
         return fallen
 
+    def return_stranded(self, can_be_picked) -> list[str]:
+        """Put back in storage every object at rest on the counter outside the places and storage
+        that nobody can pick up: ``can_be_picked(point)`` is False for its top point (world, m).
+        (A dropped object can land by the robot's base, out of the person's reach.)"""
+        stranded = [
+            o
+            for o in self.objects
+            if o != self.claimed_by_robot
+            and self.location(o) is None
+            and self._resting(o)
+            and not can_be_picked(self._top_point(o))
+        ]
+        for name in stranded:
+            self._put_in_storage(name)
+        return stranded
+
+    def _resting(self, name: str) -> bool:
+        """Not held, on the counter and still (below 1 cm/s)."""
+        if name in self.holder or self.position(name)[2] < 0:
+            return False
+        velocity, _ = self.sim.client.getBaseVelocity(self.sim.bodies[name])
+        return float(np.linalg.norm(velocity)) < 0.01
+
+    def _top_point(self, name: str) -> np.ndarray:
+        pos = self.position(name)
+        return np.array([pos[0], pos[1], self.top(name)])
+
     # --- queries --------------------------------------------------------------------------------
     def position(self, name: str) -> np.ndarray:
         return self.sim.get_base_position(name)
