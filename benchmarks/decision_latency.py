@@ -7,6 +7,10 @@ achieved FLOP rate (forward FLOPs counted with torch.utils.flop_counter) as a ra
 matrix multiply's rate measured in the same run.
 
     python benchmarks/decision_latency.py --checkpoint policies/vilingmmt.pt [--decisions 40]
+        [--threads 1,2]
+
+One pass per torch thread count in ``--threads``, in the same run: ``run`` leaves torch at its
+default (one thread per core, 2 here), ``evaluate`` gives each worker one thread.
 """
 
 from __future__ import annotations
@@ -72,18 +76,13 @@ def detector_rate(policy: ViLingPolicy, reps: int = 10) -> float:
     return flops * reps / (time.perf_counter() - t0)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
-    ap.add_argument("--decisions", type=int, default=40)
-    args = ap.parse_args()
-    torch.set_num_threads(2)
-    policy = ViLingPolicy(args.checkpoint)
+def latency(policy: ViLingPolicy, decisions: int) -> dict[str, list[float]]:
+    """Seconds per part of each of ``decisions`` decisions of a make_tea episode (seed 0)."""
     env = CollabEnv("make_tea")
     env.reset(seed=0)
     policy.reset(env.task, np.random.default_rng(0))
     parts: dict[str, list[float]] = {}
-    for _ in range(args.decisions):
+    for _ in range(decisions):
         t0 = time.perf_counter()
         one_decision(policy, env, parts)
         total = time.perf_counter() - t0
@@ -91,18 +90,35 @@ def main() -> None:
         parts.setdefault("decision", []).append(total - parts["render"][-1])
         env.step(0)
     env.close()
-    for key, values in parts.items():
-        ms = np.array(values) * 1e3
-        if key == "detector":  # forward and decoding were timed as two entries per decision
-            ms = ms.reshape(-1, 2).sum(1)
-        print(f"{key:>9}: median {np.median(ms):7.1f} ms  p95 {np.percentile(ms, 95):7.1f} ms")
-    det, mm = detector_rate(policy), matmul_rate()
-    print(
-        f"detector {det / 1e9:.2f} GFLOP/s vs 1024^2 matmul {mm / 1e9:.2f} GFLOP/s: "
-        f"ratio {det / mm:.2f}; threads {torch.get_num_threads()}, decisions {args.decisions}; "
-        f"median {statistics.median(parts['decision']) * 1e3:.1f} ms frame to skill call "
-        f"(target <= 100 ms), {statistics.median(parts['total']) * 1e3:.1f} ms with the render"
-    )
+    return parts
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
+    ap.add_argument("--decisions", type=int, default=40)
+    ap.add_argument("--threads", default="1,2", help="torch thread counts, one pass each")
+    args = ap.parse_args()
+    policy = ViLingPolicy(args.checkpoint)
+    for threads in (int(t) for t in args.threads.split(",")):
+        torch.set_num_threads(threads)
+        parts = latency(policy, args.decisions)
+        print(f"torch threads {threads}:")
+        for key, values in parts.items():
+            ms = np.array(values) * 1e3
+            if key == "detector":  # forward and decoding were timed as two entries per decision
+                ms = ms.reshape(-1, 2).sum(1)
+            print(
+                f"{key:>9}: median {np.median(ms):7.1f} ms  p95 {np.percentile(ms, 95):7.1f} ms"
+                f"  mean {ms.mean():7.1f} ms"
+            )
+        det, mm = detector_rate(policy), matmul_rate()
+        print(
+            f"detector {det / 1e9:.2f} GFLOP/s vs 1024^2 matmul {mm / 1e9:.2f} GFLOP/s: "
+            f"ratio {det / mm:.2f}; threads {threads}, decisions {args.decisions}; "
+            f"median {statistics.median(parts['decision']) * 1e3:.1f} ms frame to skill call "
+            f"(target <= 100 ms), {statistics.median(parts['total']) * 1e3:.1f} ms with the render"
+        )
 
 
 if __name__ == "__main__":
