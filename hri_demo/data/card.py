@@ -9,13 +9,11 @@ from pathlib import Path
 from hri_demo.data.generate import GENERATOR_VERSION
 
 SIZES_RATIONALE = (
-    "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48; about 65 "
-    "decision frames each at 128x128. Measured on 2 CPU cores: generating the training split "
-    "takes about 15 minutes with 2 workers (17 frames/s, benchmarks/data_throughput.py), and the "
-    "default training recipe took 49 minutes (policies/README.md: detector 3 epochs on every 3rd "
-    "frame, 8 min; its test mAP, detection and feature caching, 4 min; encoder-decoder 8 epochs, "
-    "about 4.5 min each), about 65 minutes in all, inside the 90-minute retraining budget of "
-    "SPEC §8."
+    "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48; about 62 "
+    "decision frames each at 128x128. Chosen to fit the 90-minute retraining budget of SPEC §8 "
+    "on 2 CPU cores: a clean-checkout run of data generation (2 workers) and `train --config "
+    "default` took 35 minutes in all on 2026-12-13, generating the training split 9 of them "
+    "(policies/README.md; slower machines of earlier sessions: about 15 and 49 minutes)."
 )
 
 

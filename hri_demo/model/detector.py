@@ -152,17 +152,13 @@ def fit_anchors(
     boxes: list[Box],
     k: int = 9,
     rng: np.random.Generator | None = None,
-    n_init: int = 20,
+    n_init: int = 5,
     iters: int = 300,
 ) -> tuple[tuple[float, float], ...]:
     """k (w, h) anchors in px from the sizes of ``boxes``: k-means with distance 1 - IoU.
 
     ``n_init`` k-means++ runs, the one with the highest mean IoU (box to its best anchor) wins;
     deterministic given ``rng``. Returned sorted by area, ready for ``ModelConfig(anchors=...)``.
-    Our boxes are tiny objects and one large person, and the mean IoU has several near-equal
-    optima that split the nine anchors between those differently (and so give the heads at
-    strides 8/16/32 different sizes); with 5 runs a 5 % change in the data moved the winner from
-    one to another. With 20 runs, seeds 0 and 1 gave the same anchors and seed 2 nearly so.
     """
     rng = rng if rng is not None else np.random.default_rng(0)
     wh = np.array([(b.x1 - b.x0, b.y1 - b.y0) for b in boxes], dtype=np.float64)  # (N, 2)

@@ -73,6 +73,9 @@ CONFIGS = {
     # default plus utterance words masked to <unk> (rate per sample from U(0, 0.8)): for the
     # held-out paraphrases, whose content words are mostly outside the vocabulary
     "words": TrainConfig(ignore_busy_moves=True, word_dropout=0.8),
+    # default with stage one twice as long: tried because a clean-checkout run of default
+    # gave a weaker detector than the shipped one (policies/README.md)
+    "long_detector": TrainConfig(ignore_busy_moves=True, detector_epochs=6),
     "tiny": TrainConfig(
         detector_epochs=1,
         detector_stride=4,
