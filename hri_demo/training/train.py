@@ -12,6 +12,7 @@ import json
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,7 @@ from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.evaluation.detection import detector_map
 from hri_demo.locations import POLICIES_DIR, RUNS_DIR
 from hri_demo.model.config import ModelConfig
-from hri_demo.model.detector import fit_anchors
+from hri_demo.model.detector import fit_anchors, fit_anchors_per_head
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.suggestion import target_words
 from hri_demo.model.vilingmmt import (
@@ -57,6 +58,9 @@ class TrainConfig:
     image_jitter: ImageJitter | None = None  # jitter of the stage-two cache's frames (augment.py)
     # leave the suggestion of robot-busy frames out of stage two's loss (stages.cache_split)
     ignore_busy_moves: bool = False
+    # fit three anchors per head to the boxes of its size range (detector.fit_anchors_per_head)
+    # instead of nine to all boxes, split by rank
+    anchors_per_head: bool = False
     seed: int = 0
     model: ModelConfig = ModelConfig()
 
@@ -76,6 +80,9 @@ CONFIGS = {
     # default with stage one twice as long: tried because a clean-checkout run of default
     # gave a weaker detector than the shipped one (policies/README.md)
     "long_detector": TrainConfig(ignore_busy_moves=True, detector_epochs=6),
+    # default with three anchors per head, fitted to its size range: cups and mugs (about 9 px)
+    # stay on the stride-8 grid (policies/README.md)
+    "head_anchors": TrainConfig(ignore_busy_moves=True, anchors_per_head=True),
     "tiny": TrainConfig(
         detector_epochs=1,
         detector_stride=4,
@@ -108,9 +115,13 @@ def recipe_of(cfg: TrainConfig) -> dict:
     return {k: v for k, v in asdict(cfg).items() if k != "model"}
 
 
-def same_recipe(a: dict | None, b: dict) -> bool:
-    """Whether two stored training configs are equal (tuples and lists alike)."""
-    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+def same_recipe(a: dict | None, b: dict | None) -> bool:
+    """Whether two stored training configs are equal (tuples and lists alike); a field missing
+    from one (a checkpoint written before the field existed) counts as its default."""
+    if a is None or b is None:
+        return a is b
+    base = recipe_of(TrainConfig())
+    return json.dumps({**base, **a}, sort_keys=True) == json.dumps({**base, **b}, sort_keys=True)
 
 
 def load_source_detector(path: Path) -> ViLingMMT:
@@ -198,7 +209,8 @@ def main(argv=None) -> int:
         log({"resumed_from_epoch": start_epoch})
     else:
         boxes = [b for s in (train[i] for i in range(0, len(train), 4)) for b in s.boxes]
-        anchors = fit_anchors(boxes, 9, anchor_rng) if boxes else cfg.model.anchors
+        fit = fit_anchors_per_head if cfg.anchors_per_head else partial(fit_anchors, k=9)
+        anchors = fit(boxes, rng=anchor_rng) if boxes else cfg.model.anchors
         mcfg = replace(
             cfg.model,
             vocab_size=len(vocab),
