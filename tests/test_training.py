@@ -256,3 +256,13 @@ def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, tr
         expected = ignore_move(p.segment) if b else p.segment
         assert m.segment.tolist() == expected.tolist()
         assert (m.segment < 2).sum() == (p.segment < 2).sum()  # description and intent kept
+
+
+def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
+    from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
+
+    recipe = recipe_of(CONFIGS["default"])
+    older = {k: v for k, v in recipe.items() if k != "anchors_per_head"}
+    assert same_recipe(older, recipe)
+    assert not same_recipe(older, recipe_of(CONFIGS["head_anchors"]))
+    assert not same_recipe(None, recipe) and same_recipe(None, None)

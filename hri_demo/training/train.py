@@ -81,7 +81,7 @@ CONFIGS = {
     # gave a weaker detector than the shipped one (policies/README.md)
     "long_detector": TrainConfig(ignore_busy_moves=True, detector_epochs=6),
     # default with three anchors per head, fitted to its size range: cups and mugs (about 9 px)
-    # stay on the stride-8 grid (policies/README.md)
+    # stay on the stride-8 grid; tried, better detector mAP, worse val F1 (policies/README.md)
     "head_anchors": TrainConfig(ignore_busy_moves=True, anchors_per_head=True),
     "tiny": TrainConfig(
         detector_epochs=1,
