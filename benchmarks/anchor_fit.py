@@ -19,6 +19,7 @@ import torch
 
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.detector import _shape_iou, fit_anchors
+from hri_demo.training.train import anchor_boxes
 
 
 def main() -> None:
@@ -28,8 +29,7 @@ def main() -> None:
     ap.add_argument("--checkpoints", default="")
     args = ap.parse_args()
     train = SimDataset(args.data, "train")
-    boxes = [b for s in (train[i] for i in range(0, len(train), 4)) for b in s.boxes]
-    boxes = [b for b in boxes if b.x1 > b.x0 and b.y1 > b.y0]
+    boxes = [b for b in anchor_boxes(train) if b.x1 > b.x0 and b.y1 > b.y0]
     wh = np.array([(b.x1 - b.x0, b.y1 - b.y0) for b in boxes])  # (N, 2) px
 
     sizes = np.percentile(wh.prod(1) ** 0.5, [25, 50, 75, 95])

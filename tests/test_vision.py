@@ -125,7 +125,7 @@ def test_anchors_per_head_keep_small_objects_on_the_finest_grid():
     size = np.sqrt(np.prod(anchors, axis=1))  # (9,)
     assert (size[:3] < 22.6).all() and ((22.6 <= size[3:6]) & (size[3:6] < 45.3)).all()
     assert (size[6:] >= 45.3).all()
-    # nine anchors fitted to all boxes give the 9 x 10 px objects a stride-16 anchor instead
+    # nine anchors fitted to all boxes and split by rank put small anchors on stride 16 too
     by_rank = np.sqrt(np.prod(fit_anchors(boxes, 9, np.random.default_rng(0)), axis=1))
     assert (by_rank[:6] < 22.6).sum() > 3
     ModelConfig(anchors=anchors)

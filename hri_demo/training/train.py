@@ -110,6 +110,11 @@ def build_vocabulary(data: SimDataset) -> Vocabulary:
     return Vocabulary.build([*data.texts(), *targets])
 
 
+def anchor_boxes(data: SimDataset, every: int = 4) -> list:
+    """The ground-truth boxes the anchors are fitted to: those of every ``every``-th frame."""
+    return [b for s in (data[i] for i in range(0, len(data), every)) for b in s.boxes]
+
+
 def recipe_of(cfg: TrainConfig) -> dict:
     """The training config as checkpoints store it (``extra["train_config"]``), model aside."""
     return {k: v for k, v in asdict(cfg).items() if k != "model"}
@@ -208,7 +213,7 @@ def main(argv=None) -> int:
         earlier_seconds = blob["extra"].get("train_seconds", 0.0)
         log({"resumed_from_epoch": start_epoch})
     else:
-        boxes = [b for s in (train[i] for i in range(0, len(train), 4)) for b in s.boxes]
+        boxes = anchor_boxes(train)
         fit = fit_anchors_per_head if cfg.anchors_per_head else partial(fit_anchors, k=9)
         anchors = fit(boxes, rng=anchor_rng) if boxes else cfg.model.anchors
         mcfg = replace(
