@@ -137,3 +137,18 @@ def test_an_ignored_move_is_fed_to_the_decoder_but_left_out_of_the_loss():
     assert weighted_loss(changed, t_out, segment, (1.0, 1.0, 1.0))[0].item() != pytest.approx(
         weighted_loss(logits, t_out, segment, (1.0, 1.0, 1.0))[0].item()
     )
+
+
+def test_skipping_unknown_words_leaves_the_known_ones_and_never_an_empty_input():
+    from hri_demo.data.dataset import Vocabulary
+    from hri_demo.training.stages import utterance_ids
+
+    vocab = Vocabulary.build(["get the cup"])
+    unk = vocab.ids["<unk>"]
+    ids = [vocab.ids[w] for w in ("get", "the", "cup")]
+    assert utterance_ids(vocab, "please get the blue cup", 64).tolist() == [
+        unk, ids[0], ids[1], unk, ids[2]
+    ]  # fmt: skip
+    assert utterance_ids(vocab, "please get the blue cup", 64, skip_unknown=True).tolist() == ids
+    assert utterance_ids(vocab, "please now", 64, skip_unknown=True).tolist() == [unk]
+    assert utterance_ids(vocab, "get the blue cup", 2, skip_unknown=True).tolist() == ids[1:]

@@ -62,6 +62,29 @@ def test_short_evaluation_matches_the_recorded_results(name):
     assert not problems, problems
 
 
+@pytest.mark.parametrize("busy", [False, True])
+def test_the_policy_tells_the_model_its_own_state(busy, monkeypatch):
+    from hri_demo.policies.registry import make_policy
+
+    policy = make_policy("vilingmmt")
+    assert policy.model.config.robot_state  # the shipped recipe reads it
+    policy.reset(None, None)
+    seen = []
+    monkeypatch.setattr(policy.model, "memory", lambda *a: seen.append(a[-1]) or _stop())
+    with pytest.raises(_Stop):
+        policy.act({"image": torch.zeros(128, 128, 3, dtype=torch.uint8).numpy(),
+                    "utterances": "", "robot_busy": busy})  # fmt: skip
+    assert seen[0].tolist() == [busy]
+
+
+class _Stop(Exception):
+    pass
+
+
+def _stop():
+    raise _Stop
+
+
 def test_decision_rules_can_be_switched_by_name():
     from hri_demo.policies.registry import UnknownPolicyError, make_policy
 
@@ -71,5 +94,7 @@ def test_decision_rules_can_be_switched_by_name():
     policy = make_policy("vilingmmt:once_per_move=0+stem_words=0")  # + joins options
     assert policy.intent_first and not policy.once_per_move and not policy.stem_words
     assert make_policy("vilingmmt_nograph").model.relation is None
+    assert make_policy("vilingmmt:skip_unknown=1").skip_unknown
+    assert not make_policy("vilingmmt").skip_unknown  # off by default
     with pytest.raises(UnknownPolicyError, match="policy option 'bogus=1'"):
         make_policy("vilingmmt:bogus=1")

@@ -76,6 +76,18 @@ def test_no_graph_ablation_can_share_the_trained_detector(data, trained, tmp_pat
     assert not any(r.get("stage") == "detector" and "epoch" in r for r in _log(out))
 
 
+def test_stage_two_from_a_shared_detector_equals_the_full_run(data, trained, tmp_path):
+    """Loading --detector's checkpoint does not draw from the init stream: the same seed gives
+    the same stage two as the run that trained the detector itself."""
+    out = tmp_path / "again.pt"
+    args = ["--config", "tiny", "--data", str(data), "--out", str(out), "--threads", "2"]
+    assert train([*args, "--detector", str(trained)]) == 0
+    full, _ = load_checkpoint(trained)
+    again, _ = load_checkpoint(out)
+    for (k, v), w in zip(full.state_dict().items(), again.state_dict().values(), strict=True):
+        assert torch.equal(v, w), k
+
+
 def test_detector_flag_names_an_unreadable_file(data, tmp_path, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
@@ -93,6 +105,22 @@ def test_resuming_with_another_recipe_is_a_clear_error(data, trained, capsys):
     assert exit_.value.code == 2 and len(err.splitlines()) == 1
     assert err.startswith(f"error: --out {trained}: trained with --config tiny")
     assert trained.read_bytes() == before  # nothing lost
+
+
+def test_seed_flag_is_stored_in_the_recipe_and_resuming_with_another_seed_is_refused(
+    data, trained, tmp_path, capsys
+):
+    out = tmp_path / "s1.pt"
+    args = ["--config", "tiny", "--data", str(data), "--detector", str(trained), "--out", str(out)]
+    assert train([*args, "--seed", "1"]) == 0
+    _, blob = load_checkpoint(out)
+    assert blob["extra"]["train_config"]["seed"] == 1
+    before = out.read_bytes()
+    with pytest.raises(SystemExit) as exit_:
+        train(args)  # seed 0, the config's
+    err = capsys.readouterr().err.strip()
+    assert exit_.value.code == 2 and "--seed 1, not --config tiny --seed 0" in err
+    assert out.read_bytes() == before
 
 
 def _inputs(cfg, b=2):
@@ -266,3 +294,42 @@ def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
     assert same_recipe(older, recipe)
     assert not same_recipe(older, recipe_of(CONFIGS["head_anchors"]))
     assert not same_recipe(None, recipe) and same_recipe(None, None)
+
+
+def test_the_robot_state_token_is_read_only_by_models_built_with_it():
+    inputs = _inputs(ModelConfig.tiny(vocab_size=50))
+    busy, idle = torch.tensor([True, False]), torch.tensor([False, False])
+    with torch.no_grad():
+        stateful = ViLingMMT(ModelConfig.tiny(vocab_size=50, robot_state=True)).eval()
+        a, b = stateful(*inputs, busy), stateful(*inputs, idle)
+        assert not torch.allclose(a[0], b[0]) and torch.equal(a[1], b[1])  # per frame
+        assert torch.equal(stateful(*inputs), b)  # no state given: idle
+        blind = ViLingMMT(ModelConfig.tiny(vocab_size=50)).eval()
+        assert blind.robot_state is None and torch.equal(blind(*inputs, busy), blind(*inputs))
+
+
+def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
+    from hri_demo.data.dataset import SimDataset
+    from hri_demo.training.stages import cache_split, collate, detect_split, prior_from
+
+    model, blob = load_checkpoint(trained)
+    assert model.config.robot_state  # the tiny recipe, like default, reads it
+    from hri_demo.data.dataset import Vocabulary
+
+    train_split = SimDataset(data, "train")
+    detected = detect_split(model, train_split)
+    cached = cache_split(
+        model, train_split, Vocabulary(tuple(blob["vocab"])), prior_from(detected), detected
+    )
+    truth = [bool(train_split[i].meta["robot_busy"]) for i in range(len(train_split))]
+    assert [c.busy for c in cached] == truth and any(truth) and not all(truth)
+    busy = collate(cached[:8])[5]
+    assert busy.dtype == torch.bool and busy.tolist() == truth[:8]
+
+
+def test_a_stateless_recipe_stored_without_model_fields_is_not_the_default():
+    from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
+
+    older = {k: v for k, v in recipe_of(CONFIGS["stateless"]).items() if k != "model"}
+    assert same_recipe(older, recipe_of(CONFIGS["stateless"]))
+    assert not same_recipe(older, recipe_of(CONFIGS["default"]))

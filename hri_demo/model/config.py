@@ -40,6 +40,10 @@ class ModelConfig:
     max_output_tokens: int = 96  # description + intent + suggestion
     # --- relation encoder ----------------------------------------------------------------------
     use_graph: bool = True  # False: the ViLing-MMT-G ablation (no R_emb)
+    # --- the robot's own state -----------------------------------------------------------------
+    # a visual-stream token saying whether the robot is carrying out a move (what it knows of
+    # itself; the camera often cannot tell an arm that just set off from an idle one)
+    robot_state: bool = False
     # --- encoder depths (ViLBERT-style co-attention) -------------------------------------------
     visual_layers: int = 1  # self-attention layers of the visual stream before co-attention
     language_layers: int = 2  # self-attention layers of the language stream before co-attention

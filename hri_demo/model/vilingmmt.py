@@ -31,30 +31,44 @@ class ViLingMMT(nn.Module):
         self.detector = Detector(config)
         self.regions = RegionEncoder(config)
         self.relation = RelationEncoder(config) if config.use_graph else None
+        # idle 0 / busy 1: the robot's own state as one more visual token (config.robot_state)
+        self.robot_state = nn.Embedding(2, config.d_model) if config.robot_state else None
         self.language = LanguageEmbedding(config)
         self.encoder = CoattentionEncoder(config)
         self.decoder = Decoder(config)
 
-    def memory(self, pooled, boxes, classes, relations, words):
+    def memory(self, pooled, boxes, classes, relations, words, busy=None):
         """Encoder memory (B, M, d) and its padding mask (B, M) from cached frame inputs.
 
         ``pooled``/``boxes``/``classes``: per frame (K_i, C3), (K_i, 4) px, (K_i,);
-        ``relations``: (B, C, C) relation matrices; ``words``: (B, L) utterance token ids.
+        ``relations``: (B, C, C) relation matrices; ``words``: (B, L) utterance token ids;
+        ``busy``: (B,) bool, the robot carrying out a move (None: idle; read only with
+        ``config.robot_state``).
         """
         vis, vis_mask = self.regions.tokens(pooled, boxes, classes)  # (B, R, d), (B, R)
         if self.relation is not None:
-            r = self.relation(relations)  # (B, 1, d)
-            vis = torch.cat([r, vis], dim=1)  # (B, 1 + R, d)
-            keep = torch.zeros(len(r), 1, dtype=torch.bool, device=vis.device)  # (B, 1)
-            vis_mask = torch.cat([keep, vis_mask], dim=1)  # (B, 1 + R)
+            vis, vis_mask = _prepend(self.relation(relations), vis, vis_mask)  # (B, 1 + R, d)
+        if self.robot_state is not None:
+            if busy is None:
+                busy = torch.zeros(len(vis), dtype=torch.bool, device=vis.device)
+            state = self.robot_state(busy.long().to(vis.device))[:, None]  # (B, 1, d)
+            vis, vis_mask = _prepend(state, vis, vis_mask)  # (B, 1 + ..., d)
         lang, lang_mask = self.language(words)  # (B, L, d), (B, L)
         vis, lang = self.encoder(vis, vis_mask, lang, lang_mask)
         return join_memory(vis, vis_mask, lang, lang_mask)  # (B, M, d), (B, M)
 
-    def forward(self, pooled, boxes, classes, relations, words, target_in) -> torch.Tensor:
+    def forward(
+        self, pooled, boxes, classes, relations, words, target_in, busy=None
+    ) -> torch.Tensor:
         """Teacher-forced logits (B, T, V) for the target sequence shifted right."""
-        memory, mask = self.memory(pooled, boxes, classes, relations, words)
+        memory, mask = self.memory(pooled, boxes, classes, relations, words, busy)
         return self.decoder(target_in, memory, mask)  # (B, T, V)
+
+
+def _prepend(token: torch.Tensor, vis: torch.Tensor, vis_mask: torch.Tensor):
+    """A never-padded token (B, 1, d) in front of the visual stream (B, R, d), mask (B, R)."""
+    keep = torch.zeros(len(token), 1, dtype=torch.bool, device=vis.device)  # (B, 1)
+    return torch.cat([token, vis], dim=1), torch.cat([keep, vis_mask], dim=1)
 
 
 def save_checkpoint(

@@ -49,9 +49,10 @@ class ViLingPolicy(Policy):
         once_per_move: bool = True,
         intent_first: bool = True,
         stem_words: bool = True,
+        skip_unknown: bool = False,
     ) -> None:
         self.once_per_move, self.intent_first = once_per_move, intent_first
-        self.stem_words = stem_words
+        self.stem_words, self.skip_unknown = stem_words, skip_unknown
         self.model, blob = load_checkpoint(checkpoint)
         fuse_batchnorm(self.model.detector)  # inference only from here on
         self.vocab = Vocabulary(tuple(blob["vocab"]))
@@ -66,15 +67,19 @@ class ViLingPolicy(Policy):
         self.previous: list[int] = []  # the last output's ids: the next decoding's draft
 
     @torch.no_grad()
-    def describe(self, image: np.ndarray, utterances: str):
-        """Parsed output (description, intent, move, parse_ok) for one frame."""
+    def describe(self, image: np.ndarray, utterances: str, busy: bool = False):
+        """Parsed output (description, intent, move, parse_ok) for one frame; ``busy``: the
+        robot is carrying out a move (read by models trained with ``robot_state``)."""
         cfg = self.model.config
         ((boxes, classes, pooled),) = detections(self.model, [image])
         self.counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
         limit = cfg.max_utterance_tokens
-        words = utterance_ids(self.vocab, utterances, limit, self.stem_words)[None]  # (1, L)
-        memory, mask = self.model.memory([pooled], [boxes], [classes], rel, words)
+        words = utterance_ids(self.vocab, utterances, limit, self.stem_words, self.skip_unknown)[
+            None
+        ]  # (1, L)
+        busy_t = torch.tensor([busy])  # (1,)
+        memory, mask = self.model.memory([pooled], [boxes], [classes], rel, words, busy_t)
         parsed = parse_output(decode_words(self.decode(memory, mask), self.vocab))
         self.unparsed += not parsed.parse_ok
         return parsed
@@ -94,8 +99,9 @@ class ViLingPolicy(Policy):
         return ids
 
     def act(self, observation, truth=None) -> Decision:
-        out = self.describe(observation["image"], observation["utterances"])
-        move = None if observation.get("robot_busy") else out.move
+        busy = bool(observation.get("robot_busy"))
+        out = self.describe(observation["image"], observation["utterances"], busy)
+        move = None if busy else out.move
         if self.intent_first and not out.intent:
             move = None
         if move is not None and self.once_per_move:

@@ -31,7 +31,7 @@ def policy_names() -> list[str]:
 
 
 #: Switches of the learned policy's decision rules (``hri_demo.policies.learned.ViLingPolicy``).
-LEARNED_OPTIONS = ("intent_first", "once_per_move", "stem_words")
+LEARNED_OPTIONS = ("intent_first", "once_per_move", "stem_words", "skip_unknown")
 
 
 def learned_options(text: str) -> dict[str, bool]:

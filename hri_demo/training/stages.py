@@ -111,6 +111,7 @@ class Cached:
     target: torch.Tensor  # (T,) <bos> ... <eos>
     segment: torch.Tensor  # (T - 1,) part of each predicted token: 0 description, 1 intent,
     # MOVE, IGNORED a move the loss leaves out
+    busy: bool = False  # the robot was carrying out a move (its own state, known at decision time)
 
 
 def segments(target: list[int]) -> torch.Tensor:
@@ -135,10 +136,17 @@ def detections(model: ViLingMMT, images: list[np.ndarray]):
     return [(b, c, p) for (b, _, c), p in zip(decoded, pooled, strict=True)]
 
 
-def utterance_ids(vocab: Vocabulary, text: str, limit: int, stems: bool = False) -> torch.Tensor:
-    """(L,) ids of the last ``limit`` words of ``text`` (``Vocabulary.encode``), at least one."""
-    ids = vocab.encode(text, stems)[-limit:] or [vocab.ids["<unk>"]]
-    return torch.tensor(ids, dtype=torch.long)
+def utterance_ids(
+    vocab: Vocabulary, text: str, limit: int, stems: bool = False, skip_unknown: bool = False
+) -> torch.Tensor:
+    """(L,) ids of the last ``limit`` words of ``text`` (``Vocabulary.encode``), at least one
+    (``<unk>`` alone when nothing was said); ``skip_unknown`` leaves out the words that encode
+    to ``<unk>``."""
+    unk = vocab.ids["<unk>"]
+    ids = vocab.encode(text, stems)
+    if skip_unknown:
+        ids = [i for i in ids if i != unk]
+    return torch.tensor(ids[-limit:] or [unk], dtype=torch.long)
 
 
 def detect_split(
@@ -197,7 +205,10 @@ def cache_split(
         segment = segments(target)
         if ignore_busy_moves and s.meta.get("robot_busy"):
             segment = ignore_move(segment)
-        out.append(Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target), segment))
+        busy = bool(s.meta.get("robot_busy"))
+        out.append(
+            Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target), segment, busy)
+        )
     return out
 
 
@@ -212,6 +223,7 @@ def collate(items: list[Cached]):
         [c.classes for c in items],
         torch.stack([c.relations for c in items]),
         pad([c.words for c in items]),
+        torch.tensor([c.busy for c in items]),  # (B,)
         target[:, :-1],
         t_out,
         segment,
@@ -266,11 +278,11 @@ def train_encoder_decoder(
         model.detector.eval()
         order, total, total_w = rng.permutation(len(cached)), 0.0, 0.0
         for i in tqdm(range(0, len(order), batch), desc=f"encoder-decoder {epoch + 1}/{epochs}"):
-            pooled, boxes, classes, rel, words, t_in, t_out, segment = collate(
+            pooled, boxes, classes, rel, words, busy, t_in, t_out, segment = collate(
                 [cached[int(j)] for j in order[i : i + batch]]
             )
             words = mask_words(words, rng, UNK_ID, word_dropout, PAD_ID)  # (B, L)
-            logits = model(pooled, boxes, classes, rel, words, t_in)  # (B, T, V)
+            logits = model(pooled, boxes, classes, rel, words, t_in, busy)  # (B, T, V)
             loss, plain = weighted_loss(logits, t_out, segment, loss_weights)
             opt.zero_grad()
             loss.backward()

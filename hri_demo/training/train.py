@@ -66,7 +66,12 @@ class TrainConfig:
 
 
 CONFIGS = {
-    "default": TrainConfig(ignore_busy_moves=True),  # the shipped checkpoints' recipe
+    # the shipped checkpoints' recipe: robot-busy frames' moves out of the loss, and the robot's
+    # own state (idle / carrying out a move) as a visual token
+    "default": TrainConfig(ignore_busy_moves=True, model=ModelConfig(robot_state=True)),
+    # default without the robot-state token: the recipe shipped before session 7; its model
+    # takes the robot for busy after a move it was blocked from starting (policies/README.md)
+    "stateless": TrainConfig(ignore_busy_moves=True),
     # the recipe of the checkpoints shipped before: robot-busy frames' "no move" targets learned
     "unmasked": TrainConfig(),
     # unmasked plus stage two's augmentations and token weights: tried for the held-out
@@ -91,7 +96,7 @@ CONFIGS = {
         batch=16,
         lr=3e-3,
         ignore_busy_moves=True,
-        model=ModelConfig.tiny(),
+        model=ModelConfig.tiny(robot_state=True),
     ),
 }
 
@@ -115,9 +120,16 @@ def anchor_boxes(data: SimDataset, every: int = 4) -> list:
     return [b for s in (data[i] for i in range(0, len(data), every)) for b in s.boxes]
 
 
+#: model config fields that come from the data or the flags, not from the recipe
+DERIVED_MODEL_FIELDS = ("vocab_size", "anchors", "num_classes", "use_graph", "extra")
+
+
 def recipe_of(cfg: TrainConfig) -> dict:
-    """The training config as checkpoints store it (``extra["train_config"]``), model aside."""
-    return {k: v for k, v in asdict(cfg).items() if k != "model"}
+    """The training config as checkpoints store it (``extra["train_config"]``); of the model
+    config only the fields the recipe chooses (not :data:`DERIVED_MODEL_FIELDS`)."""
+    recipe = {k: v for k, v in asdict(cfg).items() if k != "model"}
+    model = asdict(cfg.model)
+    return {**recipe, "model": {k: v for k, v in model.items() if k not in DERIVED_MODEL_FIELDS}}
 
 
 def same_recipe(a: dict | None, b: dict | None) -> bool:
@@ -126,7 +138,8 @@ def same_recipe(a: dict | None, b: dict | None) -> bool:
     if a is None or b is None:
         return a is b
     base = recipe_of(TrainConfig())
-    return json.dumps({**base, **a}, sort_keys=True) == json.dumps({**base, **b}, sort_keys=True)
+    full = lambda r: {**base, **r, "model": {**base["model"], **r.get("model", {})}}  # noqa: E731
+    return json.dumps(full(a), sort_keys=True) == json.dumps(full(b), sort_keys=True)
 
 
 def load_source_detector(path: Path) -> ViLingMMT:
@@ -173,8 +186,16 @@ def main(argv=None) -> int:
         help="take stage one (detector and its anchors) from this checkpoint instead of training it"
         " (same data and seed give the same detector, so the ablation can share it)",
     )
+    ap.add_argument(
+        "--seed",
+        type=int,
+        help="the recipe's seed (default: the config's, 0): anchors, detector, stage two and init"
+        " all draw from it",
+    )
     args = ap.parse_args(argv)
     cfg = CONFIGS[args.config]
+    if args.seed is not None:
+        cfg = replace(cfg, seed=args.seed)
     name = "vilingmmt_nograph" if args.no_graph else "vilingmmt"
     out = args.out or RUNS_DIR / "train" / f"{name}-{args.config}.pt"
     try:
@@ -203,8 +224,9 @@ def main(argv=None) -> int:
         model, blob = load_checkpoint(out)
         if not same_recipe(blob["extra"].get("train_config"), recipe):
             fail(
-                f"--out {out}: trained with --config {blob['extra'].get('config_name')}, "
-                f"not --config {args.config}'s recipe (use another --out)"
+                f"--out {out}: trained with --config {blob['extra'].get('config_name')} --seed "
+                f"{blob['extra'].get('train_config', {}).get('seed')}, not --config {args.config}"
+                f" --seed {cfg.seed} (use another --out)"
             )
         start_epoch, prior = (
             blob["extra"].get("epoch", 0),
@@ -224,7 +246,8 @@ def main(argv=None) -> int:
             num_classes=len(CLASSES),
         )
         if args.detector:
-            source = load_source_detector(args.detector)
+            with torch.random.fork_rng():  # loading builds a model: keep the init stream as is
+                source = load_source_detector(args.detector)
             mcfg = replace(mcfg, anchors=source.config.anchors)
         model, start_epoch, prior, earlier_seconds = ViLingMMT(mcfg), 0, None, 0.0
         if args.detector:
