@@ -4,9 +4,8 @@ Stage two and the policy see only the detections above ``config.score_threshold`
 ``max_regions`` best after NMS. mAP integrates over every threshold, so two detectors with the
 same mAP can hand the encoder very different regions. For each checkpoint, on the frames of a
 generated split, this prints per class the ground-truth boxes, the recall and precision at the
-threshold (a detection is correct when it has the box's class and IoU >= 0.5 with a box not yet
-matched, best score first), the detections that hit a box of another class, and the mean
-detections per frame.
+threshold (a detection is correct by the rule mAP counts, ``detector.true_positives``), the
+detections that hit a box of another class, and the mean detections per frame.
 
     python benchmarks/detector_threshold.py --checkpoints policies/vilingmmt.pt,runs/x.pt
         [--data runs/data] [--split val] [--every 2]
@@ -21,31 +20,22 @@ import torch
 from torchvision.ops import box_iou
 
 from hri_demo.data.dataset import SimDataset
-from hri_demo.model.detector import target_tensor
+from hri_demo.model.detector import target_tensor, true_positives
 from hri_demo.model.vilingmmt import load_checkpoint
 from hri_demo.training.stages import CLASS_INDEX, CLASSES, images_tensor
 
 
-def match(boxes, classes, gt) -> tuple[list[bool], list[int | None]]:
-    """Per detection (best first): correct or not, and the class of a box of another class it
-    hits (IoU >= 0.5) when it is not correct."""
-    used, correct, other = set(), [], []
-    iou = box_iou(boxes, gt[:, 1:]) if len(gt) and len(boxes) else torch.zeros(len(boxes), 0)
+def other_class_hits(boxes, classes, gt, correct) -> list[int | None]:
+    """Per detection: the class of a box of another class it hits (IoU >= 0.5) when it is not
+    correct, else None."""
+    if not len(gt) or not len(boxes):
+        return [None] * len(boxes)
+    iou = box_iou(boxes, gt[:, 1:])  # (K, G)
+    out = []
     for k in range(len(boxes)):
-        same = [
-            j
-            for j in range(len(gt))
-            if j not in used and int(gt[j, 0]) == int(classes[k]) and iou[k, j] >= 0.5
-        ]
-        if same:
-            used.add(max(same, key=lambda j: iou[k, j]))
-            correct.append(True)
-            other.append(None)
-            continue
-        hits = [j for j in range(len(gt)) if iou[k, j] >= 0.5]
-        correct.append(False)
-        other.append(int(gt[hits[0], 0]) if hits else None)
-    return correct, other
+        hits = [j for j in range(len(gt)) if iou[k, j] >= 0.5 and gt[j, 0] != classes[k]]
+        out.append(int(gt[hits[0], 0]) if hits and not correct[k] else None)
+    return out
 
 
 @torch.no_grad()
@@ -56,11 +46,12 @@ def measure(path: str, data: SimDataset, every: int) -> dict:
     for i in range(0, len(data), every * 32):
         samples = [data[j] for j in range(i, min(i + every * 32, len(data)), every)]
         decoded, _ = det.detect(images_tensor([s.image for s in samples], size))
-        for s, (boxes, _, classes) in zip(samples, decoded, strict=True):
+        for s, (boxes, scores, classes) in zip(samples, decoded, strict=True):
             scale = size / s.image.shape[0]
             gt = target_tensor(s.boxes, CLASS_INDEX) * torch.tensor([1, *[scale] * 4])
             gt_n.update(int(c) for c in gt[:, 0])
-            correct, other = match(boxes, classes, gt)
+            correct = true_positives(boxes, scores, classes, gt).tolist()
+            other = other_class_hits(boxes, classes, gt, correct)
             for c, ok, o in zip(classes.tolist(), correct, other, strict=True):
                 (tp if ok else fp)[c] += 1
                 if o is not None:

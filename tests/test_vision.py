@@ -271,6 +271,24 @@ def test_map_hand_computed_mixed_case():
     assert mean_average_precision(dup, one, num_classes=2)["ap"] == [None, 1.0]
 
 
+def test_true_positives_per_detection_follow_the_map_rule():
+    from hri_demo.model.detector import true_positives
+
+    target = torch.tensor([[0.0, 0, 0, 10, 10], [0, 50, 50, 60, 60], [1, 20, 20, 30, 30]])
+    boxes, scores, classes = _pred(
+        [[0, 0, 10, 10], [30, 0, 40, 10], [50, 50, 60, 61], [20, 20, 26, 26], [0, 0, 10, 10],
+         [0, 0, 10, 10]],
+        [0.9, 0.8, 0.7, 0.6, 0.5, 0.95],
+        [0, 0, 0, 1, 2, 1],
+    )  # fmt: skip
+    # the last (best-scoring) box has the wrong class; the duplicate of box 0 comes in as class 2
+    assert true_positives(boxes, scores, classes, target).tolist() == [
+        True, False, True, False, False, False
+    ]  # fmt: skip
+    low_first = true_positives(boxes[[0, 0]], torch.tensor([0.5, 0.9]), classes[[0, 0]], target)
+    assert low_first.tolist() == [False, True]  # the higher score takes the box
+
+
 # --- region tokens -------------------------------------------------------------------------------
 
 

@@ -365,6 +365,35 @@ def average_precision(tp: np.ndarray, scores: np.ndarray, n_gt: int) -> float:
     return float(((mrec[steps + 1] - mrec[steps]) * mpre[steps + 1]).sum())
 
 
+def true_positives(
+    boxes: torch.Tensor,
+    scores: torch.Tensor,
+    classes: torch.Tensor,
+    target: torch.Tensor,
+    iou: float = 0.5,
+) -> torch.Tensor:
+    """(K,) bool: which of one image's detections are true positives, by the VOC rule that
+    :func:`mean_average_precision` counts. Per class, by decreasing score, a detection is one
+    when its best-IoU ground truth of that class (``target`` (N, 5) ``[cls, x0, y0, x1, y1]``)
+    reaches ``iou`` and is not matched yet."""
+    boxes, scores = boxes.detach().cpu().float(), scores.detach().cpu()
+    classes, target = classes.cpu(), target.detach().cpu().float().view(-1, 5)
+    hits = torch.zeros(len(boxes), dtype=torch.bool)
+    for c in classes.unique().tolist():
+        gt = target[target[:, 0] == c, 1:]  # (G, 4)
+        if not len(gt):
+            continue
+        mine = torch.nonzero(classes == c).flatten()
+        mine = mine[torch.argsort(scores[mine], descending=True, stable=True)]
+        ious = box_iou(boxes[mine], gt)  # (k, G)
+        matched = torch.zeros(len(gt), dtype=torch.bool)
+        for k, det in enumerate(mine.tolist()):
+            best, g = ious[k].max(0)
+            if best >= iou and not matched[g]:
+                matched[g] = hits[det] = True
+    return hits
+
+
 def mean_average_precision(
     predictions: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]],
     targets: list[torch.Tensor],
@@ -385,24 +414,14 @@ def mean_average_precision(
     n_gt = [0] * num_classes
     for (boxes, scores, classes), t in zip(predictions, targets, strict=True):
         t = t.detach().cpu().float().view(-1, 5)
-        boxes, scores, classes = boxes.detach().cpu().float(), scores.detach().cpu(), classes.cpu()
+        scores, classes = scores.detach().cpu(), classes.cpu()
+        hits = true_positives(boxes, scores, classes, t, iou)  # (K,)
         for c in range(num_classes):
-            gt = t[t[:, 0] == c, 1:]  # (G, 4)
-            n_gt[c] += len(gt)
-            mine = classes == c
-            b, s = boxes[mine], scores[mine]
-            order = torch.argsort(s, descending=True, stable=True)
-            b, s = b[order], s[order]
-            matched = torch.zeros(len(gt), dtype=torch.bool)
-            ious = box_iou(b, gt) if len(gt) and len(b) else torch.zeros(len(b), len(gt))
-            for k in range(len(b)):
-                hit = False
-                if len(gt):
-                    best, g = ious[k].max(0)
-                    if best >= iou and not matched[g]:
-                        matched[g] = hit = True
-                tp[c].append(hit)
-                sc[c].append(float(s[k]))
+            n_gt[c] += int((t[:, 0] == c).sum())
+            mine = torch.nonzero(classes == c).flatten()
+            mine = mine[torch.argsort(scores[mine], descending=True, stable=True)]
+            tp[c] += hits[mine].tolist()
+            sc[c] += [float(v) for v in scores[mine]]
     ap = [
         average_precision(np.array(tp[c]), np.array(sc[c]), n_gt[c]) if n_gt[c] else None
         for c in range(num_classes)
