@@ -75,9 +75,8 @@ class ViLingPolicy(Policy):
         self.counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
         limit = cfg.max_utterance_tokens
-        words = utterance_ids(self.vocab, utterances, limit, self.stem_words, self.skip_unknown)[
-            None
-        ]  # (1, L)
+        ids = utterance_ids(self.vocab, utterances, limit, self.stem_words, self.skip_unknown)
+        words = ids[None]  # (1, L)
         busy_t = torch.tensor([busy])  # (1,)
         memory, mask = self.model.memory([pooled], [boxes], [classes], rel, words, busy_t)
         parsed = parse_output(decode_words(self.decode(memory, mask), self.vocab))

@@ -203,9 +203,9 @@ def cache_split(
         target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
         words_in = utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens)
         segment = segments(target)
-        if ignore_busy_moves and s.meta.get("robot_busy"):
-            segment = ignore_move(segment)
         busy = bool(s.meta.get("robot_busy"))
+        if ignore_busy_moves and busy:
+            segment = ignore_move(segment)
         out.append(
             Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target), segment, busy)
         )

@@ -72,20 +72,20 @@ CONFIGS = {
     # default without the robot-state token: the recipe shipped before session 7; its model
     # takes the robot for busy after a move it was blocked from starting (policies/README.md)
     "stateless": TrainConfig(ignore_busy_moves=True),
-    # the recipe of the checkpoints shipped before: robot-busy frames' "no move" targets learned
+    # the recipe shipped before stateless: robot-busy frames' "no move" targets learned
     "unmasked": TrainConfig(),
     # unmasked plus stage two's augmentations and token weights: tried for the held-out
     # paraphrases and the shifted look, and not shipped (worse on val; policies/README.md)
     "augmented": TrainConfig(
         loss_weights=(1.0, 2.0, 4.0), word_dropout=0.8, image_jitter=ImageJitter()
     ),
-    # default plus utterance words masked to <unk> (rate per sample from U(0, 0.8)): for the
+    # stateless plus utterance words masked to <unk> (rate per sample from U(0, 0.8)): for the
     # held-out paraphrases, whose content words are mostly outside the vocabulary
     "words": TrainConfig(ignore_busy_moves=True, word_dropout=0.8),
-    # default with stage one twice as long: tried because a clean-checkout run of default
-    # gave a weaker detector than the shipped one (policies/README.md)
+    # stateless with stage one twice as long: tried because a clean-checkout run of the
+    # stateless recipe gave a weaker detector than the one shipped then (policies/README.md)
     "long_detector": TrainConfig(ignore_busy_moves=True, detector_epochs=6),
-    # default with three anchors per head, fitted to its size range: cups and mugs (about 9 px)
+    # stateless with three anchors per head, fitted to its size range: cups and mugs (about 9 px)
     # stay on the stride-8 grid; tried, better detector mAP, worse val F1 (policies/README.md)
     "head_anchors": TrainConfig(ignore_busy_moves=True, anchors_per_head=True),
     "tiny": TrainConfig(
