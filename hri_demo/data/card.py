@@ -12,7 +12,7 @@ SIZES_RATIONALE = (
     "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48; about 62 "
     "decision frames each at 128x128. Chosen to fit the 90-minute retraining budget of SPEC §8 "
     "on 2 CPU cores: a clean-checkout run of data generation (2 workers) and `train --config "
-    "default` took 35 minutes in all on 2026-12-13, generating the training split 9 of them "
+    "default` took 26 minutes in all on 2026-12-14, generating the training split 6 of them "
     "(policies/README.md; slower machines of earlier sessions: about 15 and 49 minutes)."
 )
 
