@@ -1,4 +1,4 @@
-"""Stage two's augmentations and token weighting (hri_demo.training.augment, stages)."""
+"""Training augmentations and token weighting (hri_demo.training.augment, stages)."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,13 @@ import torch
 import torch.nn.functional as F
 
 from hri_demo.model.language import PAD_ID
-from hri_demo.training.augment import ImageJitter, jitter_image, mask_words
+from hri_demo.training.augment import (
+    ImageJitter,
+    Randomisation,
+    jitter_image,
+    mask_words,
+    randomise,
+)
 from hri_demo.training.stages import (
     IGNORED,
     SEP_ID,
@@ -75,6 +81,53 @@ def test_jitter_image_is_reproducible_and_jitters_about_its_share():
     assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
     jittered = sum(x is not image for x in a)
     assert 10 < jittered < 30
+
+
+def _square(x0=20, y0=24, side=12):
+    image = np.zeros((64, 64, 3), dtype=np.uint8)
+    image[y0 : y0 + side, x0 : x0 + side] = 255
+    return image, torch.tensor([[3.0, x0, y0, x0 + side, y0 + side]])
+
+
+GEOMETRY_ONLY = Randomisation(
+    probability=1.0, brightness=0, contrast=0, saturation=0, hue=0, gain=0
+)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_randomise_moves_each_box_with_the_image(seed):
+    image, boxes = _square()
+    out, moved = randomise(image, boxes, np.random.default_rng(seed), GEOMETRY_ONLY)
+    ys, xs = np.nonzero(out[..., 0] > 127)
+    seen = torch.tensor([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], dtype=torch.float32)
+    assert moved.shape == (1, 5) and moved[0, 0] == 3  # the class is kept
+    assert torch.allclose(moved[0, 1:], seen, atol=2.0)  # the box covers the moved square
+    assert not torch.allclose(moved[0, 1:], boxes[0, 1:], atol=0.5)  # and it did move
+
+
+def test_randomise_changes_colours_and_keeps_the_image_format():
+    image, boxes = _square()
+    image[:] = 120
+    out, _ = randomise(image, boxes, np.random.default_rng(0), Randomisation(probability=1.0))
+    assert out.shape == image.shape and out.dtype == np.uint8
+    assert np.abs(out.astype(int) - image).mean() > 3
+
+
+def test_randomise_is_reproducible_and_leaves_the_global_torch_stream_alone():
+    image, boxes = _square()
+    state = torch.random.get_rng_state()
+    a = randomise(image, boxes, np.random.default_rng(5), Randomisation(probability=1.0))
+    b = randomise(image, boxes, np.random.default_rng(5), Randomisation(probability=1.0))
+    assert np.array_equal(a[0], b[0]) and torch.equal(a[1], b[1])
+    assert torch.equal(state, torch.random.get_rng_state())
+
+
+def test_randomise_without_boxes_and_with_probability_zero():
+    image, boxes = _square()
+    out, none = randomise(image, None, np.random.default_rng(1), Randomisation(probability=1.0))
+    assert none is None and out.shape == image.shape
+    same = randomise(image, boxes, np.random.default_rng(1), Randomisation(probability=0.0))
+    assert same[0] is image and same[1] is boxes
 
 
 def test_segments_mark_description_intent_and_suggestion():

@@ -71,9 +71,10 @@ def test_target_suggestion_is_what_the_oracle_does():
     assert acted == done and done
 
 
-def test_shifted_frames_differ_but_states_and_targets_match():
-    test, ft = record_episode("pour_juice", "test", 0, seed=2_000_000)
-    shifted, fs = record_episode("pour_juice", "shifted", 0, seed=2_000_000)
+@pytest.mark.parametrize("plain,shift", [("test", "shifted"), ("val", "val_shifted")])
+def test_shifted_frames_differ_but_states_and_targets_match(plain, shift):
+    test, ft = record_episode("pour_juice", plain, 0, seed=2_000_000)
+    shifted, fs = record_episode("pour_juice", shift, 0, seed=2_000_000)
     for a, b in zip(test["records"], shifted["records"], strict=True):
         for key in ("t", "utterances", "references", "intent", "suggestion"):
             assert a[key] == b[key]

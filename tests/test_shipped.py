@@ -98,3 +98,25 @@ def test_decision_rules_can_be_switched_by_name():
     assert not make_policy("vilingmmt").skip_unknown  # off by default
     with pytest.raises(UnknownPolicyError, match="policy option 'bogus=1'"):
         make_policy("vilingmmt:bogus=1")
+    assert make_policy("vilingmmt").agree == 1 and make_policy("vilingmmt:agree=3").agree == 3
+    with pytest.raises(UnknownPolicyError, match="policy option 'agree=0'"):
+        make_policy("vilingmmt:agree=0")
+
+
+def test_agree_starts_a_move_only_after_that_many_proposals_in_a_row(tasks):
+    import numpy as np
+
+    from hri_demo.envs.actions import Move
+    from hri_demo.model.suggestion import ParsedOutput
+    from hri_demo.policies.registry import make_policy
+
+    cup, mug = Move("cup", "counter_left"), Move("mug", "counter_left")
+    proposals = [cup, mug, mug, None, cup, cup, cup]
+    for agree, expected in ((1, [cup, mug, None, None, None, None, None]),
+                            (2, [None, None, mug, None, None, cup, None])):  # fmt: skip
+        policy = make_policy(f"vilingmmt:agree={agree}")
+        policy.reset(tasks["make_tea"], np.random.default_rng(0))
+        outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
+        policy.describe = lambda *a, it=outputs: next(it)
+        obs = {"image": None, "utterances": "", "robot_busy": False}
+        assert [policy.act(obs).move for _ in proposals] == expected

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hri_demo.envs.session import Session, SessionConfig, draw_layout
-from hri_demo.evaluation.splits import SPLITS, episode_seed, is_test_layout
+from hri_demo.evaluation.splits import HELD_OUT, SPLITS, episode_seed, is_test_layout
 from hri_demo.tasks.cues import cue_step
 
 
@@ -20,11 +20,11 @@ def test_split_seeds_never_overlap():
 
 def test_test_layouts_are_never_drawn_for_training(tasks):
     task = tasks["make_tea"]
-    for split in ("train", "val", "test"):
+    for split in SPLITS:
         rng = np.random.default_rng(0)
         for _ in range(200):
             layout = list(draw_layout(task, rng, split).values())
-            assert is_test_layout(layout) == (split == "test")
+            assert is_test_layout(layout) == (split in HELD_OUT)
 
 
 def _said(tasks, split, seed):
@@ -43,9 +43,10 @@ def test_test_split_says_held_out_paraphrases(tasks):
     assert not train & held_out
 
 
-def test_val_split_says_its_own_held_out_paraphrases(tasks):
+@pytest.mark.parametrize("split", ["val", "val_shifted"])
+def test_val_split_says_its_own_held_out_paraphrases(tasks, split):
     """Val selects models on sentences neither training nor the test split says."""
-    val = set().union(*(_said(tasks, "val", seed) for seed in range(5)))
+    val = set().union(*(_said(tasks, split, seed) for seed in range(5)))
     steps = tasks["make_tea"].steps
     own = {u for st in steps for u in st.val_utterances}
     assert val <= own and val

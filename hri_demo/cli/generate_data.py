@@ -21,7 +21,7 @@ from hri_demo.locations import RUNS_DIR
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
 
-DEFAULT_EPISODES = {"train": 240, "val": 24, "test": 48, "shifted": 48}
+DEFAULT_EPISODES = {"train": 240, "val": 24, "test": 48, "shifted": 48, "val_shifted": 24}
 
 
 def _write(args) -> Path:

@@ -9,7 +9,8 @@ from pathlib import Path
 from hri_demo.data.generate import GENERATOR_VERSION
 
 SIZES_RATIONALE = (
-    "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48; about 62 "
+    "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48, val_shifted "
+    "24; about 62 "
     "decision frames each at 128x128. Chosen to fit the 90-minute retraining budget of SPEC §8 "
     "on 2 CPU cores: a clean-checkout run of data generation (2 workers) and `train --config "
     "default` took 26 minutes in all on 2026-12-14, generating the training split 6 of them "

@@ -18,6 +18,7 @@ from gymnasium import spaces
 from hri_demo.envs.actions import ACTIONS, decode
 from hri_demo.envs.session import Session, SessionConfig
 from hri_demo.evaluation.scoring import Intervention, StepTimes, score_episode
+from hri_demo.evaluation.splits import SHIFTED
 from hri_demo.sim.appearance import apply as apply_appearance
 from hri_demo.sim.appearance import draw_shift
 from hri_demo.sim.camera import Camera
@@ -80,7 +81,7 @@ class CollabEnv(gym.Env):
         if self.session is not None:
             self.session.close()
         self.session = Session(self.task, self.np_random, self.config)
-        if self.config.split == "shifted":
+        if self.config.split in SHIFTED:
             self._shift_appearance()
         self.frames = []
         self._event_cursor = 0
@@ -118,7 +119,7 @@ class CollabEnv(gym.Env):
 
     # --- internals ------------------------------------------------------------------------------
     def _shift_appearance(self) -> None:
-        """Re-colour the scene and move the camera (shifted split); physics is untouched, and
+        """Re-colour the scene and move the camera (shifted splits); physics is untouched, and
         the visual stream is spawned after the session's, so states match the unshifted run."""
         world = self.session.world
         (visual_rng,) = self.np_random.spawn(1)

@@ -13,7 +13,7 @@ import numpy as np
 
 from hri_demo.evaluation.descriptions import SceneState
 from hri_demo.evaluation.scoring import Intervention, StepSpec, StepTimes
-from hri_demo.evaluation.splits import HELD_OUT, layout_allowed
+from hri_demo.evaluation.splits import HELD_OUT, VALIDATION, layout_allowed
 from hri_demo.sim.catalog import DESTINATIONS, STORAGE_SLOTS
 from hri_demo.sim.person import Person, PersonBody, PersonConfig, PersonPace, draw_plans
 from hri_demo.sim.robot import Robot, RobotConfig
@@ -80,7 +80,7 @@ class Session:
     def _utterances_of(self, step: Step) -> tuple[str, ...]:
         if self.config.split in HELD_OUT and step.test_utterances:
             return step.test_utterances
-        if self.config.split == "val" and step.val_utterances:
+        if self.config.split in VALIDATION and step.val_utterances:
             return step.val_utterances
         return step.utterances
 

@@ -5,7 +5,9 @@ seed. The ``test`` and ``shifted`` splits' person says the task files' ``test_ut
 (never used in training or model selection), and their storage layouts come from a family
 training never sees; the ``val`` split, on which models are chosen, says the ``val_utterances``
 (held out from training too, and from test) with training layouts; the
-``shifted`` split also changes what the camera sees (:mod:`hri_demo.sim.appearance`). A layout (the
+``shifted`` split also changes what the camera sees (:mod:`hri_demo.sim.appearance`), and
+``val_shifted`` is val with that same change, so a remedy for the shifted look is chosen without
+the shifted split's episodes. A layout (the
 storage slot of each task object and distractor, in task-file order) belongs to the test family
 when the CRC-32 of its slot list is divisible by ``TEST_LAYOUT_MODULUS``; other splits only draw
 layouts outside that family.
@@ -15,9 +17,17 @@ from __future__ import annotations
 
 import zlib
 
-SPLITS = ("train", "val", "test", "shifted")
-SPLIT_SEED_BASE = {"train": 0, "val": 1_000_000, "test": 2_000_000, "shifted": 3_000_000}
+SPLITS = ("train", "val", "test", "shifted", "val_shifted")
+SPLIT_SEED_BASE = {
+    "train": 0,
+    "val": 1_000_000,
+    "test": 2_000_000,
+    "shifted": 3_000_000,
+    "val_shifted": 4_000_000,
+}
 HELD_OUT = ("test", "shifted")  # splits with held-out paraphrases and layouts
+VALIDATION = ("val", "val_shifted")  # splits that say the val paraphrases
+SHIFTED = ("shifted", "val_shifted")  # splits whose camera sees the appearance shift
 TEST_LAYOUT_MODULUS = 5
 SEEDS_PER_SPLIT = 1_000_000
 

@@ -34,7 +34,10 @@ class ViLingPolicy(Policy):
     * ``intent_first``: no move while the model's own intent says it is not yet clear what the
       person is doing (tasks share their openings, so a move before the cue is a guess);
     * ``once_per_move``: the policy remembers the moves it started this episode and does not start
-      the same one again (the model tends to redo a step while the scene still looks alike).
+      the same one again (the model tends to redo a step while the scene still looks alike);
+    * ``agree``: a move is started only once the model has proposed it at the last ``agree``
+      decisions in a row (1: at once; a larger value trades half a second per decision for
+      fewer one-frame mistakes).
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
@@ -50,8 +53,11 @@ class ViLingPolicy(Policy):
         intent_first: bool = True,
         stem_words: bool = True,
         skip_unknown: bool = False,
+        agree: int = 1,
     ) -> None:
-        self.once_per_move, self.intent_first = once_per_move, intent_first
+        if agree < 1:
+            raise ValueError(f"agree must be >= 1, got {agree}")
+        self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
         self.stem_words, self.skip_unknown = stem_words, skip_unknown
         self.model, blob = load_checkpoint(checkpoint)
         fuse_batchnorm(self.model.detector)  # inference only from here on
@@ -65,6 +71,7 @@ class ViLingPolicy(Policy):
         self.counts = CooccurrenceCounts.zeros(len(CLASSES))
         self.started: set = set()  # moves this policy started in this episode
         self.previous: list[int] = []  # the last output's ids: the next decoding's draft
+        self.proposed: list = []  # the moves the rules let through at the last decisions
 
     @torch.no_grad()
     def describe(self, image: np.ndarray, utterances: str, busy: bool = False):
@@ -102,6 +109,9 @@ class ViLingPolicy(Policy):
         out = self.describe(observation["image"], observation["utterances"], busy)
         move = None if busy else out.move
         if self.intent_first and not out.intent:
+            move = None
+        self.proposed = [*self.proposed, move][-self.agree :]
+        if len(self.proposed) < self.agree or len(set(self.proposed)) > 1:
             move = None
         if move is not None and self.once_per_move:
             if move in self.started:

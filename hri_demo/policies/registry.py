@@ -30,22 +30,28 @@ def policy_names() -> list[str]:
     return [*POLICIES, *learned_policies()]
 
 
-#: Switches of the learned policy's decision rules (``hri_demo.policies.learned.ViLingPolicy``).
+#: Switches of the learned policy's decision rules (``hri_demo.policies.learned.ViLingPolicy``)
+#: and its whole-number options (their smallest value).
 LEARNED_OPTIONS = ("intent_first", "once_per_move", "stem_words", "skip_unknown")
+LEARNED_COUNTS = {"agree": 1}
 
 
-def learned_options(text: str) -> dict[str, bool]:
-    """``"intent_first=0+once_per_move=1"`` -> keyword arguments of the learned policy (``+``
-    joins options: a comma separates policies in ``--policies``)."""
-    out = {}
-    for part in filter(None, text.split("+")):
-        key, _, value = part.partition("=")
-        if key not in LEARNED_OPTIONS or value not in ("0", "1"):
-            raise UnknownPolicyError(
-                f"policy option {part!r}: use {' or '.join(LEARNED_OPTIONS)} with =0 or =1"
-            )
-        out[key] = value == "1"
-    return out
+def _option(part: str) -> tuple[str, bool | int]:
+    key, _, value = part.partition("=")
+    if key in LEARNED_OPTIONS and value in ("0", "1"):
+        return key, value == "1"
+    if key in LEARNED_COUNTS and value.isdigit() and int(value) >= LEARNED_COUNTS[key]:
+        return key, int(value)
+    counts = " or ".join(f"{k}=N (N >= {v})" for k, v in LEARNED_COUNTS.items())
+    raise UnknownPolicyError(
+        f"policy option {part!r}: use {' or '.join(LEARNED_OPTIONS)} with =0 or =1, or {counts}"
+    )
+
+
+def learned_options(text: str) -> dict[str, bool | int]:
+    """``"intent_first=0+agree=2"`` -> keyword arguments of the learned policy (``+`` joins
+    options: a comma separates policies in ``--policies``)."""
+    return dict(_option(part) for part in filter(None, text.split("+")))
 
 
 def make_policy(name: str) -> Policy:

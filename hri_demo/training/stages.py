@@ -22,7 +22,13 @@ from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import encode_words, target_words
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.sim.catalog import OBJECTS
-from hri_demo.training.augment import ImageJitter, jitter_image, mask_words
+from hri_demo.training.augment import (
+    ImageJitter,
+    Randomisation,
+    jitter_image,
+    mask_words,
+    randomise,
+)
 
 CLASSES: tuple[str, ...] = (*OBJECTS, "person")  # detector class ids
 CLASS_INDEX = {name: i for i, name in enumerate(CLASSES)}
@@ -71,8 +77,11 @@ def train_detector(
     lr: float,
     rng: np.random.Generator,
     log,
+    randomisation: Randomisation | None = None,
 ) -> None:
-    """Stage one: the YOLOv3 loss on every ``stride``-th frame, shuffled each epoch."""
+    """Stage one: the YOLOv3 loss on every ``stride``-th frame, shuffled each epoch; each frame
+    and its boxes randomised first (:func:`randomise`, from ``rng``) when ``randomisation`` is
+    given."""
     det, size = model.detector, model.config.image_size
     opt = torch.optim.AdamW(det.parameters(), lr=lr, weight_decay=1e-4)
     frames = np.arange(0, len(data), stride)
@@ -84,11 +93,11 @@ def train_detector(
         for i in tqdm(range(0, len(order), batch), desc=f"detector {epoch + 1}/{epochs}"):
             samples = [data[int(j)] for j in order[i : i + batch]]
             scale = size / samples[0].image.shape[0]
-            targets = [
-                target_tensor(s.boxes, CLASS_INDEX) * torch.tensor([1, *[scale] * 4])
-                for s in samples
-            ]
-            outputs, _ = det(images_tensor([s.image for s in samples], size))
+            pairs = [(s.image, target_tensor(s.boxes, CLASS_INDEX)) for s in samples]
+            if randomisation is not None:
+                pairs = [randomise(im, b, rng, randomisation) for im, b in pairs]
+            targets = [b * torch.tensor([1, *[scale] * 4]) for _, b in pairs]
+            outputs, _ = det(images_tensor([im for im, _ in pairs], size))
             loss = yolo_loss(outputs, targets, model.config)["total"]
             opt.zero_grad()
             loss.backward()
@@ -155,14 +164,18 @@ def detect_split(
     batch: int = 32,
     jitter: ImageJitter | None = None,
     rng: np.random.Generator | None = None,
+    randomisation: Randomisation | None = None,
 ) -> list[tuple]:
     """The frozen detector's (boxes, classes, pooled features) for every frame of ``data``,
-    each frame jittered first (:func:`jitter_image`, from ``rng``) when ``jitter`` is given."""
+    each frame jittered (:func:`jitter_image`) and randomised (:func:`randomise`) first when
+    ``jitter`` or ``randomisation`` is given, drawing from ``rng``."""
     out = []
     for i in tqdm(range(0, len(data), batch), desc="detecting"):
         images = [data[j].image for j in range(i, min(i + batch, len(data)))]
         if jitter is not None:
             images = [jitter_image(im, rng, jitter) for im in images]
+        if randomisation is not None:
+            images = [randomise(im, None, rng, randomisation)[0] for im in images]
         out += detections(model, images)
     return out
 

@@ -32,7 +32,7 @@ from hri_demo.model.vilingmmt import (
     load_checkpoint,
     save_checkpoint,
 )
-from hri_demo.training.augment import ImageJitter
+from hri_demo.training.augment import ImageJitter, Randomisation
 from hri_demo.training.stages import (
     CLASSES,
     cache_split,
@@ -61,6 +61,10 @@ class TrainConfig:
     # fit three anchors per head to the boxes of its size range (detector.fit_anchors_per_head)
     # instead of nine to all boxes, split by rank
     anchors_per_head: bool = False
+    # domain randomisation (augment.Randomisation) of stage one's frames and boxes, and of the
+    # frames whose detections feed stage two's cache
+    detector_randomisation: Randomisation | None = None
+    cache_randomisation: Randomisation | None = None
     seed: int = 0
     model: ModelConfig = ModelConfig()
 
@@ -88,6 +92,15 @@ CONFIGS = {
     # stateless with three anchors per head, fitted to its size range: cups and mugs (about 9 px)
     # stay on the stride-8 grid; tried, better detector mAP, worse val F1 (policies/README.md)
     "head_anchors": TrainConfig(ignore_busy_moves=True, anchors_per_head=True),
+    # default plus domain randomisation: the detector trained on randomised frames (twice as
+    # long: 6 epochs), and half the frames feeding stage two's cache randomised
+    "randomised": TrainConfig(
+        ignore_busy_moves=True,
+        detector_epochs=6,
+        detector_randomisation=Randomisation(),
+        cache_randomisation=Randomisation(probability=0.5),
+        model=ModelConfig(robot_state=True),
+    ),
     "tiny": TrainConfig(
         detector_epochs=1,
         detector_stride=4,
@@ -269,6 +282,7 @@ def main(argv=None) -> int:
                 cfg.detector_lr,
                 detector_rng,
                 log,
+                cfg.detector_randomisation,
             )
             report_detector(model, args.data, log)
     extra = {"train_config": recipe, "config_name": args.config}
@@ -289,7 +303,13 @@ def main(argv=None) -> int:
     remaining = max(0, cfg.epochs - start_epoch)
     if remaining:
         # one detector pass serves prior and cache
-        detected = detect_split(model, train, jitter=cfg.image_jitter, rng=jitter_rng)
+        detected = detect_split(
+            model,
+            train,
+            jitter=cfg.image_jitter,
+            rng=jitter_rng,
+            randomisation=cfg.cache_randomisation,
+        )
         if prior is None:  # a fresh model: the prior is counted over the training detections
             prior = prior_from(detected)
         cached = cache_split(model, train, vocab, prior, detected, cfg.ignore_busy_moves)
