@@ -271,3 +271,22 @@ def test_a_napkin_dropped_by_the_robot_base_does_not_stall_the_task():
     assert "returned: napkin out of everyone's reach: back in storage" in texts
     assert env.unwrapped.session.completed
     env.close()
+
+
+def test_shift_factors_change_only_what_they_name_and_look_the_same_alone():
+    from hri_demo.sim.appearance import FACTORS, Appearance, draw_shift
+    from hri_demo.sim.camera import CameraConfig
+
+    cam, objects = CameraConfig(), ["cup", "milk"]
+    draw = lambda factors: draw_shift(np.random.default_rng(7), objects, cam, factors)  # noqa: E731
+    full_look, full_cam = draw(FACTORS)
+    assert draw(()) == (Appearance(), cam)
+    look, moved = draw(("camera",))
+    assert look == Appearance() and moved.light_direction == cam.light_direction
+    assert moved.eye == full_cam.eye != cam.eye and moved.target == full_cam.target
+    look, lit = draw(("light",))
+    assert lit.eye == cam.eye and lit.light_direction == full_cam.light_direction
+    look, same = draw(("colour",))
+    assert look == full_look != Appearance() and same == cam
+    with pytest.raises(ValueError, match="unknown shift factors"):
+        draw(("fog",))

@@ -25,6 +25,7 @@ from hri_demo.data.behaviours import Behaviour, draw_behaviour
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
 from hri_demo.envs.actions import encode
 from hri_demo.envs.collab import CollabEnv
+from hri_demo.envs.session import SessionConfig
 from hri_demo.evaluation.descriptions import references
 from hri_demo.evaluation.splits import episode_seed
 from hri_demo.policies.simple import OraclePolicy
@@ -60,14 +61,15 @@ def _record_step(session, obs, target, classes) -> tuple[dict, np.ndarray]:
 
 
 def record_episode(
-    task: str, split: str, index: int, seed: int | None = None
+    task: str, split: str, index: int, seed: int | None = None, config: SessionConfig | None = None
 ) -> tuple[dict, list[np.ndarray]]:
     """Run one episode and return its meta+records and its RGB frames.
 
-    ``seed`` overrides the split's seed for ``index`` (to compare splits on one seed).
+    ``seed`` overrides the split's seed for ``index`` (to compare splits on one seed); ``config``
+    the session's settings (the split is always ``split``).
     """
     seed = episode_seed(split, index) if seed is None else seed
-    env = CollabEnv(task, split=split)
+    env = CollabEnv(task, split=split, config=config)
     try:
         obs, _ = env.reset(seed=seed)
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(DATA_STREAM,)))

@@ -123,7 +123,8 @@ class CollabEnv(gym.Env):
         the visual stream is spawned after the session's, so states match the unshifted run."""
         world = self.session.world
         (visual_rng,) = self.np_random.spawn(1)
-        appearance, camera = draw_shift(visual_rng, world.objects, world.camera.config)
+        factors = self.config.shift_factors
+        appearance, camera = draw_shift(visual_rng, world.objects, world.camera.config, factors)
         apply_appearance(world.sim, appearance)
         world.camera = Camera(world.sim.client, camera)
 

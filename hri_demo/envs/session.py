@@ -14,6 +14,7 @@ import numpy as np
 from hri_demo.evaluation.descriptions import SceneState
 from hri_demo.evaluation.scoring import Intervention, StepSpec, StepTimes
 from hri_demo.evaluation.splits import HELD_OUT, VALIDATION, layout_allowed
+from hri_demo.sim.appearance import FACTORS as SHIFT_FACTORS
 from hri_demo.sim.catalog import DESTINATIONS, STORAGE_SLOTS
 from hri_demo.sim.person import Person, PersonBody, PersonConfig, PersonPace, draw_plans
 from hri_demo.sim.robot import Robot, RobotConfig
@@ -31,6 +32,8 @@ class SessionConfig:
     pace: PersonPace = field(default_factory=PersonPace)
     split: str = "train"  # a split of evaluation.splits: paraphrases and layout family
     cue_step: str | None = None  # step from which the intent can be known (tasks.cues)
+    # what the shifted splits change (sim.appearance.FACTORS: colour, light, camera)
+    shift_factors: tuple[str, ...] = SHIFT_FACTORS
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,10 @@ episode's own visual stream so states and targets stay those of the unshifted ep
 * object colours: each RGB channel of each object +-0.12 (clipped);
 * light direction: the default direction turned by up to 35 degrees (kept above the horizon);
 * camera: eye moved by up to 4 cm and target by up to 3 cm along each axis.
+
+``factors`` keeps only some of the three (``colour``, ``light``, ``camera``): every draw is
+still made, so a factor looks the same with or without the others
+(``benchmarks/shift_factors.py``).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ OBJECT_JITTER = 0.12
 LIGHT_MAX_TURN_DEG = 35.0
 EYE_JITTER = 0.04  # m
 TARGET_JITTER = 0.03  # m
+FACTORS = ("colour", "light", "camera")
 
 
 @dataclass(frozen=True)
@@ -45,8 +50,14 @@ def _turn(direction, rng: np.random.Generator, max_deg: float) -> tuple[float, f
     return tuple(float(v) for v in turned)
 
 
-def draw_shift(rng: np.random.Generator, objects, camera: CameraConfig):
-    """A random shift within the documented ranges: (Appearance, shifted CameraConfig)."""
+def draw_shift(
+    rng: np.random.Generator, objects, camera: CameraConfig, factors: tuple[str, ...] = FACTORS
+):
+    """A random shift within the documented ranges: (Appearance, shifted CameraConfig), of the
+    given ``factors`` only (the others left as they are)."""
+    unknown = set(factors) - set(FACTORS)
+    if unknown:
+        raise ValueError(f"unknown shift factors {sorted(unknown)} (known: {', '.join(FACTORS)})")
     jitter = lambda scale: tuple(float(v) for v in rng.uniform(-scale, scale, 3))  # noqa: E731
     appearance = Appearance(
         counter_offset=jitter(COUNTER_JITTER),
@@ -58,6 +69,12 @@ def draw_shift(rng: np.random.Generator, objects, camera: CameraConfig):
         target=tuple(t + d for t, d in zip(camera.target, jitter(TARGET_JITTER), strict=True)),
         light_direction=_turn(camera.light_direction, rng, LIGHT_MAX_TURN_DEG),
     )
+    if "colour" not in factors:
+        appearance = Appearance()
+    if "light" not in factors:
+        shifted = replace(shifted, light_direction=camera.light_direction)
+    if "camera" not in factors:
+        shifted = replace(camera, light_direction=shifted.light_direction)
     return appearance, shifted
 
 

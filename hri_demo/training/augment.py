@@ -76,10 +76,10 @@ class Randomisation:
     saturation: float = 0.4
     hue: float = 0.04  # hue turned by up to this share of the colour circle
     gain: float = 0.12  # per-channel multiplicative gain in 1 +- gain
-    degrees: float = 4.0  # image rotation in +-degrees
-    translate: float = 0.05  # translation in +-translate of the image size, each axis
-    scale: float = 0.08  # zoom in 1 +- scale
-    perspective: float = 0.12  # distortion scale of the perspective warp (half the frames)
+    degrees: float = 5.0  # image rotation in +-degrees
+    translate: float = 0.1  # translation in +-translate of the image size, each axis (YOLOv3's)
+    scale: float = 0.15  # zoom in 1 +- scale
+    perspective: float = 0.15  # distortion scale of the perspective warp (half the frames)
 
 
 def _transform(r: Randomisation) -> v2.Transform:

@@ -92,11 +92,11 @@ CONFIGS = {
     # stateless with three anchors per head, fitted to its size range: cups and mugs (about 9 px)
     # stay on the stride-8 grid; tried, better detector mAP, worse val F1 (policies/README.md)
     "head_anchors": TrainConfig(ignore_busy_moves=True, anchors_per_head=True),
-    # default plus domain randomisation: the detector trained on randomised frames (twice as
-    # long: 6 epochs), and half the frames feeding stage two's cache randomised
+    # default plus domain randomisation: the detector trained on randomised frames (8 epochs:
+    # they are harder to learn), and half the frames feeding stage two's cache randomised
     "randomised": TrainConfig(
         ignore_busy_moves=True,
-        detector_epochs=6,
+        detector_epochs=8,
         detector_randomisation=Randomisation(),
         cache_randomisation=Randomisation(probability=0.5),
         model=ModelConfig(robot_state=True),
