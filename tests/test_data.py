@@ -82,6 +82,34 @@ def test_shifted_frames_differ_but_states_and_targets_match(plain, shift):
     assert diff > 5.0
 
 
+def test_a_randomised_look_changes_the_frames_not_the_states_and_is_recorded():
+    from hri_demo.envs.session import SessionConfig
+    from hri_demo.sim.appearance import RANDOMISED_LOOK_SCALE
+
+    plain, fp = record_episode("pour_juice", "train", 0)
+    looked, fl = record_episode("pour_juice", "train", 0, config=SessionConfig(randomise_look=1.0))
+    assert plain["meta"]["look_scale"] == 0 and plain["meta"]["randomise_look"] == 0
+    assert looked["meta"]["look_scale"] == RANDOMISED_LOOK_SCALE
+    for a, b in zip(plain["records"], looked["records"], strict=True):
+        for key in ("t", "utterances", "references", "intent", "suggestion"):
+            assert a[key] == b[key]
+    assert np.mean([np.abs(x.astype(int) - y).mean() for x, y in zip(fp, fl, strict=True)]) > 5
+
+
+def test_generating_into_data_of_another_look_is_a_clear_error(tmp_path, capsys):
+    from hri_demo.cli.generate_data import main as generate_data
+
+    args = ["--split", "val", "--episodes", "1", "--out", str(tmp_path), "--workers", "1"]
+    assert generate_data(args) == 0
+    with pytest.raises(SystemExit):
+        generate_data([*args, "--episodes", "2", "--randomise-look", "0.5"])
+    err = capsys.readouterr().err
+    assert "--randomise-look 0.5" in err and "generated with 0.0" in err
+    assert len(list((tmp_path / "val" / "episodes").glob("*.json"))) == 1  # nothing written
+    with pytest.raises(SystemExit):
+        generate_data([*args, "--randomise-look", "2"])
+
+
 def test_test_split_says_paraphrases_no_training_record_has(tmp_path):
     train = [record_episode("pour_juice", "train", i)[0] for i in range(2)]
     test = record_episode("pour_juice", "test", 0)[0]

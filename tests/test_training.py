@@ -88,6 +88,14 @@ def test_stage_two_from_a_shared_detector_equals_the_full_run(data, trained, tmp
         assert torch.equal(v, w), k
 
 
+def test_a_recipe_for_randomised_looks_refuses_plain_data(data, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        train(["--config", "looks", "--data", str(data), "--out", str(tmp_path / "v.pt")])
+    err = capsys.readouterr().err.strip()
+    assert "--randomise-look 0.0" in err and "--config looks needs 0.5" in err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "v.pt").exists()
+
+
 def test_detector_flag_names_an_unreadable_file(data, tmp_path, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")

@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.card import write_card
-from hri_demo.data.generate import episode_name, write_episode
+from hri_demo.data.generate import episode_name, look_of, write_episode
 from hri_demo.evaluation.splits import SPLITS
 from hri_demo.locations import RUNS_DIR
 from hri_demo.tasks.loader import load_tasks
@@ -40,16 +40,35 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--out", type=Path, default=RUNS_DIR / "data", help="dataset root folder")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--randomise-look",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="share of episodes whose look (colours, light, camera) is randomised: domain"
+        " randomisation of training data, the shift family at wider ranges (sim/appearance.py)",
+    )
     args = ap.parse_args(argv)
     episodes = args.episodes if args.episodes is not None else DEFAULT_EPISODES[args.split]
     if episodes < 1 or args.workers < 1:
         fail("--episodes and --workers must be >= 1")
+    if not 0 <= args.randomise_look <= 1:
+        fail("--randomise-look must be between 0 and 1")
     try:
         tasks = list(load_tasks())
     except TaskFileError as err:
         fail(str(err))
     folder = args.out / args.split / "episodes"
-    jobs = [(args.out, tasks[i % len(tasks)], args.split, i) for i in range(episodes)]
+    earlier = look_of(folder)
+    if earlier is not None and earlier != args.randomise_look:
+        fail(
+            f"--randomise-look {args.randomise_look}: {folder} holds episodes generated with"
+            f" {earlier} (use another --out)"
+        )
+    jobs = [
+        (args.out, tasks[i % len(tasks)], args.split, i, args.randomise_look)
+        for i in range(episodes)
+    ]
     todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=args.split, unit="ep") as bar:
         if args.workers == 1:

@@ -21,11 +21,12 @@ SIZES_RATIONALE = (
 def build_card(split_dir: Path) -> dict:
     episodes = sorted((split_dir / "episodes").glob("*.json"))
     tasks, behaviours, boxes, suggestions = Counter(), Counter(), Counter(), Counter()
-    frames = 0
+    frames, looks = 0, Counter()
     for path in episodes:
         ep = json.loads(path.read_text())
         tasks[ep["meta"]["task"]] += 1
         behaviours[ep["meta"]["behaviour"]] += 1
+        looks[ep["meta"].get("look_scale", 0.0)] += 1
         for r in ep["records"]:
             frames += 1
             boxes.update(b["cls"] for b in r["boxes"])
@@ -38,6 +39,8 @@ def build_card(split_dir: Path) -> dict:
         "frames": frames,
         "episodes_per_task": dict(sorted(tasks.items())),
         "behaviours": dict(sorted(behaviours.items())),
+        # episodes per look: 0 plain, 1 the shifted splits' ranges, more a randomised look
+        "looks": {str(k): v for k, v in sorted(looks.items())},
         "boxes_per_class": dict(sorted(boxes.items())),
         "suggestions": dict(suggestions.most_common()),
         "bytes_on_disk": size,
@@ -58,7 +61,7 @@ def write_card(split_dir: Path) -> dict:
         card["sizes_rationale"],
         "",
     ]
-    for key in ("episodes_per_task", "behaviours", "boxes_per_class", "suggestions"):
+    for key in ("episodes_per_task", "behaviours", "looks", "boxes_per_class", "suggestions"):
         lines += [f"## {key.replace('_', ' ')}", "", "| value | count |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in card[key].items()] + [""]
     (split_dir / "card.md").write_text("\n".join(lines))

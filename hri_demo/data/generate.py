@@ -96,6 +96,8 @@ def record_episode(
             "completed": env.session.completed,
             "generator_version": GENERATOR_VERSION,
             "image_size": list(frames[0].shape[:2]),
+            "randomise_look": env.config.randomise_look,
+            "look_scale": env.look_scale,
         }
         return {"meta": meta, "records": records}, frames
     finally:
@@ -119,12 +121,16 @@ def decode_frame(data: np.ndarray, offsets: np.ndarray, i: int) -> np.ndarray:
     return cv2.cvtColor(cv2.imdecode(buf, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
 
 
-def write_episode(out: Path, task: str, split: str, index: int) -> Path:
-    """Record and write one episode (atomically: a killed run leaves no half file)."""
+def write_episode(
+    out: Path, task: str, split: str, index: int, randomise_look: float = 0.0
+) -> Path:
+    """Record and write one episode (atomically: a killed run leaves no half file);
+    ``randomise_look``: the share of episodes whose look is randomised (``SessionConfig``)."""
     folder = out / split / "episodes"
     folder.mkdir(parents=True, exist_ok=True)
     name = episode_name(task, index)
-    episode, frames = record_episode(task, split, index)
+    config = SessionConfig(randomise_look=randomise_look)
+    episode, frames = record_episode(task, split, index, config=config)
     tmp = folder / f".{name}.tmp.npz"
     np.savez(tmp, **encode_frames(frames))
     os.replace(tmp, folder / f"{name}.frames.npz")
@@ -132,3 +138,12 @@ def write_episode(out: Path, task: str, split: str, index: int) -> Path:
     tmp_json.write_text(json.dumps(episode))
     os.replace(tmp_json, folder / f"{name}.json")
     return folder / f"{name}.json"
+
+
+def look_of(folder: Path) -> float | None:
+    """The ``--randomise-look`` the episodes in ``folder`` were generated with (None: none
+    there; 0 for episodes written before the flag existed)."""
+    first = next(iter(sorted(folder.glob("*.json"))), None) if folder.is_dir() else None
+    return (
+        None if first is None else json.loads(first.read_text())["meta"].get("randomise_look", 0.0)
+    )

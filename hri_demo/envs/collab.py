@@ -19,8 +19,8 @@ from hri_demo.envs.actions import ACTIONS, decode
 from hri_demo.envs.session import Session, SessionConfig
 from hri_demo.evaluation.scoring import Intervention, StepTimes, score_episode
 from hri_demo.evaluation.splits import SHIFTED
+from hri_demo.sim.appearance import RANDOMISED_LOOK_SCALE, draw_shift
 from hri_demo.sim.appearance import apply as apply_appearance
-from hri_demo.sim.appearance import draw_shift
 from hri_demo.sim.camera import Camera
 from hri_demo.tasks.cues import cue_step
 from hri_demo.tasks.loader import load_tasks
@@ -81,8 +81,7 @@ class CollabEnv(gym.Env):
         if self.session is not None:
             self.session.close()
         self.session = Session(self.task, self.np_random, self.config)
-        if self.config.split in SHIFTED:
-            self._shift_appearance()
+        self._shift_appearance()
         self.frames = []
         self._event_cursor = 0
         obs = self._observe()
@@ -119,14 +118,22 @@ class CollabEnv(gym.Env):
 
     # --- internals ------------------------------------------------------------------------------
     def _shift_appearance(self) -> None:
-        """Re-colour the scene and move the camera (shifted splits); physics is untouched, and
-        the visual stream is spawned after the session's, so states match the unshifted run."""
-        world = self.session.world
+        """Re-colour the scene and move the camera: always on the shifted splits, on a share
+        ``randomise_look`` of the others' episodes (wider ranges). Physics is untouched, and the
+        visual stream is spawned after the session's, so states match the unshifted run."""
+        world, cfg = self.session.world, self.config
+        self.look_scale = 0.0  # the ranges this episode's look was drawn in (0: not shifted)
+        if cfg.split not in SHIFTED and cfg.randomise_look <= 0:
+            return
         (visual_rng,) = self.np_random.spawn(1)
-        factors = self.config.shift_factors
-        appearance, camera = draw_shift(visual_rng, world.objects, world.camera.config, factors)
+        scale = 1.0 if cfg.split in SHIFTED else RANDOMISED_LOOK_SCALE
+        if cfg.split not in SHIFTED and visual_rng.random() >= cfg.randomise_look:
+            return
+        objects, factors = world.objects, cfg.shift_factors
+        appearance, camera = draw_shift(visual_rng, objects, world.camera.config, factors, scale)
         apply_appearance(world.sim, appearance)
         world.camera = Camera(world.sim.client, camera)
+        self.look_scale = scale
 
     def _advance(self) -> None:
         s = self.session

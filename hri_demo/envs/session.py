@@ -34,6 +34,9 @@ class SessionConfig:
     cue_step: str | None = None  # step from which the intent can be known (tasks.cues)
     # what the shifted splits change (sim.appearance.FACTORS: colour, light, camera)
     shift_factors: tuple[str, ...] = SHIFT_FACTORS
+    # share of the other splits' episodes whose look is randomised (domain randomisation of
+    # training data: the shift family at sim.appearance.RANDOMISED_LOOK_SCALE times its ranges)
+    randomise_look: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,10 @@ episode's own visual stream so states and targets stay those of the unshifted ep
 * light direction: the default direction turned by up to 35 degrees (kept above the horizon);
 * camera: eye moved by up to 4 cm and target by up to 3 cm along each axis.
 
-``factors`` keeps only some of the three (``colour``, ``light``, ``camera``): every draw is
+``scale`` multiplies every range: training data may randomise its look with this family at
+:data:`RANDOMISED_LOOK_SCALE` times the ranges (``generate_data --randomise-look``, domain
+randomisation), so the shifted splits' looks lie inside what training saw. ``factors`` keeps
+only some of the three (``colour``, ``light``, ``camera``): every draw is
 still made, so a factor looks the same with or without the others
 (``benchmarks/shift_factors.py``).
 """
@@ -28,6 +31,7 @@ LIGHT_MAX_TURN_DEG = 35.0
 EYE_JITTER = 0.04  # m
 TARGET_JITTER = 0.03  # m
 FACTORS = ("colour", "light", "camera")
+RANDOMISED_LOOK_SCALE = 1.5  # ranges of the training split's randomised looks, in shift ranges
 
 
 @dataclass(frozen=True)
@@ -51,14 +55,18 @@ def _turn(direction, rng: np.random.Generator, max_deg: float) -> tuple[float, f
 
 
 def draw_shift(
-    rng: np.random.Generator, objects, camera: CameraConfig, factors: tuple[str, ...] = FACTORS
+    rng: np.random.Generator,
+    objects,
+    camera: CameraConfig,
+    factors: tuple[str, ...] = FACTORS,
+    scale: float = 1.0,
 ):
-    """A random shift within the documented ranges: (Appearance, shifted CameraConfig), of the
-    given ``factors`` only (the others left as they are)."""
+    """A random shift within the documented ranges times ``scale``: (Appearance, shifted
+    CameraConfig), of the given ``factors`` only (the others left as they are)."""
     unknown = set(factors) - set(FACTORS)
     if unknown:
         raise ValueError(f"unknown shift factors {sorted(unknown)} (known: {', '.join(FACTORS)})")
-    jitter = lambda scale: tuple(float(v) for v in rng.uniform(-scale, scale, 3))  # noqa: E731
+    jitter = lambda r: tuple(float(v) for v in rng.uniform(-r * scale, r * scale, 3))  # noqa: E731
     appearance = Appearance(
         counter_offset=jitter(COUNTER_JITTER),
         object_offsets=tuple((o, jitter(OBJECT_JITTER)) for o in sorted(objects)),
@@ -67,7 +75,7 @@ def draw_shift(
         camera,
         eye=tuple(e + d for e, d in zip(camera.eye, jitter(EYE_JITTER), strict=True)),
         target=tuple(t + d for t, d in zip(camera.target, jitter(TARGET_JITTER), strict=True)),
-        light_direction=_turn(camera.light_direction, rng, LIGHT_MAX_TURN_DEG),
+        light_direction=_turn(camera.light_direction, rng, LIGHT_MAX_TURN_DEG * scale),
     )
     if "colour" not in factors:
         appearance = Appearance()

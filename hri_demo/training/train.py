@@ -20,6 +20,7 @@ import torch
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.dataset import SimDataset, Vocabulary
+from hri_demo.data.generate import look_of
 from hri_demo.evaluation.detection import detector_map
 from hri_demo.locations import POLICIES_DIR, RUNS_DIR
 from hri_demo.model.config import ModelConfig
@@ -65,6 +66,9 @@ class TrainConfig:
     # frames whose detections feed stage two's cache
     detector_randomisation: Randomisation | None = None
     cache_randomisation: Randomisation | None = None
+    # the training data's share of randomised looks (generate_data --randomise-look) the recipe
+    # is meant for: train refuses data generated with another
+    randomise_look: float = 0.0
     seed: int = 0
     model: ModelConfig = ModelConfig()
 
@@ -99,6 +103,15 @@ CONFIGS = {
         detector_epochs=8,
         detector_randomisation=Randomisation(),
         cache_randomisation=Randomisation(probability=0.5),
+        model=ModelConfig(robot_state=True),
+    ),
+    # default on training data with randomised looks (generate_data --randomise-look 0.5: half
+    # the episodes re-coloured, lit and seen from a moved camera, at 1.5 times the shifted
+    # splits' ranges) and a detector trained 5 epochs on it
+    "looks": TrainConfig(
+        ignore_busy_moves=True,
+        detector_epochs=5,
+        randomise_look=0.5,
         model=ModelConfig(robot_state=True),
     ),
     "tiny": TrainConfig(
@@ -215,6 +228,12 @@ def main(argv=None) -> int:
         train = SimDataset(args.data, "train")
     except FileNotFoundError as err:
         fail(f"--data: {err}")
+    look = look_of(args.data / "train" / "episodes")
+    if look != cfg.randomise_look:
+        fail(
+            f"--data {args.data}: its training split was generated with --randomise-look {look},"
+            f" --config {args.config} needs {cfg.randomise_look} (generate it into another --out)"
+        )
     torch.manual_seed(cfg.seed)
     if args.threads < 1:
         fail("--threads: must be >= 1")
