@@ -88,11 +88,16 @@ def test_stage_two_from_a_shared_detector_equals_the_full_run(data, trained, tmp
         assert torch.equal(v, w), k
 
 
-def test_a_recipe_for_randomised_looks_refuses_plain_data(data, tmp_path, capsys):
+def test_a_recipe_refuses_data_generated_with_another_look(data, tmp_path, capsys):
+    """The fixture's training split has generate_data's default look (0.5 randomised, as the
+    default recipe needs); the plain recipe needs --randomise-look 0."""
     with pytest.raises(SystemExit):
-        train(["--config", "looks", "--data", str(data), "--out", str(tmp_path / "v.pt")])
+        train(["--config", "plain", "--data", str(data), "--out", str(tmp_path / "v.pt")])
     err = capsys.readouterr().err.strip()
-    assert "--randomise-look 0.0" in err and "--config looks needs 0.5" in err
+    assert "--randomise-look 0.5" in err and "--config plain needs 0.0" in err
+    from hri_demo.data.generate import look_of
+
+    assert look_of(data / "train" / "episodes") == 0.5 and look_of(data / "test" / "episodes") == 0
     assert len(err.splitlines()) == 1 and not (tmp_path / "v.pt").exists()
 
 

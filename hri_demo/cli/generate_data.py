@@ -21,6 +21,8 @@ from hri_demo.locations import RUNS_DIR
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
 
+#: default --randomise-look per split (the default training recipe's data); 0 for the others
+DEFAULT_RANDOMISE_LOOK = {"train": 0.5}
 DEFAULT_EPISODES = {"train": 240, "val": 24, "test": 48, "shifted": 48, "val_shifted": 24}
 
 
@@ -43,12 +45,14 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--randomise-look",
         type=float,
-        default=0.0,
         metavar="P",
         help="share of episodes whose look (colours, light, camera) is randomised: domain"
-        " randomisation of training data, the shift family at wider ranges (sim/appearance.py)",
+        " randomisation of training data, the shift family at wider ranges (sim/appearance.py;"
+        " default 0.5 for the train split, 0 for the others)",
     )
     args = ap.parse_args(argv)
+    if args.randomise_look is None:
+        args.randomise_look = DEFAULT_RANDOMISE_LOOK.get(args.split, 0.0)
     episodes = args.episodes if args.episodes is not None else DEFAULT_EPISODES[args.split]
     if episodes < 1 or args.workers < 1:
         fail("--episodes and --workers must be >= 1")

@@ -74,10 +74,20 @@ class TrainConfig:
 
 
 CONFIGS = {
-    # the shipped checkpoints' recipe: robot-busy frames' moves out of the loss, and the robot's
-    # own state (idle / carrying out a move) as a visual token
-    "default": TrainConfig(ignore_busy_moves=True, model=ModelConfig(robot_state=True)),
-    # default without the robot-state token: the recipe shipped before session 7; its model
+    # the shipped checkpoints' recipe (session 8): robot-busy frames' moves out of the loss, the
+    # robot's own state (idle / carrying out a move) as a visual token, training data with
+    # randomised looks (generate_data's default for the train split, --randomise-look 0.5: half
+    # the episodes re-coloured, lit and seen from a moved camera, at 1.5 times the shifted
+    # splits' ranges) and a detector trained 5 epochs on it
+    "default": TrainConfig(
+        ignore_busy_moves=True,
+        detector_epochs=5,
+        randomise_look=0.5,
+        model=ModelConfig(robot_state=True),
+    ),
+    # default on plain training data (--randomise-look 0), 3 detector epochs: shipped in session 7
+    "plain": TrainConfig(ignore_busy_moves=True, model=ModelConfig(robot_state=True)),
+    # plain without the robot-state token: the recipe shipped before session 7; its model
     # takes the robot for busy after a move it was blocked from starting (policies/README.md)
     "stateless": TrainConfig(ignore_busy_moves=True),
     # the recipe shipped before stateless: robot-busy frames' "no move" targets learned
@@ -96,22 +106,14 @@ CONFIGS = {
     # stateless with three anchors per head, fitted to its size range: cups and mugs (about 9 px)
     # stay on the stride-8 grid; tried, better detector mAP, worse val F1 (policies/README.md)
     "head_anchors": TrainConfig(ignore_busy_moves=True, anchors_per_head=True),
-    # default plus domain randomisation: the detector trained on randomised frames (8 epochs:
-    # they are harder to learn), and half the frames feeding stage two's cache randomised
+    # plain plus image-space randomisation: the detector trained on randomised frames (8 epochs:
+    # they are harder to learn), and half the frames feeding stage two's cache randomised; tried
+    # in session 8 for the shifted look, not shipped (policies/README.md)
     "randomised": TrainConfig(
         ignore_busy_moves=True,
         detector_epochs=8,
         detector_randomisation=Randomisation(),
         cache_randomisation=Randomisation(probability=0.5),
-        model=ModelConfig(robot_state=True),
-    ),
-    # default on training data with randomised looks (generate_data --randomise-look 0.5: half
-    # the episodes re-coloured, lit and seen from a moved camera, at 1.5 times the shifted
-    # splits' ranges) and a detector trained 5 epochs on it
-    "looks": TrainConfig(
-        ignore_busy_moves=True,
-        detector_epochs=5,
-        randomise_look=0.5,
         model=ModelConfig(robot_state=True),
     ),
     "tiny": TrainConfig(
@@ -122,6 +124,7 @@ CONFIGS = {
         batch=16,
         lr=3e-3,
         ignore_busy_moves=True,
+        randomise_look=0.5,
         model=ModelConfig.tiny(robot_state=True),
     ),
 }
