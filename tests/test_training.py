@@ -275,14 +275,14 @@ def test_stage_two_runs_with_the_augmented_recipes_options(data, trained):
     assert rows[0]["weighted_loss"] > 0 and rows[0]["loss"] == losses[0]
 
 
-def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained):
+def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained, monkeypatch):
     """``--config randomised``: the detector trains on randomised frames and boxes, the cache
     detects on randomised frames; both draw only from the generator they are given."""
     import numpy as np
 
     from hri_demo.data.dataset import SimDataset
+    from hri_demo.training import stages
     from hri_demo.training.augment import Randomisation
-    from hri_demo.training.stages import detect_split, train_detector
     from hri_demo.training.train import CONFIGS
 
     cfg = CONFIGS["randomised"]
@@ -291,19 +291,20 @@ def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained):
     sub = torch.utils.data.Subset(SimDataset(data, "train"), range(16))
     before = [p.detach().clone() for p in model.detector.parameters()]
     rows, r = [], Randomisation(probability=1.0)
-    train_detector(model, sub, 1, 2, 4, 1e-3, np.random.default_rng(0), rows.append, r)
+    stages.train_detector(model, sub, 1, 2, 4, 1e-3, np.random.default_rng(0), rows.append, r)
     assert np.isfinite(rows[0]["loss"]) and rows[0]["loss"] > 0
     assert any(
         not torch.equal(a, b) for a, b in zip(before, model.detector.parameters(), strict=True)
     )
-    runs = [detect_split(model, sub, rng=np.random.default_rng(2), randomisation=r) for _ in "ab"]
-    clean = detect_split(model, sub)
-    assert len(runs[0]) == 16
-    pooled = lambda run: torch.cat([p for _, _, p in run])  # noqa: E731
-    assert torch.equal(pooled(runs[0]), pooled(runs[1]))
-    assert pooled(runs[0]).shape != pooled(clean).shape or not torch.equal(
-        pooled(runs[0]), pooled(clean)
-    )
+    seen, detect = [], stages.detections
+    monkeypatch.setattr(stages, "detections", lambda m, ims: seen.append(ims) or detect(m, ims))
+    for rng in (np.random.default_rng(2), np.random.default_rng(2), None):
+        out = stages.detect_split(model, sub, rng=rng, randomisation=r if rng else None)
+        assert len(out) == 16
+    first, again, clean = (np.stack(ims) for ims in seen)  # the frames the detector was given
+    assert np.array_equal(first, again)  # the same generator, the same randomised frames
+    assert np.array_equal(clean, np.stack([sub[i].image for i in range(16)]))
+    assert np.abs(first.astype(int) - clean).mean() > 3  # randomised
 
 
 def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, trained):
