@@ -123,12 +123,13 @@ class CollabEnv(gym.Env):
         visual stream is spawned after the session's, so states match the unshifted run."""
         world, cfg = self.session.world, self.config
         self.look_scale = 0.0  # the ranges this episode's look was drawn in (0: not shifted)
-        if cfg.split not in SHIFTED and cfg.randomise_look <= 0:
+        shifted = cfg.split in SHIFTED
+        if not shifted and cfg.randomise_look <= 0:
             return
         (visual_rng,) = self.np_random.spawn(1)
-        scale = 1.0 if cfg.split in SHIFTED else RANDOMISED_LOOK_SCALE
-        if cfg.split not in SHIFTED and visual_rng.random() >= cfg.randomise_look:
+        if not shifted and visual_rng.random() >= cfg.randomise_look:
             return
+        scale = 1.0 if shifted else RANDOMISED_LOOK_SCALE
         objects, factors = world.objects, cfg.shift_factors
         appearance, camera = draw_shift(visual_rng, objects, world.camera.config, factors, scale)
         apply_appearance(world.sim, appearance)

@@ -20,6 +20,7 @@ the model to rely on.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -82,7 +83,9 @@ class Randomisation:
     perspective: float = 0.15  # distortion scale of the perspective warp (half the frames)
 
 
+@functools.cache
 def _transform(r: Randomisation) -> v2.Transform:
+    """The torchvision pipeline of ``r`` (built once per set of ranges; it holds no state)."""
     return v2.Compose(
         [
             v2.ColorJitter(r.brightness, r.contrast, r.saturation, r.hue),
@@ -108,14 +111,12 @@ def randomise(
     gain = torch.from_numpy(1 + rng.uniform(-r.gain, r.gain, 3)).float().view(3, 1, 1)  # (3,1,1)
     picture = tv_tensors.Image(torch.from_numpy(image).permute(2, 0, 1).float() / 255)  # (3,H,W)
     picture = tv_tensors.wrap((picture * gain).clamp(0, 1), like=picture)
-    sample = {"image": picture, "labels": torch.zeros(0)}
-    if boxes is not None:
-        sample["boxes"] = tv_tensors.BoundingBoxes(boxes[:, 1:], format="XYXY", canvas_size=(h, w))
-        sample["labels"] = boxes[:, 0]
-    else:
-        sample["boxes"] = tv_tensors.BoundingBoxes(
-            torch.zeros(0, 4), format="XYXY", canvas_size=(h, w)
-        )
+    given = boxes if boxes is not None else torch.zeros(0, 5)  # (N, 5)
+    sample = {
+        "image": picture,
+        "boxes": tv_tensors.BoundingBoxes(given[:, 1:], format="XYXY", canvas_size=(h, w)),
+        "labels": given[:, 0],
+    }
     with torch.random.fork_rng():
         torch.manual_seed(int(rng.integers(2**62)))
         out = _transform(r)(sample)
