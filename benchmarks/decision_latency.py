@@ -50,8 +50,10 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     policy.counts.add_frame(classes.tolist())
     rel = torch.from_numpy(relation_matrix(policy.prior + policy.counts))[None]
     words = utterance_ids(policy.vocab, "I'll boil some water.", cfg.max_utterance_tokens)[None]
-    memory, mask = timed(parts, "encoder", lambda: m.memory(pooled, [boxes], [classes], rel, words))
-    ids = timed(parts, "decoder", lambda: policy.decode(memory, mask))  # drafted greedy decoding
+    memories = timed(
+        parts, "encoder", lambda: policy.memories(pooled[0], boxes, classes, rel, words, None)
+    )  # every ensemble member's
+    ids = timed(parts, "decoder", lambda: policy.decode(memories))  # drafted greedy decoding
     timed(parts, "parsing", lambda: parse_output(decode_words(ids, policy.vocab)))
 
 

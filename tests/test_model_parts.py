@@ -376,3 +376,28 @@ def test_decoding_from_a_draft_gives_the_greedy_output():
     for name, draft in drafts.items():
         got = dec.greedy_decode(memory, mask, bos_id=1, eos_id=2, max_len=20, draft=draft)
         assert got[0].tolist() == plain, name
+
+
+@torch.no_grad()
+def test_ensemble_decoding_picks_the_highest_mean_log_probability():
+    from hri_demo.model.decoder import greedy_decode
+
+    torch.manual_seed(7)
+    decoders = [Decoder(CFG).eval(), Decoder(CFG).eval()]
+    memories = [torch.randn(1, 5, CFG.d_model), torch.randn(1, 3, CFG.d_model)]
+    masks = [torch.zeros(1, 5, dtype=torch.bool), torch.zeros(1, 3, dtype=torch.bool)]
+    members = list(zip(decoders, memories, masks, strict=True))
+    got = greedy_decode(decoders, memories, masks, bos_id=1, eos_id=2, max_len=12)[0].tolist()
+    tokens = [1]  # by hand: full forward passes, mean of log-softmax, argmax over 2..V-1
+    for _ in range(12):
+        fed = torch.tensor([tokens])
+        logp = [d(fed, m, k)[0, -1].log_softmax(-1) for d, m, k in members]
+        tokens.append(int(torch.stack(logp).mean(0)[2:].argmax()) + 2)
+        if tokens[-1] == 2:
+            break
+    assert got == tokens[1:]
+    singles = [d.greedy_decode(m, k, 1, 2, 12)[0].tolist() for d, m, k in members]
+    assert singles[0] != singles[1]  # the members alone disagree: the test can tell them apart
+    for draft in (got, got[:4], singles[0], singles[1]):
+        again = greedy_decode(decoders, memories, masks, 1, 2, 12, draft=draft)[0].tolist()
+        assert again == got

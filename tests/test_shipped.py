@@ -13,7 +13,7 @@ import torch
 
 from hri_demo.evaluation.batch import Job, run_job
 from hri_demo.evaluation.regression import RESULTS_JSON, compact_row, compare, recorded_rows
-from hri_demo.model.vilingmmt import load_checkpoint
+from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.registry import DEFAULT_POLICY, policy_names
 from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
@@ -37,7 +37,11 @@ def test_shipped_checkpoint_loads_with_its_config_vocabulary_and_prior(name):
     recipe = recipe_of(CONFIGS["default"])
     assert same_recipe(blob["extra"]["train_config"], recipe)  # the --config default recipe
     assert blob["extra"]["train_seconds"] > 0
-    floats = [v for v in blob["state_dict"].values() if v.is_floating_point()]
+    members = load_members(model, blob)  # the recipe's ensemble, on one detector
+    assert len(members) == 1 + len(CONFIGS["default"].ensemble_word_dropout) == 2
+    assert all(m.detector is model.detector and m.config == model.config for m in members)
+    states = [blob["state_dict"], *(m["state_dict"] for m in blob["members"])]
+    floats = [v for state in states for v in state.values() if v.is_floating_point()]
     assert all(v.dtype == torch.float16 for v in floats)  # compact on disk
     assert all(p.dtype == torch.float32 for p in model.parameters())  # computes in float32
     assert name in policy_names()

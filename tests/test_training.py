@@ -378,3 +378,49 @@ def test_a_stateless_recipe_stored_without_model_fields_is_not_the_default():
     older = {k: v for k, v in recipe_of(CONFIGS["stateless"]).items() if k != "model"}
     assert same_recipe(older, recipe_of(CONFIGS["stateless"]))
     assert not same_recipe(older, recipe_of(CONFIGS["default"]))
+
+
+def test_an_ensemble_recipe_trains_its_members_on_one_detector_and_ships_them(
+    data, trained, tmp_path
+):
+    from hri_demo.model.vilingmmt import load_members
+    from hri_demo.training.train import member_path
+
+    out, shipped = tmp_path / "e.pt", tmp_path / "e-shipped.pt"
+    args = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(out)]
+    assert train([*args, "--detector", str(trained), "--ship", str(shipped)]) == 0
+    member_file = member_path(out, 1)
+    assert member_file.name == "e.member1.pt" and member_file.exists()
+    _, member_blob = load_checkpoint(member_file)
+    assert member_blob["extra"]["train_config"]["word_dropout"] == 0.5
+    assert tuple(member_blob["extra"]["train_config"]["ensemble_word_dropout"]) == ()
+    model, blob = load_checkpoint(out)
+    first, second = load_members(model, blob)
+    assert first is model and second.detector is model.detector  # one detector, shared
+    assert all(not k.startswith("detector.") for k in blob["members"][0]["state_dict"])
+    alone, _ = load_checkpoint(member_file)
+    for (k, v), w in zip(second.state_dict().items(), alone.state_dict().values(), strict=True):
+        assert torch.equal(v, w), k  # the member as it was trained
+    assert not torch.equal(second.decoder.head.weight, first.decoder.head.weight)
+    compact, compact_blob = load_checkpoint(shipped)
+    assert len(load_members(compact, compact_blob)) == 2
+    assert all(
+        v.dtype == torch.float16
+        for v in compact_blob["members"][0]["state_dict"].values()
+        if v.is_floating_point()
+    )
+    # a second run resumes both members and writes the same ensemble
+    before = {k: v.clone() for k, v in blob["members"][0]["state_dict"].items()}
+    assert train(args) == 0
+    _, again = load_checkpoint(out)
+    assert all(torch.equal(before[k], v) for k, v in again["members"][0]["state_dict"].items())
+    assert any("resumed_from_epoch" in r for r in _log(member_file))
+
+
+def test_a_member_that_does_not_fit_is_a_checkpoint_error(trained, tmp_path):
+    from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_members
+
+    model, blob = load_checkpoint(trained)
+    blob["members"] = [{"config": blob["config"], "state_dict": {"bogus.weight": torch.ones(1)}}]
+    with pytest.raises(CHECKPOINT_ERRORS, match="member 1: weights do not fit"):
+        load_members(model, blob)

@@ -161,20 +161,10 @@ class Decoder(nn.Module):
         """Logits (B, V) after feeding ``token`` (B,) at ``position`` (see :meth:`extend`)."""
         return self.extend(token[:, None], position, states)[:, 0]  # (B, V)
 
-    def _verify(self, draft: list[int], bos_id: int, eos_id: int, states, max_len: int):
-        """Greedy tokens that agree with ``draft`` in one parallel pass, then the first greedy
-        token where they differ; ``states`` are left holding exactly the positions fed."""
-        draft = draft[:max_len]
-        fed = torch.tensor([[bos_id, *draft[:-1]]])  # (1, T)
-        logits = self.extend(fed, 0, states)[0]  # (T, V)
-        out = []
-        for t in range(len(draft)):
-            out.append(_choose(logits[t : t + 1], bos_id))  # (1,)
-            if int(out[-1]) != draft[t] or int(out[-1]) == eos_id:
-                break
+    def truncate(self, states: list[dict], positions: int) -> None:
+        """Keep the first ``positions`` positions of every block's incremental state."""
         for block, state in zip(self.blocks, states, strict=True):
-            block.truncate(state, len(out))
-        return out
+            block.truncate(state, positions)
 
     @torch.no_grad()
     def greedy_decode(
@@ -186,36 +176,84 @@ class Decoder(nn.Module):
         max_len: int | None = None,
         draft: list[int] | None = None,
     ) -> torch.Tensor:
-        """Greedy tokens (B, T), T <= max_len, without ``<bos>``.
+        """Greedy tokens (B, T) of this decoder alone: :func:`greedy_decode` with one member."""
+        return greedy_decode([self], [memory], [memory_mask], bos_id, eos_id, max_len, draft)
 
-        Each row ends at its first ``<eos>`` (included), and is padded with 0 after it; decoding
-        stops when every row has ended or after ``max_len`` tokens (default and maximum:
-        ``config.max_output_tokens``). ``<pad>`` and ``<bos>`` are never chosen.
 
-        ``draft`` (one row only): a guess of the output, e.g. the previous frame's. Its tokens
-        are checked in one parallel pass and kept as long as they are what greedy decoding
-        would choose; decoding goes on token by token from the first difference. The result is
-        greedy decoding's (up to float rounding), in far fewer steps when the guess is close.
-        """
-        max_len = self.max_len if max_len is None else max_len
-        if max_len > self.max_len:
-            raise ValueError(f"max_len {max_len} > max_output_tokens {self.max_len}")
-        b = memory.shape[0]
-        token = torch.full((b,), bos_id, dtype=torch.long, device=memory.device)  # (B,)
-        done = torch.zeros(b, dtype=torch.bool, device=memory.device)  # (B,)
-        states = self.start(memory, memory_mask)
-        out = []
-        if draft and b == 1:
-            out = self._verify(draft, bos_id, eos_id, states, max_len)
-            token = out[-1]
-            done |= token == eos_id
-            if done.all() or len(out) == max_len:
-                return torch.stack(out, dim=1)  # (1, T)
-        for position in range(len(out), max_len):
-            logits = self.step(token, position, states)  # (B, V)
-            token = _choose(logits, bos_id).masked_fill(done, PAD_ID)  # (B,)
-            out.append(token)
-            done |= token == eos_id
-            if done.all():
-                break
-        return torch.stack(out, dim=1)  # (B, T)
+def _next_scores(decoders, tokens, position: int, states) -> torch.Tensor:
+    """Scores (B, T, V) of the next token after ``tokens`` (B, T) fed from ``position``: one
+    decoder's logits, or several decoders' mean log-probabilities (an ensemble)."""
+    if tokens.shape[1] == 1:  # one step (Decoder.step)
+        feed = lambda d, s: d.step(tokens[:, 0], position, s)[:, None]  # noqa: E731
+    else:
+        feed = lambda d, s: d.extend(tokens, position, s)  # noqa: E731
+    if len(decoders) == 1:
+        return feed(decoders[0], states[0])  # (B, T, V)
+    pairs = zip(decoders, states, strict=True)
+    return torch.stack([feed(d, s).log_softmax(-1) for d, s in pairs]).mean(0)  # (B, T, V)
+
+
+def _verify(decoders, draft: list[int], bos_id: int, eos_id: int, states, max_len: int):
+    """Greedy tokens that agree with ``draft`` in one parallel pass, then the first greedy
+    token where they differ; ``states`` are left holding exactly the positions fed."""
+    draft = draft[:max_len]
+    fed = torch.tensor([[bos_id, *draft[:-1]]])  # (1, T)
+    scores = _next_scores(decoders, fed, 0, states)[0]  # (T, V)
+    out = []
+    for t in range(len(draft)):
+        out.append(_choose(scores[t : t + 1], bos_id))  # (1,)
+        if int(out[-1]) != draft[t] or int(out[-1]) == eos_id:
+            break
+    for decoder, state in zip(decoders, states, strict=True):
+        decoder.truncate(state, len(out))
+    return out
+
+
+@torch.no_grad()
+def greedy_decode(
+    decoders: list[Decoder],
+    memories: list[torch.Tensor],
+    memory_masks: list[torch.Tensor],
+    bos_id: int,
+    eos_id: int,
+    max_len: int | None = None,
+    draft: list[int] | None = None,
+) -> torch.Tensor:
+    """Greedy tokens (B, T), T <= max_len, without ``<bos>``, of one decoder or an ensemble.
+
+    ``decoders[i]`` reads ``memories[i]`` (B, S_i, d) with ``memory_masks[i]`` (B, S_i); with
+    several, each token is the one of highest mean log-probability over the members (same
+    vocabulary). Each row ends at its first ``<eos>`` (included), and is padded with 0 after
+    it; decoding stops when every row has ended or after ``max_len`` tokens (default and
+    maximum: the smallest ``config.max_output_tokens``). ``<pad>`` and ``<bos>`` are never
+    chosen.
+
+    ``draft`` (one row only): a guess of the output, e.g. the previous frame's. Its tokens are
+    checked in one parallel pass and kept as long as they are what greedy decoding would
+    choose; decoding goes on token by token from the first difference. The result is greedy
+    decoding's (up to float rounding), in far fewer steps when the guess is close.
+    """
+    limit = min(d.max_len for d in decoders)
+    max_len = limit if max_len is None else max_len
+    if max_len > limit:
+        raise ValueError(f"max_len {max_len} > max_output_tokens {limit}")
+    memory = memories[0]
+    b = memory.shape[0]
+    token = torch.full((b,), bos_id, dtype=torch.long, device=memory.device)  # (B,)
+    done = torch.zeros(b, dtype=torch.bool, device=memory.device)  # (B,)
+    states = [d.start(m, k) for d, m, k in zip(decoders, memories, memory_masks, strict=True)]
+    out = []
+    if draft and b == 1:
+        out = _verify(decoders, draft, bos_id, eos_id, states, max_len)
+        token = out[-1]
+        done |= token == eos_id
+        if done.all() or len(out) == max_len:
+            return torch.stack(out, dim=1)  # (1, T)
+    for position in range(len(out), max_len):
+        scores = _next_scores(decoders, token[:, None], position, states)[:, 0]  # (B, V)
+        token = _choose(scores, bos_id).masked_fill(done, PAD_ID)  # (B,)
+        out.append(token)
+        done |= token == eos_id
+        if done.all():
+            break
+    return torch.stack(out, dim=1)  # (B, T)

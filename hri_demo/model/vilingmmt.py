@@ -5,6 +5,11 @@ per frame the region features pooled by :meth:`RegionEncoder.pool`, the detected
 classes, the relation matrix of the detections seen so far, and the utterance tokens.
 Checkpoints are plain dicts (config, state dict, vocabulary, relation prior) loaded with
 ``torch.load(weights_only=True)``: loading one never runs code from it.
+
+An *ensemble* checkpoint also holds ``members``: further encoder-decoders trained on the same
+frozen detector (so the same region features, prior and vocabulary), each stored without the
+detector's weights; :func:`load_members` builds them around the first model's detector, and the
+policy decodes with their mean log-probabilities (:func:`hri_demo.model.decoder.greedy_decode`).
 """
 
 from __future__ import annotations
@@ -71,26 +76,48 @@ def _prepend(token: torch.Tensor, vis: torch.Tensor, vis_mask: torch.Tensor):
     return torch.cat([token, vis], dim=1), torch.cat([keep, vis_mask], dim=1)
 
 
+DETECTOR_PREFIX = "detector."  # state-dict keys of the detector, which members share
+
+
+def _state(model: nn.Module, half: bool, detector: bool = True) -> dict:
+    state = model.state_dict()
+    if not detector:
+        state = {k: v for k, v in state.items() if not k.startswith(DETECTOR_PREFIX)}
+    if half:
+        state = {k: v.half() if v.is_floating_point() else v for k, v in state.items()}
+    return state
+
+
 def save_checkpoint(
-    path: Path, model: ViLingMMT, vocab: list[str], prior: dict, extra=None, half: bool = False
+    path: Path,
+    model: ViLingMMT,
+    vocab: list[str],
+    prior: dict,
+    extra=None,
+    half: bool = False,
+    members: list[ViLingMMT] = (),
 ):
     """Write config, weights, vocabulary and relation prior as plain types.
 
     ``half``: floating-point weights are stored as float16 (the shipped, compact form; loading
     casts them back to float32, so the model computes in float32 with rounded weights).
+    ``members``: further encoder-decoders of an ensemble on ``model``'s detector (stored
+    without it).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    state = model.state_dict()
-    if half:
-        state = {k: v.half() if v.is_floating_point() else v for k, v in state.items()}
     blob = {
         "config": model.config.to_dict(),
-        "state_dict": state,
+        "state_dict": _state(model, half),
         "vocab": vocab,
         "prior": prior,
         "extra": extra or {},
     }
+    if members:
+        blob["members"] = [
+            {"config": m.config.to_dict(), "state_dict": _state(m, half, detector=False)}
+            for m in members
+        ]
     tmp = path.with_suffix(".tmp")
     torch.save(blob, tmp)
     tmp.replace(path)
@@ -108,3 +135,19 @@ def load_checkpoint(path: Path) -> tuple[ViLingMMT, dict]:
     model.load_state_dict(blob["state_dict"])
     model.eval()
     return model, blob
+
+
+def load_members(model: ViLingMMT, blob: dict) -> list[ViLingMMT]:
+    """``[model, *members]`` of a checkpoint read by :func:`load_checkpoint` (just ``[model]``
+    for a single model); every member uses ``model``'s detector (the same module)."""
+    members = [model]
+    for i, entry in enumerate(blob.get("members", []), 1):
+        member = ViLingMMT(ModelConfig.from_dict(entry["config"]))
+        if member.config.vocab_size != model.config.vocab_size:
+            raise ValueError(f"member {i}: vocabulary size differs from the first model's")
+        member.detector = model.detector
+        missing, unexpected = member.load_state_dict(entry["state_dict"], strict=False)
+        if unexpected or any(not k.startswith(DETECTOR_PREFIX) for k in missing):
+            raise ValueError(f"member {i}: weights do not fit its config")
+        members.append(member.eval())
+    return members

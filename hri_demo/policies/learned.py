@@ -14,9 +14,10 @@ import torch
 from hri_demo.data.dataset import Vocabulary
 from hri_demo.locations import POLICIES_DIR
 from hri_demo.model.backbone import fuse_batchnorm
+from hri_demo.model.decoder import greedy_decode
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
-from hri_demo.model.vilingmmt import load_checkpoint
+from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.policies.base import Decision, Policy
 from hri_demo.training.stages import CLASSES, detections, utterance_ids
 
@@ -60,7 +61,8 @@ class ViLingPolicy(Policy):
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
         self.stem_words, self.skip_unknown = stem_words, skip_unknown
         self.model, blob = load_checkpoint(checkpoint)
-        fuse_batchnorm(self.model.detector)  # inference only from here on
+        self.members = load_members(self.model, blob)  # [model] or an ensemble on its detector
+        fuse_batchnorm(self.model.detector)  # inference only from here on (shared by members)
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
         self.checkpoint = Path(checkpoint)
@@ -85,18 +87,27 @@ class ViLingPolicy(Policy):
         ids = utterance_ids(self.vocab, utterances, limit, self.stem_words, self.skip_unknown)
         words = ids[None]  # (1, L)
         busy_t = torch.tensor([busy])  # (1,)
-        memory, mask = self.model.memory([pooled], [boxes], [classes], rel, words, busy_t)
-        parsed = parse_output(decode_words(self.decode(memory, mask), self.vocab))
+        memories = self.memories(pooled, boxes, classes, rel, words, busy_t)
+        parsed = parse_output(decode_words(self.decode(memories), self.vocab))
         self.unparsed += not parsed.parse_ok
         return parsed
 
     @torch.no_grad()
-    def decode(self, memory: torch.Tensor, mask: torch.Tensor) -> list[int]:
-        """Greedy output ids for one frame's memory (1, M, d), drafted from the previous
-        frame's output (consecutive frames mostly say the same: same result, fewer steps)."""
-        ids = self.model.decoder.greedy_decode(
-            memory,
-            mask,
+    def memories(self, pooled, boxes, classes, relations, words, busy) -> list[tuple]:
+        """Each member's encoder memory (1, M, d) and mask (1, M) for one frame's inputs."""
+        return [
+            m.memory([pooled], [boxes], [classes], relations, words, busy) for m in self.members
+        ]
+
+    @torch.no_grad()
+    def decode(self, memories: list[tuple]) -> list[int]:
+        """Greedy output ids for one frame's member memories (:meth:`memories`; an ensemble
+        decodes with the members' mean log-probabilities), drafted from the previous frame's
+        output (consecutive frames mostly say the same: same result, fewer steps)."""
+        ids = greedy_decode(
+            [m.decoder for m in self.members],
+            [memory for memory, _ in memories],
+            [mask for _, mask in memories],
             self.vocab.ids["<bos>"],
             self.vocab.ids["<eos>"],
             draft=self.previous,

@@ -31,6 +31,7 @@ from hri_demo.model.vilingmmt import (
     CHECKPOINT_ERRORS,
     ViLingMMT,
     load_checkpoint,
+    load_members,
     save_checkpoint,
 )
 from hri_demo.training.augment import ImageJitter, Randomisation
@@ -69,17 +70,31 @@ class TrainConfig:
     # the training data's share of randomised looks (generate_data --randomise-look) the recipe
     # is meant for: train refuses data generated with another
     randomise_look: float = 0.0
+    # an ensemble: after this recipe's model, one more encoder-decoder per entry, trained the
+    # same way on its frozen detector but with that word dropout; the checkpoint holds them all
+    # and the policy decodes with their mean log-probabilities (vilingmmt.load_members)
+    ensemble_word_dropout: tuple[float, ...] = ()
     seed: int = 0
     model: ModelConfig = ModelConfig()
 
 
 CONFIGS = {
-    # the shipped checkpoints' recipe (session 8): robot-busy frames' moves out of the loss, the
+    # the shipped checkpoints' recipe (session 9): robot-busy frames' moves out of the loss, the
     # robot's own state (idle / carrying out a move) as a visual token, training data with
     # randomised looks (generate_data's default for the train split, --randomise-look 0.5: half
     # the episodes re-coloured, lit and seen from a moved camera, at 1.5 times the shifted
-    # splits' ranges) and a detector trained 5 epochs on it
+    # splits' ranges), a detector trained 5 epochs on it, and an ensemble of two encoder-decoders
+    # on that detector: this recipe's and one with utterance words masked to <unk> (rate per
+    # sample from U(0, 0.6))
     "default": TrainConfig(
+        ignore_busy_moves=True,
+        detector_epochs=5,
+        randomise_look=0.5,
+        ensemble_word_dropout=(0.6,),
+        model=ModelConfig(robot_state=True),
+    ),
+    # default's first member alone: shipped in session 8 (trained as --config looks, the same)
+    "single": TrainConfig(
         ignore_busy_moves=True,
         detector_epochs=5,
         randomise_look=0.5,
@@ -116,6 +131,16 @@ CONFIGS = {
         cache_randomisation=Randomisation(probability=0.5),
         model=ModelConfig(robot_state=True),
     ),
+    # default's second member alone: single with utterance words masked to <unk> (rate per
+    # sample from U(0, 0.6)), so that the model reads the scene where the words say nothing it
+    # knows, as with the held-out paraphrases (session 9)
+    "default_words": TrainConfig(
+        ignore_busy_moves=True,
+        detector_epochs=5,
+        randomise_look=0.5,
+        word_dropout=0.6,
+        model=ModelConfig(robot_state=True),
+    ),
     "tiny": TrainConfig(
         detector_epochs=1,
         detector_stride=4,
@@ -128,6 +153,9 @@ CONFIGS = {
         model=ModelConfig.tiny(robot_state=True),
     ),
 }
+
+# tiny as a two-member ensemble, shorter: for the tests of ensemble training
+CONFIGS["tiny_ensemble"] = replace(CONFIGS["tiny"], epochs=2, ensemble_word_dropout=(0.5,))
 
 
 def build_vocabulary(data: SimDataset) -> Vocabulary:
@@ -237,6 +265,55 @@ def main(argv=None) -> int:
             f"--data {args.data}: its training split was generated with --randomise-look {look},"
             f" --config {args.config} needs {cfg.randomise_look} (generate it into another --out)"
         )
+    members = member_configs(cfg)
+    train_member(cfg, args, train, out, args.detector)
+    paths = [member_path(out, i) for i in range(1, len(members))]
+    for path, member in zip(paths, members[1:], strict=True):
+        train_member(member, args, train, path, out)  # on the first member's detector
+    if paths:
+        combine(out, paths)
+    if args.ship is not None:
+        name = "vilingmmt_nograph" if args.no_graph else "vilingmmt"
+        shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
+        model, blob = load_checkpoint(out)
+        members = load_members(model, blob)[1:]
+        extra = blob["extra"]
+        save_checkpoint(shipped, model, blob["vocab"], blob["prior"], extra, True, members)
+        print(json.dumps({"shipped": str(shipped), "bytes": shipped.stat().st_size}))
+    return 0
+
+
+def member_configs(cfg: TrainConfig) -> list[TrainConfig]:
+    """The recipe of each ensemble member: ``cfg`` itself, then one per
+    ``cfg.ensemble_word_dropout`` entry (``cfg`` with that word dropout, as a single model)."""
+    extra = (
+        replace(cfg, word_dropout=w, ensemble_word_dropout=()) for w in cfg.ensemble_word_dropout
+    )
+    return [cfg, *extra]
+
+
+def member_path(out: Path, i: int) -> Path:
+    """Where member ``i`` (1, 2, ...) of the ensemble written to ``out`` is trained."""
+    return out.with_name(f"{out.stem}.member{i}{out.suffix}")
+
+
+def combine(out: Path, paths: list[Path]) -> None:
+    """Rewrite ``out`` (the first member, trained) as the ensemble of it and ``paths``."""
+    model, blob = load_checkpoint(out)
+    members = []
+    for path in paths:
+        member, other = load_checkpoint(path)
+        if other["vocab"] != blob["vocab"] or other["prior"] != blob["prior"]:
+            fail(f"{path}: not trained on the same data and detector as {out}")
+        members.append(member)
+        seconds = other["extra"].get("train_seconds", 0.0)
+        blob["extra"].setdefault("member_train_seconds", {})[path.name] = seconds
+    save_checkpoint(out, model, blob["vocab"], blob["prior"], blob["extra"], members=members)
+    print(json.dumps({"ensemble": str(out), "members": 1 + len(members)}))
+
+
+def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector: Path | None):
+    """Stage one (or ``detector``'s) and stage two of one model, into ``out`` (resumable)."""
     torch.manual_seed(cfg.seed)
     if args.threads < 1:
         fail("--threads: must be >= 1")
@@ -280,20 +357,18 @@ def main(argv=None) -> int:
             anchors=tuple(tuple(float(v) for v in a) for a in anchors),
             num_classes=len(CLASSES),
         )
-        if args.detector:
+        if detector:
             with torch.random.fork_rng():  # loading builds a model: keep the init stream as is
-                source = load_source_detector(args.detector)
+                source = load_source_detector(detector)
             mcfg = replace(mcfg, anchors=source.config.anchors)
         model, start_epoch, prior, earlier_seconds = ViLingMMT(mcfg), 0, None, 0.0
-        if args.detector:
+        if detector:
             try:
                 model.detector.load_state_dict(source.detector.state_dict())
             except RuntimeError:
-                fail(
-                    f"--detector {args.detector}: its detector does not fit --config {args.config}"
-                )
+                fail(f"--detector {detector}: its detector does not fit --config {args.config}")
             model.detector.eval()  # frozen from here on, as after stage one
-            log({"stage": "detector", "from": str(args.detector)})
+            log({"stage": "detector", "from": str(detector)})
         else:
             train_detector(
                 model,
@@ -349,12 +424,6 @@ def main(argv=None) -> int:
             word_dropout=cfg.word_dropout,
         )
     log({"checkpoint": str(out)})
-    if args.ship is not None:
-        shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
-        model, blob = load_checkpoint(out)
-        save_checkpoint(shipped, model, blob["vocab"], blob["prior"], blob["extra"], half=True)
-        log({"shipped": str(shipped), "bytes": shipped.stat().st_size})
-    return 0
 
 
 if __name__ == "__main__":
