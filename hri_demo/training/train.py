@@ -78,28 +78,27 @@ class TrainConfig:
     model: ModelConfig = ModelConfig()
 
 
+# robot-busy frames' moves out of the loss, the robot's own state (idle / carrying out a move)
+# as a visual token, training data with randomised looks (generate_data's default for the train
+# split, --randomise-look 0.5: half the episodes re-coloured, lit and seen from a moved camera,
+# at 1.5 times the shifted splits' ranges) and a detector trained 5 epochs on it
+SINGLE = TrainConfig(
+    ignore_busy_moves=True,
+    detector_epochs=5,
+    randomise_look=0.5,
+    model=ModelConfig(robot_state=True),
+)
+
 CONFIGS = {
-    # the shipped checkpoints' recipe (session 9): robot-busy frames' moves out of the loss, the
-    # robot's own state (idle / carrying out a move) as a visual token, training data with
-    # randomised looks (generate_data's default for the train split, --randomise-look 0.5: half
-    # the episodes re-coloured, lit and seen from a moved camera, at 1.5 times the shifted
-    # splits' ranges), a detector trained 5 epochs on it, and an ensemble of two encoder-decoders
-    # on that detector: this recipe's and one with utterance words masked to <unk> (rate per
-    # sample from U(0, 0.6))
-    "default": TrainConfig(
-        ignore_busy_moves=True,
-        detector_epochs=5,
-        randomise_look=0.5,
-        ensemble_word_dropout=(0.6,),
-        model=ModelConfig(robot_state=True),
-    ),
+    # the shipped checkpoints' recipe (session 9): SINGLE's model, then an ensemble of two
+    # encoder-decoders on its detector: SINGLE's and one with utterance words masked to <unk>
+    # (rate per sample from U(0, 0.6))
+    "default": replace(SINGLE, ensemble_word_dropout=(0.6,)),
     # default's first member alone: shipped in session 8 (trained as --config looks, the same)
-    "single": TrainConfig(
-        ignore_busy_moves=True,
-        detector_epochs=5,
-        randomise_look=0.5,
-        model=ModelConfig(robot_state=True),
-    ),
+    "single": SINGLE,
+    # default's second member alone: SINGLE with words masked, so that the model reads the scene
+    # where the words say nothing it knows, as with the held-out paraphrases (session 9)
+    "default_words": replace(SINGLE, word_dropout=0.6),
     # default on plain training data (--randomise-look 0), 3 detector epochs: shipped in session 7
     "plain": TrainConfig(ignore_busy_moves=True, model=ModelConfig(robot_state=True)),
     # plain without the robot-state token: the recipe shipped before session 7; its model
@@ -129,16 +128,6 @@ CONFIGS = {
         detector_epochs=8,
         detector_randomisation=Randomisation(),
         cache_randomisation=Randomisation(probability=0.5),
-        model=ModelConfig(robot_state=True),
-    ),
-    # default's second member alone: single with utterance words masked to <unk> (rate per
-    # sample from U(0, 0.6)), so that the model reads the scene where the words say nothing it
-    # knows, as with the held-out paraphrases (session 9)
-    "default_words": TrainConfig(
-        ignore_busy_moves=True,
-        detector_epochs=5,
-        randomise_look=0.5,
-        word_dropout=0.6,
         model=ModelConfig(robot_state=True),
     ),
     "tiny": TrainConfig(
@@ -273,12 +262,12 @@ def main(argv=None) -> int:
     if paths:
         combine(out, paths)
     if args.ship is not None:
-        name = "vilingmmt_nograph" if args.no_graph else "vilingmmt"
         shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
         model, blob = load_checkpoint(out)
         members = load_members(model, blob)[1:]
-        extra = blob["extra"]
-        save_checkpoint(shipped, model, blob["vocab"], blob["prior"], extra, True, members)
+        save_checkpoint(
+            shipped, model, blob["vocab"], blob["prior"], blob["extra"], half=True, members=members
+        )
         print(json.dumps({"shipped": str(shipped), "bytes": shipped.stat().st_size}))
     return 0
 
