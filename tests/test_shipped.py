@@ -102,7 +102,9 @@ def test_decision_rules_can_be_switched_by_name():
     assert not make_policy("vilingmmt").skip_unknown  # off by default
     with pytest.raises(UnknownPolicyError, match="policy option 'bogus=1'"):
         make_policy("vilingmmt:bogus=1")
-    assert make_policy("vilingmmt").agree == 1 and make_policy("vilingmmt:agree=3").agree == 3
+    assert make_policy("vilingmmt").agree == 2 and make_policy("vilingmmt:agree=3").agree == 3
+    assert make_policy("vilingmmt").busy_agrees  # the defaults chosen on val (session 10)
+    assert not make_policy("vilingmmt:busy_agrees=0").busy_agrees
     with pytest.raises(UnknownPolicyError, match="policy option 'agree=0'"):
         make_policy("vilingmmt:agree=0")
 
@@ -124,3 +126,26 @@ def test_agree_starts_a_move_only_after_that_many_proposals_in_a_row(tasks):
         policy.describe = lambda *a, it=outputs: next(it)
         obs = {"image": None, "utterances": "", "robot_busy": False}
         assert [policy.act(obs).move for _ in proposals] == expected
+
+
+def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing(tasks):
+    """``agree=2``: after a stretch of robot-busy decisions, the first idle proposal starts at
+    once with ``busy_agrees`` (the default) and only at the next one without; after an idle
+    decision that proposed something else, it must be proposed twice either way."""
+    import numpy as np
+
+    from hri_demo.envs.actions import Move
+    from hri_demo.model.suggestion import ParsedOutput
+    from hri_demo.policies.registry import make_policy
+
+    cup, mug = Move("cup", "counter_left"), Move("mug", "counter_left")
+    proposals = [None, cup, mug, mug, cup, cup, None, mug, mug]
+    busy = [False, False, False, True, True, False, False, False, False]
+    for option, expected in (("busy_agrees=1", [None, None, None, None, None, cup, None, None, mug]),
+                             ("busy_agrees=0", [None, None, None, None, None, None, None, None, mug])):  # fmt: skip
+        policy = make_policy(f"vilingmmt:agree=2+{option}")
+        policy.reset(tasks["make_tea"], np.random.default_rng(0))
+        outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
+        policy.describe = lambda *a, it=outputs: next(it)
+        moves = [policy.act({"image": None, "utterances": "", "robot_busy": b}).move for b in busy]
+        assert moves == expected, option

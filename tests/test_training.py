@@ -331,6 +331,57 @@ def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, tr
         assert (m.segment < 2).sum() == (p.segment < 2).sum()  # description and intent kept
 
 
+def test_settled_moves_hold_each_move_back_until_it_was_chosen_at_the_frames_before():
+    """A move is a target only where the oracle also chose it at each of the ``frames`` frames
+    before; robot-busy frames (the oracle records no move there) count as agreeing, so a move
+    that waited for the robot is not held back again; the episode's start does not agree."""
+    from hri_demo.training.stages import settled_moves
+
+    a, b = "move(cup, tray)", "move(spoon, tray)"
+    moves = [None, a, a, a, a, None, None, b, b, a, a, a]
+    busy = [False] * 5 + [True, True] + [False] * 5
+    assert settled_moves(moves, busy, 0) == moves
+    assert settled_moves(moves, busy, 1) == [None, None, a, a, a, None, None, b, b, None, a, a]
+    assert settled_moves(moves, busy, 2) == [None, None, None, a, a, None, None, b, b, None, None, a]
+    assert settled_moves([a, a, a], [False] * 3, 2) == [None, None, a]  # nothing before frame 0
+
+
+def test_the_settled_recipe_changes_only_the_moves_it_holds_back(data, trained):
+    """``settle_frames`` rewrites a frame's target only by replacing its move with "none", and
+    only where :func:`settled_moves` holds the move back; descriptions and intents are kept."""
+    from hri_demo.data.dataset import SimDataset, Vocabulary
+    from hri_demo.model.relation import CooccurrenceCounts
+    from hri_demo.training.stages import cache_split, detect_split, settled_moves
+    from hri_demo.training.train import CONFIGS
+
+    assert CONFIGS["settled"].settle_frames == 2 and CONFIGS["default"].settle_frames == 0
+    model, blob = load_checkpoint(trained)
+    split = SimDataset(data, "train")
+    vocab, prior = Vocabulary(tuple(blob["vocab"])), CooccurrenceCounts.from_dict(blob["prior"])
+    detected = detect_split(model, split)
+    plain = cache_split(model, split, vocab, prior, detected)
+    settled = cache_split(model, split, vocab, prior, detected, settle_frames=2)
+    expected = [
+        move
+        for ep in split.episodes
+        for move in settled_moves(
+            [r["suggestion"] for r in ep["records"]], [r["robot_busy"] for r in ep["records"]], 2
+        )
+    ]
+    none = vocab.ids["none"]
+    held = 0
+    for j, (p, s) in enumerate(zip(plain, settled, strict=True)):
+        reached = 2 in p.segment.tolist()  # the move's tokens fit in max_output_tokens
+        if expected[j] is None and split[j].suggestion is not None and reached:
+            held += 1
+            cut = p.segment.tolist().index(2) + 2  # <bos>, description, intent, <sep>
+            assert s.target[:cut].tolist() == p.target[:cut].tolist()
+            assert s.target[cut:].tolist() == [none, vocab.ids["<eos>"]]
+        else:
+            assert s.target.tolist() == p.target.tolist()
+    assert held > 0  # the tiny data has moves to hold back
+
+
 def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
     from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
 

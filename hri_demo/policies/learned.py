@@ -28,8 +28,11 @@ CHECKPOINTS = {
 }
 
 
+BUSY = "busy"  # an ``agree`` window's entry for a decision taken while the robot was busy
+
+
 class ViLingPolicy(Policy):
-    """The model's suggestion becomes the robot's move, with two rules on the model's own output
+    """The model's suggestion becomes the robot's move, with three rules on the model's own output
     and memory (the model still decides every move; no rule reads the scene):
 
     * ``intent_first``: no move while the model's own intent says it is not yet clear what the
@@ -37,8 +40,12 @@ class ViLingPolicy(Policy):
     * ``once_per_move``: the policy remembers the moves it started this episode and does not start
       the same one again (the model tends to redo a step while the scene still looks alike);
     * ``agree``: a move is started only once the model has proposed it at the last ``agree``
-      decisions in a row (1: at once; a larger value trades half a second per decision for
-      fewer one-frame mistakes).
+      decisions in a row (default 2; 1: at once), against moves proposed a decision before their
+      window opens; with ``busy_agrees`` (default on) decisions taken while the robot was busy
+      count as agreeing (the model's move there is never acted on, and never learned:
+      ``ignore_busy_moves``), so a move that waited for the robot starts as soon as it is idle.
+      Both chosen on the val splits in session 10 (policies/README.md); before that the policy
+      started moves at once (``agree=1``).
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
@@ -54,11 +61,13 @@ class ViLingPolicy(Policy):
         intent_first: bool = True,
         stem_words: bool = True,
         skip_unknown: bool = False,
-        agree: int = 1,
+        agree: int = 2,
+        busy_agrees: bool = True,
     ) -> None:
         if agree < 1:
             raise ValueError(f"agree must be >= 1, got {agree}")
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
+        self.busy_agrees = busy_agrees
         self.stem_words, self.skip_unknown = stem_words, skip_unknown
         self.model, blob = load_checkpoint(checkpoint)
         self.members = load_members(self.model, blob)  # [model] or an ensemble on its detector
@@ -121,8 +130,9 @@ class ViLingPolicy(Policy):
         move = None if busy else out.move
         if self.intent_first and not out.intent:
             move = None
-        self.proposed = [*self.proposed, move][-self.agree :]
-        if len(self.proposed) < self.agree or len(set(self.proposed)) > 1:
+        entry = BUSY if busy and self.busy_agrees else move
+        self.proposed = [*self.proposed, entry][-self.agree :]
+        if len(self.proposed) < self.agree or {p for p in self.proposed if p is not BUSY} != {move}:
             move = None
         if move is not None and self.once_per_move:
             if move in self.started:

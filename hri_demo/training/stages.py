@@ -188,6 +188,24 @@ def prior_from(detected: list[tuple]) -> CooccurrenceCounts:
     return counts
 
 
+def settled_moves(suggestions: list, busy: list[bool], frames: int) -> list:
+    """One episode's target suggestions (frame order) with every move held back until it is
+    settled: a move stays the target only where it was also the oracle's choice at each of the
+    ``frames`` frames before (those taken while the robot was busy, when the oracle cannot choose
+    and records no move, count as agreeing); elsewhere the target becomes no move (``None``).
+
+    The oracle's choice switches at the very frame a window opens (the person has just finished
+    the step it waits for); the model, seeing the person still finishing it, then proposed moves
+    a frame or two early. Teaching it to propose ``frames`` decisions (0.5 s each) after the
+    opening puts that uncertainty inside the window, which stays open for seconds."""
+    out = []
+    for j, move in enumerate(suggestions):
+        before = range(j - frames, j)
+        settled = move is None or all(k >= 0 and (busy[k] or suggestions[k] == move) for k in before)
+        out.append(move if settled else None)
+    return out
+
+
 def cache_split(
     model: ViLingMMT,
     data: SimDataset,
@@ -195,15 +213,18 @@ def cache_split(
     prior: CooccurrenceCounts,
     detected: list[tuple],
     ignore_busy_moves: bool = False,
+    settle_frames: int = 0,
 ) -> list[Cached]:
     """Stage two's inputs for every frame of ``data`` (episode order) from its detections.
 
     ``ignore_busy_moves`` leaves the suggestion of frames taken while the robot was busy out of
     the loss: the recorded target there is "no move" only because the robot cannot take one
     (the policy's move is ignored then too), while the scene often looks like an idle frame whose
-    target is a move; description and intent are still learned from those frames."""
+    target is a move; description and intent are still learned from those frames.
+    ``settle_frames`` > 0 holds each move's target back that many frames (:func:`settled_moves`)."""
     cfg, out = model.config, []
     episode_counts, last_episode = None, None
+    settled = {}  # episode -> its settled target suggestions
     bos, eos = vocab.ids["<bos>"], vocab.ids["<eos>"]
     for j, (boxes, classes, pooled) in enumerate(detected):
         s = data[j]
@@ -212,7 +233,14 @@ def cache_split(
             episode_counts, last_episode = CooccurrenceCounts.zeros(len(CLASSES)), episode
         episode_counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(prior + episode_counts))
-        words = target_words(s.references[0], s.intent, s.suggestion)
+        suggestion = s.suggestion
+        if settle_frames:
+            if episode not in settled:
+                records = data.episodes[episode]["records"]
+                moves, busy = [r["suggestion"] for r in records], [r["robot_busy"] for r in records]
+                settled = {episode: settled_moves(moves, busy, settle_frames)}
+            suggestion = settled[episode][data.index[j][1]]
+        words = target_words(s.references[0], s.intent, suggestion)
         target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
         words_in = utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens)
         segment = segments(target)

@@ -60,6 +60,9 @@ class TrainConfig:
     image_jitter: ImageJitter | None = None  # jitter of the stage-two cache's frames (augment.py)
     # leave the suggestion of robot-busy frames out of stage two's loss (stages.cache_split)
     ignore_busy_moves: bool = False
+    # hold each move's stage-two target back until the oracle chose it at this many frames
+    # before (stages.settled_moves): the model learns to propose a move after its window opens
+    settle_frames: int = 0
     # fit three anchors per head to the boxes of its size range (detector.fit_anchors_per_head)
     # instead of nine to all boxes, split by rank
     anchors_per_head: bool = False
@@ -142,6 +145,10 @@ CONFIGS = {
         model=ModelConfig.tiny(robot_state=True),
     ),
 }
+
+# default with each move's target held back 2 frames (1 s) after its window opens, against the
+# moves a step too early (session 10)
+CONFIGS["settled"] = replace(CONFIGS["default"], settle_frames=2)
 
 # tiny as a two-member ensemble, shorter: for the tests of ensemble training
 CONFIGS["tiny_ensemble"] = replace(CONFIGS["tiny"], epochs=2, ensemble_word_dropout=(0.5,))
@@ -398,7 +405,9 @@ def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector:
         )
         if prior is None:  # a fresh model: the prior is counted over the training detections
             prior = prior_from(detected)
-        cached = cache_split(model, train, vocab, prior, detected, cfg.ignore_busy_moves)
+        cached = cache_split(
+            model, train, vocab, prior, detected, cfg.ignore_busy_moves, cfg.settle_frames
+        )
         train_encoder_decoder(
             model,
             cached,
