@@ -141,8 +141,9 @@ def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing
     cup, mug = Move("cup", "counter_left"), Move("mug", "counter_left")
     proposals = [None, cup, mug, mug, cup, cup, None, mug, mug]
     busy = [False, False, False, True, True, False, False, False, False]
-    for option, expected in (("busy_agrees=1", [None, None, None, None, None, cup, None, None, mug]),
-                             ("busy_agrees=0", [None, None, None, None, None, None, None, None, mug])):  # fmt: skip
+    idle = [None] * 5
+    for option, expected in (("busy_agrees=1", [*idle, cup, None, None, mug]),
+                             ("busy_agrees=0", [*idle, None, None, None, mug])):  # fmt: skip
         policy = make_policy(f"vilingmmt:agree=2+{option}")
         policy.reset(tasks["make_tea"], np.random.default_rng(0))
         outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)

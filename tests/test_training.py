@@ -342,7 +342,8 @@ def test_settled_moves_hold_each_move_back_until_it_was_chosen_at_the_frames_bef
     busy = [False] * 5 + [True, True] + [False] * 5
     assert settled_moves(moves, busy, 0) == moves
     assert settled_moves(moves, busy, 1) == [None, None, a, a, a, None, None, b, b, None, a, a]
-    assert settled_moves(moves, busy, 2) == [None, None, None, a, a, None, None, b, b, None, None, a]
+    two = [None, None, None, a, a, None, None, b, b, None, None, a]
+    assert settled_moves(moves, busy, 2) == two
     assert settled_moves([a, a, a], [False] * 3, 2) == [None, None, a]  # nothing before frame 0
 
 

@@ -201,7 +201,8 @@ def settled_moves(suggestions: list, busy: list[bool], frames: int) -> list:
     out = []
     for j, move in enumerate(suggestions):
         before = range(j - frames, j)
-        settled = move is None or all(k >= 0 and (busy[k] or suggestions[k] == move) for k in before)
+        agree = (k >= 0 and (busy[k] or suggestions[k] == move) for k in before)
+        settled = move is None or all(agree)
         out.append(move if settled else None)
     return out
 
