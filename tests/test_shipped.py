@@ -150,3 +150,25 @@ def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing
         policy.describe = lambda *a, it=outputs: next(it)
         moves = [policy.act({"image": None, "utterances": "", "robot_busy": b}).move for b in busy]
         assert moves == expected, option
+
+
+def test_with_started_agrees_a_repeat_of_a_started_move_counts_as_agreeing(tasks):
+    """``agree=2``: the model still proposing the move the robot already made (``once_per_move``
+    refuses it) does not hold back the next one with ``started_agrees``, and does without."""
+    import numpy as np
+
+    from hri_demo.envs.actions import Move
+    from hri_demo.model.suggestion import ParsedOutput
+    from hri_demo.policies.registry import make_policy
+
+    cup, spoon = Move("cup", "counter_left"), Move("spoon", "tray")
+    proposals = [cup, cup, None, cup, spoon, spoon]
+    busy = [False, False, True, False, False, False]
+    for option, expected in (("started_agrees=1", [None, cup, None, None, spoon, None]),
+                             ("started_agrees=0", [None, cup, None, None, None, spoon])):  # fmt: skip
+        policy = make_policy(f"vilingmmt:agree=2+{option}")
+        policy.reset(tasks["make_tea"], np.random.default_rng(0))
+        outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
+        policy.describe = lambda *a, it=outputs: next(it)
+        moves = [policy.act({"image": None, "utterances": "", "robot_busy": b}).move for b in busy]
+        assert moves == expected, option

@@ -43,7 +43,9 @@ class ViLingPolicy(Policy):
       decisions in a row (default 2; 1: at once), against moves proposed a decision before their
       window opens; with ``busy_agrees`` (default on) decisions taken while the robot was busy
       count as agreeing (the model's move there is never acted on, and never learned:
-      ``ignore_busy_moves``), so a move that waited for the robot starts as soon as it is idle.
+      ``ignore_busy_moves``), so a move that waited for the robot starts as soon as it is idle;
+      with ``started_agrees`` a proposal of a move already started (which ``once_per_move``
+      refuses) counts as agreeing too.
       Both chosen on the val splits in session 10 (policies/README.md); before that the policy
       started moves at once (``agree=1``).
 
@@ -63,11 +65,12 @@ class ViLingPolicy(Policy):
         skip_unknown: bool = False,
         agree: int = 2,
         busy_agrees: bool = True,
+        started_agrees: bool = False,
     ) -> None:
         if agree < 1:
             raise ValueError(f"agree must be >= 1, got {agree}")
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
-        self.busy_agrees = busy_agrees
+        self.busy_agrees, self.started_agrees = busy_agrees, started_agrees
         self.stem_words, self.skip_unknown = stem_words, skip_unknown
         self.model, blob = load_checkpoint(checkpoint)
         self.members = load_members(self.model, blob)  # [model] or an ensemble on its detector
@@ -130,7 +133,8 @@ class ViLingPolicy(Policy):
         move = None if busy else out.move
         if self.intent_first and not out.intent:
             move = None
-        entry = BUSY if busy and self.busy_agrees else move
+        stale = self.started_agrees and move in self.started  # a move it already started
+        entry = BUSY if (busy and self.busy_agrees) or stale else move
         self.proposed = [*self.proposed, entry][-self.agree :]
         if len(self.proposed) < self.agree or {p for p in self.proposed if p is not BUSY} != {move}:
             move = None

@@ -32,7 +32,14 @@ def policy_names() -> list[str]:
 
 #: Switches of the learned policy's decision rules (``hri_demo.policies.learned.ViLingPolicy``)
 #: and its whole-number options (their smallest value).
-LEARNED_OPTIONS = ("intent_first", "once_per_move", "stem_words", "skip_unknown", "busy_agrees")
+LEARNED_OPTIONS = (
+    "intent_first",
+    "once_per_move",
+    "stem_words",
+    "skip_unknown",
+    "busy_agrees",
+    "started_agrees",
+)
 LEARNED_COUNTS = {"agree": 1}
 
 
