@@ -164,8 +164,8 @@ def test_with_started_agrees_a_repeat_of_a_started_move_counts_as_agreeing(tasks
     cup, spoon = Move("cup", "counter_left"), Move("spoon", "tray")
     proposals = [cup, cup, None, cup, spoon, spoon]
     busy = [False, False, True, False, False, False]
-    for option, expected in (("started_agrees=1", [None, cup, None, None, spoon, None]),
-                             ("started_agrees=0", [None, cup, None, None, None, spoon])):  # fmt: skip
+    on, off = [None, cup, None, None, spoon, None], [None, cup, None, None, None, spoon]
+    for option, expected in (("started_agrees=1", on), ("started_agrees=0", off)):
         policy = make_policy(f"vilingmmt:agree=2+{option}")
         policy.reset(tasks["make_tea"], np.random.default_rng(0))
         outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
