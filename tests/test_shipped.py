@@ -128,15 +128,26 @@ def test_agree_starts_a_move_only_after_that_many_proposals_in_a_row(tasks):
         assert [policy.act(obs).move for _ in proposals] == expected
 
 
+def _moves_started(policy_name, tasks, proposals, busy):
+    """The moves ``policy_name`` starts when its model proposes ``proposals`` in turn, with the
+    robot busy at the decisions ``busy`` marks."""
+    import numpy as np
+
+    from hri_demo.model.suggestion import ParsedOutput
+    from hri_demo.policies.registry import make_policy
+
+    policy = make_policy(policy_name)
+    policy.reset(tasks["make_tea"], np.random.default_rng(0))
+    outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
+    policy.describe = lambda *a: next(outputs)
+    return [policy.act({"image": None, "utterances": "", "robot_busy": b}).move for b in busy]
+
+
 def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing(tasks):
     """``agree=2``: after a stretch of robot-busy decisions, the first idle proposal starts at
     once with ``busy_agrees`` (the default) and only at the next one without; after an idle
     decision that proposed something else, it must be proposed twice either way."""
-    import numpy as np
-
     from hri_demo.envs.actions import Move
-    from hri_demo.model.suggestion import ParsedOutput
-    from hri_demo.policies.registry import make_policy
 
     cup, mug = Move("cup", "counter_left"), Move("mug", "counter_left")
     proposals = [None, cup, mug, mug, cup, cup, None, mug, mug]
@@ -144,31 +155,19 @@ def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing
     idle = [None] * 5
     for option, expected in (("busy_agrees=1", [*idle, cup, None, None, mug]),
                              ("busy_agrees=0", [*idle, None, None, None, mug])):  # fmt: skip
-        policy = make_policy(f"vilingmmt:agree=2+{option}")
-        policy.reset(tasks["make_tea"], np.random.default_rng(0))
-        outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
-        policy.describe = lambda *a, it=outputs: next(it)
-        moves = [policy.act({"image": None, "utterances": "", "robot_busy": b}).move for b in busy]
+        moves = _moves_started(f"vilingmmt:agree=2+{option}", tasks, proposals, busy)
         assert moves == expected, option
 
 
 def test_with_started_agrees_a_repeat_of_a_started_move_counts_as_agreeing(tasks):
     """``agree=2``: the model still proposing the move the robot already made (``once_per_move``
     refuses it) does not hold back the next one with ``started_agrees``, and does without."""
-    import numpy as np
-
     from hri_demo.envs.actions import Move
-    from hri_demo.model.suggestion import ParsedOutput
-    from hri_demo.policies.registry import make_policy
 
     cup, spoon = Move("cup", "counter_left"), Move("spoon", "tray")
     proposals = [cup, cup, None, cup, spoon, spoon]
     busy = [False, False, True, False, False, False]
     on, off = [None, cup, None, None, spoon, None], [None, cup, None, None, None, spoon]
     for option, expected in (("started_agrees=1", on), ("started_agrees=0", off)):
-        policy = make_policy(f"vilingmmt:agree=2+{option}")
-        policy.reset(tasks["make_tea"], np.random.default_rng(0))
-        outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
-        policy.describe = lambda *a, it=outputs: next(it)
-        moves = [policy.act({"image": None, "utterances": "", "robot_busy": b}).move for b in busy]
+        moves = _moves_started(f"vilingmmt:agree=2+{option}", tasks, proposals, busy)
         assert moves == expected, option
