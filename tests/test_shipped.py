@@ -110,22 +110,15 @@ def test_decision_rules_can_be_switched_by_name():
 
 
 def test_agree_starts_a_move_only_after_that_many_proposals_in_a_row(tasks):
-    import numpy as np
-
     from hri_demo.envs.actions import Move
-    from hri_demo.model.suggestion import ParsedOutput
-    from hri_demo.policies.registry import make_policy
 
     cup, mug = Move("cup", "counter_left"), Move("mug", "counter_left")
     proposals = [cup, mug, mug, None, cup, cup, cup]
+    idle = [False] * len(proposals)
     for agree, expected in ((1, [cup, mug, None, None, None, None, None]),
                             (2, [None, None, mug, None, None, cup, None])):  # fmt: skip
-        policy = make_policy(f"vilingmmt:agree={agree}")
-        policy.reset(tasks["make_tea"], np.random.default_rng(0))
-        outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
-        policy.describe = lambda *a, it=outputs: next(it)
-        obs = {"image": None, "utterances": "", "robot_busy": False}
-        assert [policy.act(obs).move for _ in proposals] == expected
+        moves = _moves_started(f"vilingmmt:agree={agree}", tasks, proposals, idle)
+        assert moves == expected
 
 
 def _moves_started(policy_name, tasks, proposals, busy):

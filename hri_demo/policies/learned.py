@@ -46,8 +46,8 @@ class ViLingPolicy(Policy):
       ``ignore_busy_moves``), so a move that waited for the robot starts as soon as it is idle;
       with ``started_agrees`` a proposal of a move already started (which ``once_per_move``
       refuses) counts as agreeing too.
-      Both chosen on the val splits in session 10 (policies/README.md); before that the policy
-      started moves at once (``agree=1``).
+      ``agree=2`` with ``busy_agrees`` was chosen on the val splits in session 10
+      (policies/README.md); before that the policy started moves at once (``agree=1``).
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of

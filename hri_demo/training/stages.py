@@ -207,6 +207,14 @@ def settled_moves(suggestions: list, busy: list[bool], frames: int) -> list:
     return out
 
 
+def _episode_moves(records: list[dict], settle_frames: int) -> list:
+    """One episode's target suggestion per frame: as recorded, or :func:`settled_moves`."""
+    moves = [r["suggestion"] for r in records]
+    if not settle_frames:
+        return moves
+    return settled_moves(moves, [r["robot_busy"] for r in records], settle_frames)
+
+
 def cache_split(
     model: ViLingMMT,
     data: SimDataset,
@@ -224,24 +232,17 @@ def cache_split(
     target is a move; description and intent are still learned from those frames.
     ``settle_frames`` > 0 holds each move's target back that many frames (:func:`settled_moves`)."""
     cfg, out = model.config, []
-    episode_counts, last_episode = None, None
-    settled = {}  # episode -> its settled target suggestions
+    episode_counts, last_episode, moves = None, None, None
     bos, eos = vocab.ids["<bos>"], vocab.ids["<eos>"]
     for j, (boxes, classes, pooled) in enumerate(detected):
         s = data[j]
-        episode = data.index[j][0]
+        episode, record = data.index[j]
         if episode != last_episode:
             episode_counts, last_episode = CooccurrenceCounts.zeros(len(CLASSES)), episode
+            moves = _episode_moves(data.episodes[episode]["records"], settle_frames)
         episode_counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(prior + episode_counts))
-        suggestion = s.suggestion
-        if settle_frames:
-            if episode not in settled:
-                records = data.episodes[episode]["records"]
-                moves, busy = [r["suggestion"] for r in records], [r["robot_busy"] for r in records]
-                settled = {episode: settled_moves(moves, busy, settle_frames)}
-            suggestion = settled[episode][data.index[j][1]]
-        words = target_words(s.references[0], s.intent, suggestion)
+        words = target_words(s.references[0], s.intent, moves[record])
         target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
         words_in = utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens)
         segment = segments(target)
