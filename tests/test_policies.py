@@ -4,9 +4,12 @@ import pytest
 
 from hri_demo.envs.actions import Move
 from hri_demo.evaluation.batch import Job, run_job
+from hri_demo.evaluation.episode import run_episode
 from hri_demo.evaluation.scoring import Counts, decision_metrics
+from hri_demo.evaluation.splits import episode_seed
 from hri_demo.policies.registry import POLICIES, UnknownPolicyError, make_policy
 from hri_demo.policies.requests import parse_request
+from hri_demo.policies.simple import OraclePolicy
 from hri_demo.tasks.loader import load_tasks, task_names
 
 REQUESTS = [
@@ -78,3 +81,40 @@ def test_handcrafted_lands_between_random_and_oracle(rows):
 def test_only_the_oracle_describes(rows):
     for r in rows:
         assert (r["metrics"]["bleu4"] is not None) == (r["policy"] == "oracle")
+
+
+def _first_helped(record) -> dict[float, str]:
+    """For each time at which several windows opened together, the step helped first."""
+    helped = {i["step"]: i["t"] for i in record["interventions"] if i["outcome"] == "correct"}
+    by_open: dict[float, list] = {}
+    for o in record["opportunities"]:
+        by_open.setdefault(o["t_open"], []).append(o["step"])
+    return {
+        t: min((s for s in steps if s in helped), key=helped.get)
+        for t, steps in by_open.items()
+        if len(steps) > 1 and any(s in helped for s in steps)
+    }
+
+
+@pytest.mark.parametrize(("priority", "pick"), [("first", 0), ("last", -1)])
+def test_oracle_takes_the_first_or_last_open_step_in_task_order(priority, pick):
+    """make_toast opens the knife's and the juice's windows together, after the bread."""
+    order = [s.id for s in load_tasks()["make_toast"].helpable_steps]
+    seed = episode_seed("test", 0)
+    record = run_episode("make_toast", OraclePolicy(priority), seed, "test").record
+    firsts = _first_helped(record)
+    assert firsts, record["opportunities"]
+    for t, step in firsts.items():
+        together = [o["step"] for o in record["opportunities"] if o["t_open"] == t]
+        assert step == sorted(together, key=order.index)[pick], (t, together)
+    assert make_policy("oracle").priority == "first"  # the registry's, and the data's teacher
+
+
+def test_a_lagged_oracle_waits_its_lag_after_each_window_opens():
+    seed = episode_seed("test", 0)
+    record = run_episode("make_toast", OraclePolicy(lag_s=2.0), seed, "test").record
+    opened = {o["step"]: o["t_open"] for o in record["opportunities"]}
+    starts = [(i["step"], i["t"]) for i in record["interventions"]]
+    assert starts and all(t >= opened[s] + 2.0 for s, t in starts), (starts, opened)
+    with pytest.raises(ValueError, match="priority"):
+        OraclePolicy("middle")

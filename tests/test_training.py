@@ -101,6 +101,29 @@ def test_a_recipe_refuses_data_generated_with_another_look(data, tmp_path, capsy
     assert len(err.splitlines()) == 1 and not (tmp_path / "v.pt").exists()
 
 
+def test_training_refuses_data_of_another_generator_version(data, tmp_path, capsys):
+    """Version 4 changed every target (the oracle's priority): older data must not train."""
+    import json
+    import shutil
+
+    old = tmp_path / "old"
+    shutil.copytree(data / "train", old / "train")
+    first = sorted((old / "train" / "episodes").glob("*.json"))[0]
+    episode = json.loads(first.read_text())
+    episode["meta"]["generator_version"] = "3"
+    first.write_text(json.dumps(episode))
+    with pytest.raises(SystemExit) as exit_:
+        train(["--config", "tiny", "--data", str(old), "--out", str(tmp_path / "v.pt")])
+    err = capsys.readouterr().err.strip()
+    assert exit_.value.code == 2 and len(err.splitlines()) == 1, err
+    assert "generator version 3" in err and not (tmp_path / "v.pt").exists()
+    args = ["--split", "train", "--episodes", "3", "--out", str(old), "--workers", "1"]
+    with pytest.raises(SystemExit):  # nor be topped up with new episodes
+        generate_data(args)
+    assert "generator version 3" in capsys.readouterr().err
+    assert len(list((old / "train" / "episodes").glob("*.json"))) == 2
+
+
 def test_detector_flag_names_an_unreadable_file(data, tmp_path, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")

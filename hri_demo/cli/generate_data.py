@@ -15,7 +15,13 @@ from tqdm import tqdm
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.card import write_card
-from hri_demo.data.generate import episode_name, look_of, write_episode
+from hri_demo.data.generate import (
+    GENERATOR_VERSION,
+    episode_name,
+    look_of,
+    version_of,
+    write_episode,
+)
 from hri_demo.evaluation.splits import SPLITS
 from hri_demo.locations import RUNS_DIR
 from hri_demo.tasks.loader import load_tasks
@@ -68,6 +74,12 @@ def main(argv=None) -> int:
         fail(
             f"--randomise-look {args.randomise_look}: {folder} holds episodes generated with"
             f" {earlier} (use another --out)"
+        )
+    version = version_of(folder)
+    if version not in (None, GENERATOR_VERSION):
+        fail(
+            f"--out {args.out}: {folder} holds episodes of generator version {version}, this"
+            f" checkout writes {GENERATOR_VERSION} (use another --out)"
         )
     jobs = [
         (args.out, tasks[i % len(tasks)], args.split, i, args.randomise_look)

@@ -33,8 +33,10 @@ from hri_demo.policies.simple import OraclePolicy
 # 2: the robot re-grasps an object that slipped, and objects fallen off the counter go back to
 # storage (episodes without a slip or a fall are as version 1 wrote them); 3: an object at rest
 # where neither the robot nor the person can pick it up goes back to storage, and the robot's
-# reach has an inner limit (episodes without such a drop are as version 2 wrote them)
-GENERATOR_VERSION = "3"
+# reach has an inner limit (episodes without such a drop are as version 2 wrote them); 4: the
+# oracle teacher takes the first open step in task order, not the last (targets and the robot's
+# behaviour change)
+GENERATOR_VERSION = "4"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 
@@ -140,10 +142,20 @@ def write_episode(
     return folder / f"{name}.json"
 
 
+def first_meta(folder: Path) -> dict | None:
+    """The meta of the first episode in ``folder`` (None: none there)."""
+    first = next(iter(sorted(folder.glob("*.json"))), None) if folder.is_dir() else None
+    return None if first is None else json.loads(first.read_text())["meta"]
+
+
 def look_of(folder: Path) -> float | None:
     """The ``--randomise-look`` the episodes in ``folder`` were generated with (None: none
     there; 0 for episodes written before the flag existed)."""
-    first = next(iter(sorted(folder.glob("*.json"))), None) if folder.is_dir() else None
-    return (
-        None if first is None else json.loads(first.read_text())["meta"].get("randomise_look", 0.0)
-    )
+    meta = first_meta(folder)
+    return None if meta is None else meta.get("randomise_look", 0.0)
+
+
+def version_of(folder: Path) -> str | None:
+    """The ``GENERATOR_VERSION`` that wrote the episodes in ``folder`` (None: none there)."""
+    meta = first_meta(folder)
+    return None if meta is None else meta["generator_version"]

@@ -35,23 +35,49 @@ class OraclePolicy(Policy):
     not one of the five references (the ceiling of the caption score).
 
     Of the helpable steps whose ``ready_after`` steps are done, that are not done and that the
-    person has not begun, it takes the *last* in task order: the person reaches it latest, so the
-    robot has the most time to finish before the person would start it.
+    person has not begun, it takes the *first* in task order: the one the person would reach
+    soonest, whose window closes first. The person waits while the robot handles an object it
+    needs, so starting the soonest step first never blocks a later one, and a robot that answers
+    late still starts each step before the person does. Until session 11 it took the *last*: with
+    no lag both score F1 1.0, but a learner that imitated it a few seconds late missed the first
+    of two windows that open together, which closed while the robot did the second
+    (``benchmarks/teacher_priority.py``; policies/README.md).
+
+    ``priority`` ("first" or "last") and ``lag_s`` exist to measure teachers: with ``lag_s`` > 0
+    it takes a step only once its window has been open that long, as a late imitator would.
     """
 
     name = "oracle"
     privileged = True
 
+    def __init__(self, priority: str = "first", lag_s: float = 0.0):
+        if priority not in ("first", "last"):
+            raise ValueError(f"priority must be 'first' or 'last', got {priority!r}")
+        self.priority, self.lag_s = priority, lag_s
+
+    def reset(self, task, rng) -> None:
+        super().reset(task, rng)
+        self.opened: dict[str, float] = {}  # step id -> simulated time first seen open, s
+
     def act(self, observation, truth=None) -> Decision:
         s = truth
         state = s.scene_state()
         described = {"description": oracle_description(state), "intent": state.intent or ""}
+        open_steps = self.open_steps(s)
         if s.robot.busy:
             return Decision(**described)
         for st in self.task.steps:
             if st.id in s.requested and st.id not in s.done and st.object not in s.world.holder:
                 return Decision(Move(st.object, st.destination), **described)
-        open_steps = [
+        if not open_steps:
+            return Decision(**described)
+        step = open_steps[0] if self.priority == "first" else open_steps[-1]
+        return Decision(Move(step.object, step.destination), **described)
+
+    def open_steps(self, s) -> list:
+        """The helpable steps that are ready, not done, not begun and not held, in task order,
+        and have been open at least ``lag_s`` simulated seconds."""
+        steps = [
             st
             for st in self.task.helpable_steps
             if all(r in s.done for r in st.ready_after)
@@ -59,7 +85,6 @@ class OraclePolicy(Policy):
             and st.id not in s.done
             and st.object not in s.world.holder
         ]
-        if not open_steps:
-            return Decision(**described)
-        step = open_steps[-1]
-        return Decision(Move(step.object, step.destination), **described)
+        for st in steps:
+            self.opened.setdefault(st.id, s.time)
+        return [st for st in steps if s.time - self.opened[st.id] >= self.lag_s]

@@ -20,7 +20,7 @@ import torch
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.dataset import SimDataset, Vocabulary
-from hri_demo.data.generate import look_of
+from hri_demo.data.generate import GENERATOR_VERSION, look_of, version_of
 from hri_demo.evaluation.detection import detector_map
 from hri_demo.locations import POLICIES_DIR, RUNS_DIR
 from hri_demo.model.config import ModelConfig
@@ -260,6 +260,13 @@ def main(argv=None) -> int:
         fail(
             f"--data {args.data}: its training split was generated with --randomise-look {look},"
             f" --config {args.config} needs {cfg.randomise_look} (generate it into another --out)"
+        )
+    version = version_of(args.data / "train" / "episodes")
+    if version != GENERATOR_VERSION:
+        fail(
+            f"--data {args.data}: its training split was written by generator version {version},"
+            f" this checkout's is {GENERATOR_VERSION} (its targets differ: generate it again"
+            " into another --out)"
         )
     members = member_configs(cfg)
     train_member(cfg, args, train, out, args.detector)
