@@ -37,9 +37,9 @@ def _log(path):
 def test_tiny_config_trains_and_its_loss_falls(data, trained):
     rows = _log(trained)
     losses = [r["loss"] for r in rows if r.get("stage") == "encoder_decoder"]
-    assert len(losses) == 6 and losses[-1] < 0.6 * losses[0]
+    assert len(losses) == 8 and losses[-1] < 0.6 * losses[0]
     model, blob = load_checkpoint(trained)
-    assert blob["extra"]["epoch"] == 6 and model.config.use_graph
+    assert blob["extra"]["epoch"] == 8 and model.config.use_graph
     assert blob["extra"]["train_seconds"] > 0
     (report,) = [r for r in rows if r.get("stage") == "detector_map"]  # on the test split
     assert report["split"] == "test" and set(report["ap"]) == set(CLASSES)
