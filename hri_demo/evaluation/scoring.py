@@ -237,8 +237,9 @@ def _check_steps(steps: Sequence[StepSpec]) -> None:
             raise ValueError(f"step {s.id!r}: ready_after names unknown steps {sorted(unknown)}")
 
 
-def _t_open(step: StepSpec, done: dict[str, float]) -> float:
-    """Time (s) the last ``ready_after`` step was done; 0.0 if none; inf if one never was."""
+def t_open(step: StepSpec, done: dict[str, float]) -> float:
+    """Time (s) the last ``ready_after`` step was done; 0.0 if none; inf if one never was
+    (``step``: anything with ``ready_after``, a task's step too)."""
     return max((done.get(r, math.inf) for r in step.ready_after), default=0.0)
 
 
@@ -250,7 +251,7 @@ def opportunities(steps: Sequence[StepSpec], times: StepTimes) -> list[Opportuni
             step=s.id,
             object=s.object,
             destination=s.destination,
-            t_open=_t_open(s, times.done),
+            t_open=t_open(s, times.done),
             t_close=times.started.get(s.id, times.t_end),
         )
         for s in steps

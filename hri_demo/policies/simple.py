@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from hri_demo.envs.actions import ACTIONS, Move
 from hri_demo.evaluation.descriptions import oracle_description
+from hri_demo.evaluation.scoring import t_open
 from hri_demo.policies.base import Decision, Policy
 
 
@@ -55,20 +56,16 @@ class OraclePolicy(Policy):
             raise ValueError(f"priority must be 'first' or 'last', got {priority!r}")
         self.priority, self.lag_s = priority, lag_s
 
-    def reset(self, task, rng) -> None:
-        super().reset(task, rng)
-        self.opened: dict[str, float] = {}  # step id -> simulated time first seen open, s
-
     def act(self, observation, truth=None) -> Decision:
         s = truth
         state = s.scene_state()
         described = {"description": oracle_description(state), "intent": state.intent or ""}
-        open_steps = self.open_steps(s)
         if s.robot.busy:
             return Decision(**described)
         for st in self.task.steps:
             if st.id in s.requested and st.id not in s.done and st.object not in s.world.holder:
                 return Decision(Move(st.object, st.destination), **described)
+        open_steps = self.open_steps(s)
         if not open_steps:
             return Decision(**described)
         step = open_steps[0] if self.priority == "first" else open_steps[-1]
@@ -76,15 +73,12 @@ class OraclePolicy(Policy):
 
     def open_steps(self, s) -> list:
         """The helpable steps that are ready, not done, not begun and not held, in task order,
-        and have been open at least ``lag_s`` simulated seconds."""
-        steps = [
+        whose window opened (``scoring.t_open``) at least ``lag_s`` simulated seconds ago."""
+        return [
             st
             for st in self.task.helpable_steps
-            if all(r in s.done for r in st.ready_after)
+            if s.time - t_open(st, s.done) >= self.lag_s
             and st.id not in s.started
             and st.id not in s.done
             and st.object not in s.world.holder
         ]
-        for st in steps:
-            self.opened.setdefault(st.id, s.time)
-        return [st for st in steps if s.time - self.opened[st.id] >= self.lag_s]
