@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hri_demo.cli.generate_data import main as generate_data
-from hri_demo.data.behaviours import draw_behaviour
+from hri_demo.data.behaviours import LAG_S, draw_behaviour
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
 from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.data.generate import DATA_STREAM, record_episode
@@ -69,6 +69,20 @@ def test_target_suggestion_is_what_the_oracle_does():
         for iv in oracle["interventions"]
     }
     assert acted == done and done
+
+
+def test_lagged_behaviour_answers_late_and_targets_stay_the_oracles():
+    i = _index_with("lagged")
+    episode, _ = record_episode("make_coffee", "train", i)
+    records = episode["records"]
+    assert episode["meta"]["behaviour"] == "lagged"
+    # the first target (get_mug, a step of the robot's own initiative) waits at least LAG_S[0]
+    first = next(k for k, r in enumerate(records) if r["suggestion"])
+    started = next(k for k, r in enumerate(records) if r["robot_busy"])
+    assert records[started]["t"] - records[first]["t"] >= LAG_S[0] - 1e-9
+    # meanwhile the recorded target is the no-lag oracle's: the move, at every idle frame
+    assert {r["suggestion"] for r in records[first:started]} == {"move(mug, counter_left)"}
+    assert episode["meta"]["completed"]
 
 
 @pytest.mark.parametrize("plain,shift", [("test", "shifted"), ("val", "val_shifted")])

@@ -35,8 +35,9 @@ from hri_demo.policies.simple import OraclePolicy
 # where neither the robot nor the person can pick it up goes back to storage, and the robot's
 # reach has an inner limit (episodes without such a drop are as version 2 wrote them); 4: the
 # oracle teacher takes the first open step in task order, not the last (targets and the robot's
-# behaviour change)
-GENERATOR_VERSION = "4"
+# behaviour change); 5: a ``lagged`` behaviour (the oracle reacting 0.5-3 s late) joins the mix,
+# so the weights of the others change
+GENERATOR_VERSION = "5"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 
