@@ -108,6 +108,7 @@ def test_oracle_takes_the_first_or_last_open_step_in_task_order(priority, pick):
         together = [o["step"] for o in record["opportunities"] if o["t_open"] == t]
         assert step == sorted(together, key=order.index)[pick], (t, together)
     assert make_policy("oracle").priority == "first"  # the registry's, and the data's teacher
+    assert not make_policy("oracle").wait_for_intent  # the baseline helps as soon as it can
 
 
 def test_a_lagged_oracle_waits_its_lag_after_each_window_opens():
@@ -118,3 +119,13 @@ def test_a_lagged_oracle_waits_its_lag_after_each_window_opens():
     assert starts and all(t >= opened[s] + 2.0 for s, t in starts), (starts, opened)
     with pytest.raises(ValueError, match="priority"):
         OraclePolicy("middle")
+
+
+def test_an_oracle_waiting_for_the_intent_moves_only_once_it_is_clear():
+    """make_tea and make_coffee share their opening: the cup's window opens before the tea cue."""
+    seed = episode_seed("test", 0)
+    eager = run_episode("make_tea", OraclePolicy(), seed, "test").record
+    waiting = run_episode("make_tea", OraclePolicy(wait_for_intent=True), seed, "test").record
+    clear = min(c["t"] for c in waiting["captions"] if c["intent"])
+    assert eager["interventions"][0]["t"] < clear <= waiting["interventions"][0]["t"]
+    assert waiting["metrics"]["f1"] == 1.0 and waiting["completed"]

@@ -10,7 +10,8 @@
 * ``noisy``: the oracle, plus now and then a wrong or too-early move of a random task object.
 
 The target suggestion recorded at every step is always the *oracle's* (no lag) choice at that
-moment, whatever the behaviour did.
+moment, whatever the behaviour did. Since generator version 6 that oracle, and the ``lagged``
+one, take no step of their own before the person's intent is clear (``wait_for_intent``).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ class Behaviour:
         self.queue: list[tuple[int, Move]] = []  # (step to act at, move) for ``delayed``
         self.step = 0
         if kind == "lagged":
-            self.lagged = OraclePolicy(lag_s=float(rng.uniform(*LAG_S)))
+            self.lagged = OraclePolicy(lag_s=float(rng.uniform(*LAG_S)), wait_for_intent=True)
             self.lagged.reset(task, rng)
 
     def act(self, target: Move | None, session) -> Move | None:

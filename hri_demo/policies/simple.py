@@ -46,15 +46,19 @@ class OraclePolicy(Policy):
 
     ``priority`` ("first" or "last") and ``lag_s`` exist to measure teachers: with ``lag_s`` > 0
     it takes a step only once its window has been open that long, as a late imitator would.
+    With ``wait_for_intent`` it takes no step of its own while the person's intent is not yet
+    clear from what they did (the scene's intent is empty: tasks share their openings), only
+    explicit requests; the training data's teacher since generator version 6, so that it
+    teaches no guess the learned policy's ``intent_first`` rule would refuse anyway.
     """
 
     name = "oracle"
     privileged = True
 
-    def __init__(self, priority: str = "first", lag_s: float = 0.0):
+    def __init__(self, priority: str = "first", lag_s: float = 0.0, wait_for_intent: bool = False):
         if priority not in ("first", "last"):
             raise ValueError(f"priority must be 'first' or 'last', got {priority!r}")
-        self.priority, self.lag_s = priority, lag_s
+        self.priority, self.lag_s, self.wait_for_intent = priority, lag_s, wait_for_intent
 
     def act(self, observation, truth=None) -> Decision:
         s = truth
@@ -65,7 +69,7 @@ class OraclePolicy(Policy):
         for st in self.task.steps:
             if st.id in s.requested and st.id not in s.done and st.object not in s.world.holder:
                 return Decision(Move(st.object, st.destination), **described)
-        open_steps = self.open_steps(s)
+        open_steps = [] if self.wait_for_intent and not state.intent else self.open_steps(s)
         if not open_steps:
             return Decision(**described)
         step = open_steps[0] if self.priority == "first" else open_steps[-1]
