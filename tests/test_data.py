@@ -6,15 +6,13 @@ import numpy as np
 import pytest
 
 from hri_demo.cli.generate_data import main as generate_data
-from hri_demo.data.behaviours import LAG_S, Behaviour, draw_behaviour
+from hri_demo.data.behaviours import draw_behaviour
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
 from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.data.generate import DATA_STREAM, record_episode
 from hri_demo.envs.session import Session
 from hri_demo.evaluation.episode import run_episode
 from hri_demo.evaluation.splits import episode_seed
-from hri_demo.policies.simple import OraclePolicy
-from hri_demo.tasks.loader import load_tasks
 
 
 def _check_tight(mask, body, box):
@@ -60,8 +58,7 @@ def _index_with(behaviour, split="train"):
 def test_target_suggestion_is_what_the_oracle_does():
     i = _index_with("oracle")
     episode, _ = record_episode("make_tea", "train", i)
-    teacher = OraclePolicy(wait_for_intent=True)
-    oracle = run_episode("make_tea", teacher, episode_seed("train", i)).record
+    oracle = run_episode("make_tea", "oracle", episode_seed("train", i)).record
     acted = {
         (round(r["t"], 3), r["suggestion"])
         for r in episode["records"]
@@ -72,23 +69,6 @@ def test_target_suggestion_is_what_the_oracle_does():
         for iv in oracle["interventions"]
     }
     assert acted == done and done
-
-
-def test_lagged_behaviour_answers_late_and_targets_stay_the_oracles():
-    i = _index_with("lagged")
-    episode, _ = record_episode("make_coffee", "train", i)
-    records = episode["records"]
-    assert episode["meta"]["behaviour"] == "lagged"
-    # the robot's first move (get_mug) starts no sooner than the teacher's first target; the lag
-    # itself is OraclePolicy's (tests/test_policies.py), drawn per episode within LAG_S
-    first = next(k for k, r in enumerate(records) if r["suggestion"])
-    started = next(k for k, r in enumerate(records) if r["robot_busy"])
-    assert first < started
-    lagged = Behaviour("lagged", load_tasks()["make_coffee"], np.random.default_rng(0)).lagged
-    assert LAG_S[0] <= lagged.lag_s <= LAG_S[1] and lagged.wait_for_intent
-    # meanwhile the recorded target is the no-lag oracle's: the move, at every idle frame
-    assert {r["suggestion"] for r in records[first:started]} == {"move(mug, counter_left)"}
-    assert episode["meta"]["completed"]
 
 
 @pytest.mark.parametrize("plain,shift", [("test", "shifted"), ("val", "val_shifted")])

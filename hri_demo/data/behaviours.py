@@ -1,17 +1,12 @@
 """How the robot behaves while training data is recorded: a mix, so every kind of state appears.
 
-* ``oracle``: the oracle's help;
-* ``lagged``: the oracle reacting late, as the learned policy does: it takes a step only once
-  its window has been open a lag drawn per episode from :data:`LAG_S` (requests at once), so
-  robot and person fall into the orders a late robot meets (e.g. a request served before a
-  step whose window opened earlier: session 12, policies/README.md);
+* ``oracle``: the oracle's help (half of the episodes);
 * ``none``: no help, the person alone;
 * ``delayed``: the oracle's choices, each made 3 to 8 decision steps late (some become late);
 * ``noisy``: the oracle, plus now and then a wrong or too-early move of a random task object.
 
-The target suggestion recorded at every step is always the *oracle's* (no lag) choice at that
-moment, whatever the behaviour did. Since generator version 6 that oracle, and the ``lagged``
-one, take no step of their own before the person's intent is clear (``wait_for_intent``).
+The target suggestion recorded at every step is always the *oracle's* choice at that moment,
+whatever the behaviour did.
 """
 
 from __future__ import annotations
@@ -19,12 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from hri_demo.envs.actions import Move
-from hri_demo.policies.simple import OraclePolicy
 from hri_demo.sim.catalog import DESTINATIONS
 
-BEHAVIOURS = ("oracle", "lagged", "none", "delayed", "noisy")
-WEIGHTS = (0.3, 0.3, 0.15, 0.1, 0.15)
-LAG_S = (0.5, 3.0)  # the ``lagged`` oracle's reaction lag, simulated seconds (uniform)
+BEHAVIOURS = ("oracle", "none", "delayed", "noisy")
+WEIGHTS = (0.5, 0.2, 0.15, 0.15)
 
 
 def draw_behaviour(rng: np.random.Generator) -> str:
@@ -38,16 +31,11 @@ class Behaviour:
         self.kind, self.task, self.rng = kind, task, rng
         self.queue: list[tuple[int, Move]] = []  # (step to act at, move) for ``delayed``
         self.step = 0
-        if kind == "lagged":
-            self.lagged = OraclePolicy(lag_s=float(rng.uniform(*LAG_S)), wait_for_intent=True)
-            self.lagged.reset(task, rng)
 
     def act(self, target: Move | None, session) -> Move | None:
         self.step += 1
         if self.kind == "oracle":
             return target
-        if self.kind == "lagged":
-            return self.lagged.act(None, session).move
         if self.kind == "delayed":
             return self._delayed(target, session)
         if self.kind == "noisy" and not session.robot.busy and self.rng.random() < 0.04:

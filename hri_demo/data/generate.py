@@ -35,10 +35,8 @@ from hri_demo.policies.simple import OraclePolicy
 # where neither the robot nor the person can pick it up goes back to storage, and the robot's
 # reach has an inner limit (episodes without such a drop are as version 2 wrote them); 4: the
 # oracle teacher takes the first open step in task order, not the last (targets and the robot's
-# behaviour change); 5: a ``lagged`` behaviour (the oracle reacting 0.5-3 s late) joins the mix,
-# so the weights of the others change; 6: the teacher takes no step of its own before the
-# person's intent is clear (``OraclePolicy.wait_for_intent``: targets change)
-GENERATOR_VERSION = "6"
+# behaviour change)
+GENERATOR_VERSION = "4"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 
@@ -78,7 +76,7 @@ def record_episode(
         obs, _ = env.reset(seed=seed)
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(DATA_STREAM,)))
         kind = draw_behaviour(rng)
-        behaviour, oracle = Behaviour(kind, env.task, rng), OraclePolicy(wait_for_intent=True)
+        behaviour, oracle = Behaviour(kind, env.task, rng), OraclePolicy()
         oracle.reset(env.task, rng)
         classes = detection_classes(env.session.world)
         records, frames = [], []

@@ -48,8 +48,8 @@ class OraclePolicy(Policy):
     it takes a step only once its window has been open that long, as a late imitator would.
     With ``wait_for_intent`` it takes no step of its own while the person's intent is not yet
     clear from what they did (the scene's intent is empty: tasks share their openings), only
-    explicit requests; the training data's teacher since generator version 6, so that it
-    teaches no guess the learned policy's ``intent_first`` rule would refuse anyway.
+    explicit requests: the teacher tried in session 12 (not adopted, policies/README.md), so
+    that it teaches no guess the learned policy's ``intent_first`` rule would refuse anyway.
     """
 
     name = "oracle"
