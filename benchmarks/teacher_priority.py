@@ -23,10 +23,11 @@ from concurrent.futures import ProcessPoolExecutor
 
 from tqdm import tqdm
 
+from hri_demo.cli.errors import fail
 from hri_demo.cli.evaluate import parse_seeds
 from hri_demo.evaluation.episode import run_episode
 from hri_demo.evaluation.scoring import Counts, decision_metrics
-from hri_demo.evaluation.splits import episode_seed
+from hri_demo.evaluation.splits import SPLITS, episode_seed
 from hri_demo.policies.simple import OraclePolicy
 from hri_demo.tasks.loader import task_names
 
@@ -40,24 +41,37 @@ def one(job: tuple) -> tuple[tuple[str, float, bool], dict, float | None]:
     return (priority, lag, wait), record["counts"], time
 
 
+def parse_list(flag: str, text: str, convert, allowed=None) -> list:
+    """The comma-separated values of ``flag``, converted; a one-line error if one is not."""
+    try:
+        values = [convert(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or (allowed is not None and not set(values) <= set(allowed)):
+        fail(f"{flag}: {text!r} is not a comma-separated list of {allowed or convert.__name__}")
+    return values
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--lags", default="0,2.5", help="reaction lags, simulated s, comma-separated")
     ap.add_argument("--priorities", default="first,last", help="comma-separated: first, last")
     ap.add_argument("--wait-for-intent", default="0", help="0, 1 or 0,1 (OraclePolicy option)")
     ap.add_argument("--seeds", default="0-7", help="episode indices of the split, e.g. 0-7")
-    ap.add_argument("--split", default="val")
+    ap.add_argument("--split", default="val", choices=SPLITS)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
-    lags = [float(x) for x in args.lags.split(",")]
-    waits = [bool(int(x)) for x in args.wait_for_intent.split(",")]
+    lags = parse_list("--lags", args.lags, float)
+    waits = [bool(w) for w in parse_list("--wait-for-intent", args.wait_for_intent, int, (0, 1))]
+    priorities = parse_list("--priorities", args.priorities, str, ("first", "last"))
+    seeds = parse_seeds(args.seeds)
     jobs = [
         (p, t, lag, wait, args.split, i)
         for lag in lags
         for wait in waits
-        for p in args.priorities.split(",")
+        for p in priorities
         for t in task_names()
-        for i in parse_seeds(args.seeds)
+        for i in seeds
     ]
     counts: dict[tuple[str, float, bool], Counts] = {}
     times: dict[tuple[str, float, bool], list[float | None]] = {}
