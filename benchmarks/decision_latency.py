@@ -51,7 +51,7 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     rel = torch.from_numpy(relation_matrix(policy.prior + policy.counts))[None]
     words = utterance_ids(policy.vocab, "I'll boil some water.", cfg.max_utterance_tokens)[None]
     memories = timed(
-        parts, "encoder", lambda: policy.memories(pooled[0], boxes, classes, rel, words, None)
+        parts, "encoder", lambda: policy.memories(pooled[0], boxes, classes, rel, words, None, None)
     )  # every ensemble member's
     ids = timed(parts, "decoder", lambda: policy.decode(memories))  # drafted greedy decoding
     timed(parts, "parsing", lambda: parse_output(decode_words(ids, policy.vocab)))

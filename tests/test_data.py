@@ -71,6 +71,20 @@ def test_target_suggestion_is_what_the_oracle_does():
     assert acted == done and done
 
 
+def test_records_name_the_object_of_the_move_the_robot_carries_out():
+    """``robot_object``: None while the robot is idle; while busy, the object of the move started
+    at the last idle frame (the oracle behaviour does the target move)."""
+    episode, _ = record_episode("make_coffee", "train", _index_with("oracle"))
+    records = episode["records"]
+    assert [r["robot_object"] is not None for r in records] == [r["robot_busy"] for r in records]
+    starts = [j for j in range(1, len(records)) if records[j]["robot_busy"]]
+    starts = [j for j in starts if not records[j - 1]["robot_busy"]]
+    assert len(starts) >= 3
+    for j in starts:
+        started = records[j - 1]["suggestion"]  # "move(obj, destination)"
+        assert started.startswith(f"move({records[j]['robot_object']},")
+
+
 @pytest.mark.parametrize("plain,shift", [("test", "shifted"), ("val", "val_shifted")])
 def test_shifted_frames_differ_but_states_and_targets_match(plain, shift):
     test, ft = record_episode("pour_juice", plain, 0, seed=2_000_000)
@@ -108,6 +122,43 @@ def test_generating_into_data_of_another_look_is_a_clear_error(tmp_path, capsys)
     assert len(list((tmp_path / "val" / "episodes").glob("*.json"))) == 1  # nothing written
     with pytest.raises(SystemExit):
         generate_data([*args, "--randomise-look", "2"])
+
+
+def test_a_learner_drives_the_robot_and_the_oracle_still_labels_every_frame():
+    from hri_demo.data.generate import Learner
+    from hri_demo.locations import POLICIES_DIR
+
+    i = _index_with("oracle")
+    learner = Learner(POLICIES_DIR / "vilingmmt.pt", 1.0)
+    driven, _ = record_episode("make_tea", "train", i, learner=learner)
+    plain, _ = record_episode("make_tea", "train", i)
+    assert driven["meta"]["behaviour"] == "learner" and plain["meta"]["behaviour"] == "oracle"
+    assert driven["meta"]["learner"] == {"checkpoint": str(learner.checkpoint), "share": 1.0}
+    busy = lambda ep: [r["robot_busy"] for r in ep["records"]]  # noqa: E731
+    assert busy(driven) != busy(plain)  # the learned robot moves at other times
+    # the labels are the oracle's: a move wherever the oracle would start one
+    assert any(r["suggestion"] for r in driven["records"] if not r["robot_busy"])
+    j = _index_with("none")
+    assert (
+        record_episode("pour_juice", "train", j, learner=learner)[0]["records"]
+        == (record_episode("pour_juice", "train", j)[0]["records"])
+    )  # other behaviours are as without a learner
+
+
+def test_a_bad_learner_flag_is_a_one_line_error(tmp_path, capsys):
+    from hri_demo.cli.generate_data import main as generate_data
+    from hri_demo.locations import POLICIES_DIR
+
+    args = ["--split", "val", "--episodes", "1", "--out", str(tmp_path), "--workers", "1"]
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(SystemExit):
+        generate_data([*args, "--learner", str(tmp_path / "bad.pt")])
+    assert "--learner" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        shipped = str(POLICIES_DIR / "vilingmmt.pt")
+        generate_data([*args, "--learner", shipped, "--learner-share", "0"])
+    assert "--learner-share" in capsys.readouterr().err
+    assert not (tmp_path / "val").exists()  # nothing written
 
 
 def test_test_split_says_paraphrases_no_training_record_has(tmp_path):

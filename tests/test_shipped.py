@@ -74,11 +74,11 @@ def test_the_policy_tells_the_model_its_own_state(busy, monkeypatch):
     assert policy.model.config.robot_state  # the shipped recipe reads it
     policy.reset(None, None)
     seen = []
-    monkeypatch.setattr(policy.model, "memory", lambda *a: seen.append(a[-1]) or _stop())
+    monkeypatch.setattr(policy.model, "memory", lambda *a: seen.append(a[-2:]) or _stop())
     with pytest.raises(_Stop):
         policy.act({"image": torch.zeros(128, 128, 3, dtype=torch.uint8).numpy(),
                     "utterances": "", "robot_busy": busy})  # fmt: skip
-    assert seen[0].tolist() == [busy]
+    assert seen[0][0].tolist() == [busy] and seen[0][1].tolist() == [-1]  # carrying nothing
 
 
 class _Stop(Exception):
@@ -134,6 +134,28 @@ def _moves_started(policy_name, tasks, proposals, busy):
     outputs = iter(ParsedOutput("", "making tea", m, True) for m in proposals)
     policy.describe = lambda *a: next(outputs)
     return [policy.act({"image": None, "utterances": "", "robot_busy": b}).move for b in busy]
+
+
+def test_while_busy_the_policy_tells_the_model_the_object_of_its_own_move(tasks):
+    import numpy as np
+
+    from hri_demo.envs.actions import Move
+    from hri_demo.model.suggestion import ParsedOutput
+    from hri_demo.policies.registry import make_policy
+
+    policy = make_policy("vilingmmt:agree=1")
+    policy.reset(tasks["make_tea"], np.random.default_rng(0))
+    proposals = iter([Move("cup", "counter_left"), None, None, Move("kettle", "stove"), None])
+    seen = []
+
+    def describe(image, utterances, busy, carrying):
+        seen.append(carrying)
+        return ParsedOutput("", "making tea", next(proposals), True)
+
+    policy.describe = describe
+    for busy in (False, True, False, False, True):
+        policy.act({"image": None, "utterances": "", "robot_busy": busy})
+    assert seen == [None, "cup", None, None, "kettle"]
 
 
 def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing(tasks):

@@ -428,6 +428,49 @@ def test_the_robot_state_token_is_read_only_by_models_built_with_it():
         assert blind.robot_state is None and torch.equal(blind(*inputs, busy), blind(*inputs))
 
 
+def test_the_carried_object_is_read_only_by_models_built_with_it():
+    inputs = _inputs(ModelConfig.tiny(vocab_size=50))
+    busy = torch.tensor([True, True])
+    milk, sugar = CLASSES.index("milk"), CLASSES.index("sugar")
+    with torch.no_grad():
+        carried = ViLingMMT(ModelConfig.tiny(vocab_size=50, robot_state=True, robot_object=True))
+        carried.eval()
+        a = carried(*inputs, busy, torch.tensor([milk, milk]))
+        b = carried(*inputs, busy, torch.tensor([sugar, milk]))
+        assert not torch.allclose(a[0], b[0]) and torch.equal(a[1], b[1])  # per frame
+        nothing = carried(*inputs, busy, torch.tensor([-1, -1]))
+        assert torch.equal(carried(*inputs, busy), nothing)  # none given: nothing carried
+        stateful = ViLingMMT(ModelConfig.tiny(vocab_size=50, robot_state=True)).eval()
+        assert stateful.robot_object is None
+        assert torch.equal(
+            stateful(*inputs, busy, torch.tensor([milk, sugar])), stateful(*inputs, busy)
+        )
+
+
+def test_stage_two_caches_the_object_the_robot_carries_out_a_move_on(data, trained):
+    from hri_demo.data.dataset import SimDataset, Vocabulary
+    from hri_demo.training.stages import cache_split, class_index, collate, detect_split, prior_from
+
+    model, blob = load_checkpoint(trained)
+    split = SimDataset(data, "train")
+    detected = detect_split(model, split)
+    cached = cache_split(
+        model, split, Vocabulary(tuple(blob["vocab"])), prior_from(detected), detected
+    )
+    truth = [class_index(split[i].meta["robot_object"]) for i in range(len(split))]
+    assert [c.carrying for c in cached] == truth
+    assert [c >= 0 for c in truth] == [c.busy for c in cached] and any(c >= 0 for c in truth)
+    assert collate(cached[:8])[6].tolist() == truth[:8]
+
+
+def test_the_carried_recipe_trains(data, tmp_path):
+    out = tmp_path / "c.pt"
+    args = ["--config", "tiny_carried", "--data", str(data), "--out", str(out)]
+    assert train(args) == 0
+    model, _ = load_checkpoint(out)
+    assert model.robot_object is not None and model.config.robot_object
+
+
 def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
     from hri_demo.data.dataset import SimDataset
     from hri_demo.training.stages import cache_split, collate, detect_split, prior_from

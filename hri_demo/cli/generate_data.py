@@ -17,13 +17,17 @@ from hri_demo.cli.errors import fail
 from hri_demo.data.card import write_card
 from hri_demo.data.generate import (
     GENERATOR_VERSION,
+    Learner,
     episode_name,
+    first_meta,
+    learner_of,
     look_of,
     version_of,
     write_episode,
 )
 from hri_demo.evaluation.splits import SPLITS
 from hri_demo.locations import RUNS_DIR
+from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
 
@@ -34,6 +38,19 @@ DEFAULT_EPISODES = {"train": 240, "val": 24, "test": 48, "shifted": 48, "val_shi
 
 def _write(args) -> Path:
     return write_episode(*args)
+
+
+def _learner(args) -> Learner | None:
+    """--learner/--learner-share as a :class:`Learner`, or a one-line error naming the flag."""
+    if args.learner is None:
+        return None
+    if not 0 < args.learner_share <= 1:
+        fail("--learner-share must be above 0 and at most 1")
+    try:
+        load_checkpoint(args.learner)
+    except CHECKPOINT_ERRORS as err:
+        fail(f"--learner {args.learner}: not a readable ViLing-MMT checkpoint ({err})")
+    return Learner(args.learner, args.learner_share)
 
 
 def main(argv=None) -> int:
@@ -56,7 +73,22 @@ def main(argv=None) -> int:
         " randomisation of training data, the shift family at wider ranges (sim/appearance.py;"
         " default 0.5 for the train split, 0 for the others)",
     )
+    ap.add_argument(
+        "--learner",
+        type=Path,
+        metavar="CHECKPOINT",
+        help="a ViLing-MMT checkpoint that drives the robot in a share of the oracle episodes"
+        " (behaviour 'learner': DAgger's first round, still labelled by the oracle)",
+    )
+    ap.add_argument(
+        "--learner-share",
+        type=float,
+        default=0.5,
+        metavar="P",
+        help="share of the oracle episodes the --learner drives (default 0.5)",
+    )
     args = ap.parse_args(argv)
+    learner = _learner(args)
     if args.randomise_look is None:
         args.randomise_look = DEFAULT_RANDOMISE_LOOK.get(args.split, 0.0)
     episodes = args.episodes if args.episodes is not None else DEFAULT_EPISODES[args.split]
@@ -81,8 +113,13 @@ def main(argv=None) -> int:
             f"--out {args.out}: {folder} holds episodes of generator version {version}, this"
             f" checkout writes {GENERATOR_VERSION} (use another --out)"
         )
+    if first_meta(folder) is not None and learner_of(folder) != learner:
+        fail(
+            f"--learner {args.learner}: {folder} holds episodes generated with"
+            f" {learner_of(folder) or 'no learner'} (use another --out)"
+        )
     jobs = [
-        (args.out, tasks[i % len(tasks)], args.split, i, args.randomise_look)
+        (args.out, tasks[i % len(tasks)], args.split, i, args.randomise_look, learner)
         for i in range(episodes)
     ]
     todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]

@@ -65,7 +65,11 @@ class SimDataset(Dataset):
             suggestion=rec["suggestion"],
             history=history,
             source=f"sim:{meta['split']}/{meta['task']}/{meta['index']}/t={rec['t']:.2f}",
-            meta={"robot_busy": rec["robot_busy"], "task": meta["task"]},
+            meta={
+                "robot_busy": rec["robot_busy"],
+                "robot_object": rec.get("robot_object"),  # generator version 5 on
+                "task": meta["task"],
+            },
         )
 
     def texts(self):

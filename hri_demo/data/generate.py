@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from hri_demo.data.behaviours import Behaviour, draw_behaviour
+from hri_demo.data.behaviours import Behaviour, draw_behaviour, draw_learner, learner_policy
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
 from hri_demo.envs.actions import encode
 from hri_demo.envs.collab import CollabEnv
@@ -35,10 +35,19 @@ from hri_demo.policies.simple import OraclePolicy
 # where neither the robot nor the person can pick it up goes back to storage, and the robot's
 # reach has an inner limit (episodes without such a drop are as version 2 wrote them); 4: the
 # oracle teacher takes the first open step in task order, not the last (targets and the robot's
-# behaviour change)
-GENERATOR_VERSION = "4"
+# behaviour change); 5: each record also says which object the robot's current move handles
+# (``robot_object``, None while idle: what the policy knows of its own move; all else as 4 wrote)
+GENERATOR_VERSION = "5"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
+
+
+@dataclass(frozen=True)
+class Learner:
+    """A trained policy that drives the robot in a share of the ``oracle`` episodes."""
+
+    checkpoint: Path
+    share: float
 
 
 def episode_name(task: str, index: int) -> str:
@@ -53,6 +62,7 @@ def _record_step(session, obs, target, classes) -> tuple[dict, np.ndarray]:
         "t": session.time,
         "utterances": obs["utterances"],
         "robot_busy": bool(obs["robot_busy"]),
+        "robot_object": session.current_skill[1] if obs["robot_busy"] else None,
         "references": list(references(state)),
         "intent": state.intent or "",
         "suggestion": str(target) if target else None,
@@ -63,20 +73,28 @@ def _record_step(session, obs, target, classes) -> tuple[dict, np.ndarray]:
 
 
 def record_episode(
-    task: str, split: str, index: int, seed: int | None = None, config: SessionConfig | None = None
+    task: str,
+    split: str,
+    index: int,
+    seed: int | None = None,
+    config: SessionConfig | None = None,
+    learner: Learner | None = None,
 ) -> tuple[dict, list[np.ndarray]]:
     """Run one episode and return its meta+records and its RGB frames.
 
     ``seed`` overrides the split's seed for ``index`` (to compare splits on one seed); ``config``
-    the session's settings (the split is always ``split``).
+    the session's settings (the split is always ``split``); ``learner``: a checkpoint that drives
+    a share of the ``oracle`` episodes instead (behaviours.py).
     """
     seed = episode_seed(split, index) if seed is None else seed
     env = CollabEnv(task, split=split, config=config)
     try:
         obs, _ = env.reset(seed=seed)
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(DATA_STREAM,)))
-        kind = draw_behaviour(rng)
-        behaviour, oracle = Behaviour(kind, env.task, rng), OraclePolicy()
+        kind, policy = draw_behaviour(rng), None
+        if kind == "oracle" and learner is not None and draw_learner(seed, learner.share):
+            kind, policy = "learner", learner_policy(str(learner.checkpoint))
+        behaviour, oracle = Behaviour(kind, env.task, rng, policy), OraclePolicy()
         oracle.reset(env.task, rng)
         classes = detection_classes(env.session.world)
         records, frames = [], []
@@ -86,7 +104,7 @@ def record_episode(
             record, rgb = _record_step(s, obs, target, classes)
             records.append(record)
             frames.append(rgb)
-            obs, _, terminated, truncated, _ = env.step(encode(behaviour.act(target, s)))
+            obs, _, terminated, truncated, _ = env.step(encode(behaviour.act(target, s, obs)))
             if terminated or truncated:
                 break
         meta = {
@@ -101,6 +119,8 @@ def record_episode(
             "randomise_look": env.config.randomise_look,
             "look_scale": env.look_scale,
         }
+        if learner is not None:
+            meta["learner"] = {"checkpoint": str(learner.checkpoint), "share": learner.share}
         return {"meta": meta, "records": records}, frames
     finally:
         env.close()
@@ -124,15 +144,21 @@ def decode_frame(data: np.ndarray, offsets: np.ndarray, i: int) -> np.ndarray:
 
 
 def write_episode(
-    out: Path, task: str, split: str, index: int, randomise_look: float = 0.0
+    out: Path,
+    task: str,
+    split: str,
+    index: int,
+    randomise_look: float = 0.0,
+    learner: Learner | None = None,
 ) -> Path:
     """Record and write one episode (atomically: a killed run leaves no half file);
-    ``randomise_look``: the share of episodes whose look is randomised (``SessionConfig``)."""
+    ``randomise_look``: the share of episodes whose look is randomised (``SessionConfig``);
+    ``learner``: as for :func:`record_episode`."""
     folder = out / split / "episodes"
     folder.mkdir(parents=True, exist_ok=True)
     name = episode_name(task, index)
     config = SessionConfig(randomise_look=randomise_look)
-    episode, frames = record_episode(task, split, index, config=config)
+    episode, frames = record_episode(task, split, index, config=config, learner=learner)
     tmp = folder / f".{name}.tmp.npz"
     np.savez(tmp, **encode_frames(frames))
     os.replace(tmp, folder / f"{name}.frames.npz")
@@ -153,6 +179,13 @@ def look_of(folder: Path) -> float | None:
     there; 0 for episodes written before the flag existed)."""
     meta = first_meta(folder)
     return None if meta is None else meta.get("randomise_look", 0.0)
+
+
+def learner_of(folder: Path) -> Learner | None:
+    """The ``--learner`` the episodes in ``folder`` were generated with (None: none, or no
+    episodes there)."""
+    found = (first_meta(folder) or {}).get("learner")
+    return None if found is None else Learner(Path(found["checkpoint"]), found["share"])
 
 
 def version_of(folder: Path) -> str | None:

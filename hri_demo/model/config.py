@@ -44,6 +44,9 @@ class ModelConfig:
     # a visual-stream token saying whether the robot is carrying out a move (what it knows of
     # itself; the camera often cannot tell an arm that just set off from an idle one)
     robot_state: bool = False
+    # with robot_state: the object of the move the robot is carrying out, added to that token (the
+    # policy started the move, so it knows; the camera often cannot see what is in the gripper)
+    robot_object: bool = False
     # --- encoder depths (ViLBERT-style co-attention) -------------------------------------------
     visual_layers: int = 1  # self-attention layers of the visual stream before co-attention
     language_layers: int = 2  # self-attention layers of the language stream before co-attention

@@ -38,17 +38,24 @@ class ViLingMMT(nn.Module):
         self.relation = RelationEncoder(config) if config.use_graph else None
         # idle 0 / busy 1: the robot's own state as one more visual token (config.robot_state)
         self.robot_state = nn.Embedding(2, config.d_model) if config.robot_state else None
+        # nothing 0 / class k + 1: the object of the robot's current move (config.robot_object)
+        carried = config.robot_state and config.robot_object
+        self.robot_object = (
+            nn.Embedding(config.num_classes + 1, config.d_model) if carried else None
+        )
         self.language = LanguageEmbedding(config)
         self.encoder = CoattentionEncoder(config)
         self.decoder = Decoder(config)
 
-    def memory(self, pooled, boxes, classes, relations, words, busy=None):
+    def memory(self, pooled, boxes, classes, relations, words, busy=None, carrying=None):
         """Encoder memory (B, M, d) and its padding mask (B, M) from cached frame inputs.
 
         ``pooled``/``boxes``/``classes``: per frame (K_i, C3), (K_i, 4) px, (K_i,);
         ``relations``: (B, C, C) relation matrices; ``words``: (B, L) utterance token ids;
         ``busy``: (B,) bool, the robot carrying out a move (None: idle; read only with
-        ``config.robot_state``).
+        ``config.robot_state``); ``carrying``: (B,) long, the detector class of the object the
+        robot's current move handles, -1 for none (None: none; read only with
+        ``config.robot_object``).
         """
         vis, vis_mask = self.regions.tokens(pooled, boxes, classes)  # (B, R, d), (B, R)
         if self.relation is not None:
@@ -57,16 +64,24 @@ class ViLingMMT(nn.Module):
             if busy is None:
                 busy = torch.zeros(len(vis), dtype=torch.bool, device=vis.device)
             state = self.robot_state(busy.long().to(vis.device))[:, None]  # (B, 1, d)
+            if self.robot_object is not None:
+                state = state + self._carried(carrying, len(vis), vis.device)  # (B, 1, d)
             vis, vis_mask = _prepend(state, vis, vis_mask)  # (B, 1 + ..., d)
         lang, lang_mask = self.language(words)  # (B, L, d), (B, L)
         vis, lang = self.encoder(vis, vis_mask, lang, lang_mask)
         return join_memory(vis, vis_mask, lang, lang_mask)  # (B, M, d), (B, M)
 
+    def _carried(self, carrying, batch: int, device) -> torch.Tensor:
+        """(B, 1, d) embedding of the carried object's class (-1 or None: nothing)."""
+        if carrying is None:
+            carrying = torch.full((batch,), -1, dtype=torch.long)
+        return self.robot_object(carrying.long().to(device) + 1)[:, None]  # (B, 1, d)
+
     def forward(
-        self, pooled, boxes, classes, relations, words, target_in, busy=None
+        self, pooled, boxes, classes, relations, words, target_in, busy=None, carrying=None
     ) -> torch.Tensor:
         """Teacher-forced logits (B, T, V) for the target sequence shifted right."""
-        memory, mask = self.memory(pooled, boxes, classes, relations, words, busy)
+        memory, mask = self.memory(pooled, boxes, classes, relations, words, busy, carrying)
         return self.decoder(target_in, memory, mask)  # (B, T, V)
 
 

@@ -19,7 +19,7 @@ from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.policies.base import Decision, Policy
-from hri_demo.training.stages import CLASSES, detections, utterance_ids
+from hri_demo.training.stages import CLASSES, class_index, detections, utterance_ids
 
 #: Learned policies and the checkpoints they ship with (registered when the file exists).
 CHECKPOINTS = {
@@ -86,11 +86,15 @@ class ViLingPolicy(Policy):
         self.started: set = set()  # moves this policy started in this episode
         self.previous: list[int] = []  # the last output's ids: the next decoding's draft
         self.proposed: list = []  # the moves the rules let through at the last decisions
+        self.last_object: str | None = None  # object of the last move this policy started
 
     @torch.no_grad()
-    def describe(self, image: np.ndarray, utterances: str, busy: bool = False):
+    def describe(
+        self, image: np.ndarray, utterances: str, busy: bool = False, carrying: str | None = None
+    ):
         """Parsed output (description, intent, move, parse_ok) for one frame; ``busy``: the
-        robot is carrying out a move (read by models trained with ``robot_state``)."""
+        robot is carrying out a move (read by models trained with ``robot_state``), ``carrying``:
+        that move's object (read by models trained with ``robot_object``)."""
         cfg = self.model.config
         ((boxes, classes, pooled),) = detections(self.model, [image])
         self.counts.add_frame(classes.tolist())
@@ -98,18 +102,17 @@ class ViLingPolicy(Policy):
         limit = cfg.max_utterance_tokens
         ids = utterance_ids(self.vocab, utterances, limit, self.stem_words, self.skip_unknown)
         words = ids[None]  # (1, L)
-        busy_t = torch.tensor([busy])  # (1,)
-        memories = self.memories(pooled, boxes, classes, rel, words, busy_t)
+        state = torch.tensor([busy]), torch.tensor([class_index(carrying)])  # (1,), (1,)
+        memories = self.memories(pooled, boxes, classes, rel, words, *state)
         parsed = parse_output(decode_words(self.decode(memories), self.vocab))
         self.unparsed += not parsed.parse_ok
         return parsed
 
     @torch.no_grad()
-    def memories(self, pooled, boxes, classes, relations, words, busy) -> list[tuple]:
+    def memories(self, pooled, boxes, classes, relations, words, busy, carrying) -> list[tuple]:
         """Each member's encoder memory (1, M, d) and mask (1, M) for one frame's inputs."""
-        return [
-            m.memory([pooled], [boxes], [classes], relations, words, busy) for m in self.members
-        ]
+        inputs = ([pooled], [boxes], [classes], relations, words, busy, carrying)
+        return [m.memory(*inputs) for m in self.members]
 
     @torch.no_grad()
     def decode(self, memories: list[tuple]) -> list[int]:
@@ -129,7 +132,8 @@ class ViLingPolicy(Policy):
 
     def act(self, observation, truth=None) -> Decision:
         busy = bool(observation.get("robot_busy"))
-        out = self.describe(observation["image"], observation["utterances"], busy)
+        carrying = self.last_object if busy else None  # its own move, which it remembers
+        out = self.describe(observation["image"], observation["utterances"], busy, carrying)
         move = None if busy else out.move
         if self.intent_first and not out.intent:
             move = None
@@ -143,4 +147,6 @@ class ViLingPolicy(Policy):
                 move = None
             else:
                 self.started.add(move)
+        if move is not None:
+            self.last_object = move.object
         return Decision(move, out.description, out.intent)

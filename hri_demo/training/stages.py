@@ -121,6 +121,7 @@ class Cached:
     segment: torch.Tensor  # (T - 1,) part of each predicted token: 0 description, 1 intent,
     # MOVE, IGNORED a move the loss leaves out
     busy: bool = False  # the robot was carrying out a move (its own state, known at decision time)
+    carrying: int = -1  # CLASSES index of the object of that move (-1: none), known as well
 
 
 def segments(target: list[int]) -> torch.Tensor:
@@ -249,10 +250,15 @@ def cache_split(
         busy = bool(s.meta.get("robot_busy"))
         if ignore_busy_moves and busy:
             segment = ignore_move(segment)
-        out.append(
-            Cached(pooled, boxes, classes, rel, words_in, torch.tensor(target), segment, busy)
-        )
+        target = torch.tensor(target)
+        carrying = class_index(s.meta.get("robot_object"))
+        out.append(Cached(pooled, boxes, classes, rel, words_in, target, segment, busy, carrying))
     return out
+
+
+def class_index(obj: str | None) -> int:
+    """The detector class id of ``obj`` (:data:`CLASSES`), -1 for None."""
+    return -1 if obj is None else CLASSES.index(obj)
 
 
 def collate(items: list[Cached]):
@@ -267,6 +273,7 @@ def collate(items: list[Cached]):
         torch.stack([c.relations for c in items]),
         pad([c.words for c in items]),
         torch.tensor([c.busy for c in items]),  # (B,)
+        torch.tensor([c.carrying for c in items]),  # (B,)
         target[:, :-1],
         t_out,
         segment,
@@ -321,11 +328,11 @@ def train_encoder_decoder(
         model.detector.eval()
         order, total, total_w = rng.permutation(len(cached)), 0.0, 0.0
         for i in tqdm(range(0, len(order), batch), desc=f"encoder-decoder {epoch + 1}/{epochs}"):
-            pooled, boxes, classes, rel, words, busy, t_in, t_out, segment = collate(
+            pooled, boxes, classes, rel, words, busy, carrying, t_in, t_out, segment = collate(
                 [cached[int(j)] for j in order[i : i + batch]]
             )
             words = mask_words(words, rng, UNK_ID, word_dropout, PAD_ID)  # (B, L)
-            logits = model(pooled, boxes, classes, rel, words, t_in, busy)  # (B, T, V)
+            logits = model(pooled, boxes, classes, rel, words, t_in, busy, carrying)  # (B, T, V)
             loss, plain = weighted_loss(logits, t_out, segment, loss_weights)
             opt.zero_grad()
             loss.backward()

@@ -150,6 +150,15 @@ CONFIGS = {
 # moves a step too early (session 10)
 CONFIGS["settled"] = replace(CONFIGS["default"], settle_frames=2)
 
+# default with the object of the robot's own current move added to its state token (session 13):
+# against the model taking the milk it carries for the sugar (policies/README.md)
+CONFIGS["carried"] = replace(
+    CONFIGS["default"], model=ModelConfig(robot_state=True, robot_object=True)
+)
+CONFIGS["tiny_carried"] = replace(
+    CONFIGS["tiny"], epochs=2, model=ModelConfig.tiny(robot_state=True, robot_object=True)
+)
+
 # tiny as a two-member ensemble, shorter: for the tests of ensemble training
 CONFIGS["tiny_ensemble"] = replace(CONFIGS["tiny"], epochs=2, ensemble_word_dropout=(0.5,))
 
