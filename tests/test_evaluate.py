@@ -139,3 +139,33 @@ def test_regression_compare_flags_what_moved_beyond_tolerance():
     assert any("BLEU" in p for p in compare([_compact("a", (3, 0, 0), bleu=0.3)], then))
     assert any("completed" in p for p in compare([_compact("a", (3, 0, 0), False)], then))
     assert "not in the recorded results" in compare([_compact("c", (3, 0, 0))], then)[0]
+
+
+def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, capsys):
+    from hri_demo.cli.breakdown import main as breakdown_main
+
+    def row(policy, seed, interventions, missed):
+        return {
+            "status": "ok", "split": "val", "task": "make_tea", "policy": policy, "seed": seed,
+            "interventions": [{"object": o, "outcome": x} for o, x in interventions],
+            "opportunities": [{"step": s, "outcome": "missed"} for s in missed]
+            + [{"step": "get_spoon", "outcome": "helped"}],
+        }  # fmt: skip
+
+    rows = [
+        row("vilingmmt", 0, [("mug", "wrong"), ("cup", "correct")], ["get_sugar"]),
+        row("vilingmmt", 1, [("mug", "wrong")], []),
+        row("none", 0, [], ["get_cup", "get_sugar"]),
+    ]
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert breakdown_main(["--eval", str(tmp_path), "--policy", "vilingmmt"]) == 0
+    text = (tmp_path / "breakdown.md").read_text()
+    assert "## val: vilingmmt (2 episodes)" in text and "none (" not in text
+    assert (
+        "| make_tea | wrong | mug | 2 |" in text and "| make_tea | missed | get_sugar | 1 |" in text
+    )
+    assert "cup" not in text  # a correct move is no error
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        breakdown_main(["--eval", str(tmp_path / "nowhere")])
+    assert "--eval" in capsys.readouterr().err
