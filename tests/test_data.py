@@ -159,6 +159,11 @@ def test_a_bad_learner_flag_is_a_one_line_error(tmp_path, capsys):
         generate_data([*args, "--learner", shipped, "--learner-share", "0"])
     assert "--learner-share" in capsys.readouterr().err
     assert not (tmp_path / "val").exists()  # nothing written
+    assert generate_data(args) == 0
+    with pytest.raises(SystemExit):
+        generate_data([*args, "--episodes", "2", "--learner", shipped])
+    assert "generated with no learner" in capsys.readouterr().err  # a folder never mixes them
+    assert len(list((tmp_path / "val" / "episodes").glob("*.json"))) == 1
 
 
 def test_test_split_says_paraphrases_no_training_record_has(tmp_path):

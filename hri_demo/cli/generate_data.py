@@ -19,7 +19,6 @@ from hri_demo.data.generate import (
     GENERATOR_VERSION,
     Learner,
     episode_name,
-    first_meta,
     learner_of,
     look_of,
     version_of,
@@ -113,10 +112,11 @@ def main(argv=None) -> int:
             f"--out {args.out}: {folder} holds episodes of generator version {version}, this"
             f" checkout writes {GENERATOR_VERSION} (use another --out)"
         )
-    if first_meta(folder) is not None and learner_of(folder) != learner:
+    earlier_learner = learner_of(folder)
+    if version is not None and earlier_learner != learner:  # version None: no episodes yet
         fail(
             f"--learner {args.learner}: {folder} holds episodes generated with"
-            f" {learner_of(folder) or 'no learner'} (use another --out)"
+            f" {earlier_learner or 'no learner'} (use another --out)"
         )
     jobs = [
         (args.out, tasks[i % len(tasks)], args.split, i, args.randomise_look, learner)
