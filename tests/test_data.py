@@ -158,12 +158,32 @@ def test_a_bad_learner_flag_is_a_one_line_error(tmp_path, capsys):
         shipped = str(POLICIES_DIR / "vilingmmt.pt")
         generate_data([*args, "--learner", shipped, "--learner-share", "0"])
     assert "--learner-share" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        generate_data([*args, "--learner-only"])
+    assert "--learner-only needs --learner" in capsys.readouterr().err
     assert not (tmp_path / "val").exists()  # nothing written
     assert generate_data(args) == 0
     with pytest.raises(SystemExit):
         generate_data([*args, "--episodes", "2", "--learner", shipped])
     assert "generated with no learner" in capsys.readouterr().err  # a folder never mixes them
     assert len(list((tmp_path / "val" / "episodes").glob("*.json"))) == 1
+
+
+def test_learner_only_writes_the_episodes_the_learner_drives_and_nothing_else(tmp_path):
+    from hri_demo.cli.generate_data import main as generate_data
+    from hri_demo.data.generate import Learner, learner_of
+    from hri_demo.locations import POLICIES_DIR
+
+    i = _index_with("oracle")  # the first oracle episode: those before it are of other kinds
+    shipped = POLICIES_DIR / "vilingmmt.pt"
+    args = ["--split", "train", "--episodes", str(i + 1), "--out", str(tmp_path)]
+    flags = ["--workers", "1", "--learner", str(shipped), "--learner-share", "1", "--learner-only"]
+    assert generate_data([*args, *flags]) == 0
+    folder = tmp_path / "train" / "episodes"
+    (written,) = folder.glob("*.json")
+    meta = json.loads(written.read_text())["meta"]
+    assert meta["index"] == i and meta["behaviour"] == "learner"
+    assert learner_of(folder) == Learner(shipped, 1.0, only=True)
 
 
 def test_test_split_says_paraphrases_no_training_record_has(tmp_path):

@@ -542,3 +542,47 @@ def test_a_member_that_does_not_fit_is_a_checkpoint_error(trained, tmp_path):
     blob["members"] = [{"config": blob["config"], "state_dict": {"bogus.weight": torch.ones(1)}}]
     with pytest.raises(CHECKPOINT_ERRORS, match="member 1: weights do not fit"):
         load_members(model, blob)
+
+
+def _learner_folder(data, root, behaviour="learner"):
+    """``data``'s training episodes as a ``generate_data --learner`` folder would hold them
+    (meta rewritten: the aggregation is tested here, the learner's episodes in test_data)."""
+    import shutil
+
+    folder = root / "train" / "episodes"
+    folder.mkdir(parents=True)
+    for path in (data / "train" / "episodes").glob("*.json"):
+        episode = json.loads(path.read_text())
+        episode["meta"].update(behaviour=behaviour, learner={"checkpoint": "l.pt", "share": 1.0})
+        (folder / path.name).write_text(json.dumps(episode))
+        frames = path.with_suffix(".frames.npz")
+        shutil.copy(frames, folder / frames.name)
+    return root
+
+
+def test_dagger_adds_the_learner_episodes_to_stage_two_only(data, trained, tmp_path, capsys):
+    rounds = _learner_folder(data, tmp_path / "round1")
+    out = tmp_path / "d.pt"
+    args = ["--config", "tiny", "--data", str(data), "--out", str(out), "--threads", "2"]
+    assert train([*args, "--dagger", str(rounds)]) == 0
+    model, blob = load_checkpoint(out)
+    assert blob["extra"]["dagger"] == [{"folder": str(rounds), "learner": "l.pt", "episodes": 2}]
+    plain, _ = load_checkpoint(trained)
+    for (k, v), w in zip(
+        model.detector.state_dict().items(), plain.detector.state_dict().values(), strict=True
+    ):
+        assert torch.equal(v, w), k  # stage one trained on --data alone
+    # stage two trained on more frames (the tiny detector finds nothing, so the priors agree)
+    assert not torch.equal(model.decoder.head.weight, plain.decoder.head.weight)
+    with pytest.raises(SystemExit):
+        train(args)  # resumed without the round it was trained with
+    assert "other --dagger data" in capsys.readouterr().err
+
+
+def test_dagger_refuses_a_folder_without_learner_episodes(data, tmp_path, capsys):
+    other = _learner_folder(data, tmp_path / "r", behaviour="oracle")
+    for folder, why in ((other, "no episodes of behaviour learner"), (tmp_path, "no episodes")):
+        with pytest.raises(SystemExit):
+            train(["--config", "tiny", "--data", str(data), "--dagger", str(folder)])
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error: --dagger") and why in err and "\n" not in err

@@ -18,13 +18,14 @@ from hri_demo.data.card import write_card
 from hri_demo.data.generate import (
     GENERATOR_VERSION,
     Learner,
+    draw_episode_behaviour,
     episode_name,
     learner_of,
     look_of,
     version_of,
     write_episode,
 )
-from hri_demo.evaluation.splits import SPLITS
+from hri_demo.evaluation.splits import SPLITS, episode_seed
 from hri_demo.locations import RUNS_DIR
 from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
 from hri_demo.tasks.loader import load_tasks
@@ -42,6 +43,8 @@ def _write(args) -> Path:
 def _learner(args) -> Learner | None:
     """--learner/--learner-share as a :class:`Learner`, or a one-line error naming the flag."""
     if args.learner is None:
+        if args.learner_only:
+            fail("--learner-only needs --learner")
         return None
     if not 0 < args.learner_share <= 1:
         fail("--learner-share must be above 0 and at most 1")
@@ -49,7 +52,12 @@ def _learner(args) -> Learner | None:
         load_checkpoint(args.learner)
     except CHECKPOINT_ERRORS as err:
         fail(f"--learner {args.learner}: not a readable ViLing-MMT checkpoint ({err})")
-    return Learner(args.learner, args.learner_share)
+    return Learner(args.learner, args.learner_share, args.learner_only)
+
+
+def _drives(learner: Learner, split: str, index: int) -> bool:
+    """Whether ``learner`` drives episode ``index`` of ``split``."""
+    return draw_episode_behaviour(episode_seed(split, index), learner)[0] == "learner"
 
 
 def main(argv=None) -> int:
@@ -86,6 +94,12 @@ def main(argv=None) -> int:
         metavar="P",
         help="share of the oracle episodes the --learner drives (default 0.5)",
     )
+    ap.add_argument(
+        "--learner-only",
+        action="store_true",
+        help="write only the episodes the --learner drives (a DAgger round's new data, for"
+        " train --dagger; the others are as without a learner)",
+    )
     args = ap.parse_args(argv)
     learner = _learner(args)
     if args.randomise_look is None:
@@ -121,6 +135,7 @@ def main(argv=None) -> int:
     jobs = [
         (args.out, tasks[i % len(tasks)], args.split, i, args.randomise_look, learner)
         for i in range(episodes)
+        if not (learner and learner.only) or _drives(learner, args.split, i)
     ]
     todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=args.split, unit="ep") as bar:

@@ -7,6 +7,7 @@ only in held-out paraphrases map to ``<unk>``.
 
 from __future__ import annotations
 
+import copy
 import json
 from collections import Counter
 from dataclasses import dataclass
@@ -26,19 +27,39 @@ _stem = PorterStemmer().stem  # one stemmer for every vocabulary (it keeps no st
 
 
 class SimDataset(Dataset):
-    """Every decision frame of every episode in ``root/split/episodes``, in episode order."""
+    """Every decision frame of every episode in ``root/split/episodes``, in episode order;
+    ``behaviours``: only the episodes whose robot behaved so (``meta["behaviour"]``)."""
 
-    def __init__(self, root: Path, split: str) -> None:
+    def __init__(self, root: Path, split: str, behaviours: tuple[str, ...] | None = None) -> None:
         folder = Path(root) / split / "episodes"
         paths = sorted(folder.glob("*.json"))
         if not paths:
             raise FileNotFoundError(f"{folder}: no episodes (run python -m hri_demo.generate_data)")
-        self.episodes = [json.loads(p.read_text()) for p in paths]
-        self.frame_files = [p.with_suffix(".frames.npz") for p in paths]
+        episodes = [json.loads(p.read_text()) for p in paths]
+        kept = [
+            (ep, p.with_suffix(".frames.npz"))
+            for ep, p in zip(episodes, paths, strict=True)
+            if behaviours is None or ep["meta"]["behaviour"] in behaviours
+        ]
+        if not kept:
+            raise FileNotFoundError(f"{folder}: no episodes of behaviour {', '.join(behaviours)}")
+        self.episodes = [ep for ep, _ in kept]
+        self.frame_files = [f for _, f in kept]
+        self._reindex()
+
+    def _reindex(self) -> None:
         self.index = [
             (e, r) for e, ep in enumerate(self.episodes) for r in range(len(ep["records"]))
         ]
         self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def __add__(self, other: SimDataset) -> SimDataset:
+        """A dataset of this one's episodes, then ``other``'s (DAgger's aggregated data)."""
+        both = copy.copy(self)
+        both.episodes = [*self.episodes, *other.episodes]
+        both.frame_files = [*self.frame_files, *other.frame_files]
+        both._reindex()
+        return both
 
     def __len__(self) -> int:
         return len(self.index)

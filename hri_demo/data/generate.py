@@ -44,10 +44,25 @@ JPEG_QUALITY = 95
 
 @dataclass(frozen=True)
 class Learner:
-    """A trained policy that drives the robot in a share of the ``oracle`` episodes."""
+    """A trained policy that drives the robot in a share of the ``oracle`` episodes; ``only``:
+    the folder holds those episodes alone (a DAgger round's new data, ``train --dagger``)."""
 
     checkpoint: Path
     share: float
+    only: bool = False
+
+    def to_meta(self) -> dict:
+        meta = {"checkpoint": str(self.checkpoint), "share": self.share}
+        return {**meta, "only": True} if self.only else meta
+
+
+def draw_episode_behaviour(seed: int, learner: Learner | None) -> tuple[str, np.random.Generator]:
+    """The behaviour of the episode of ``seed`` and the random stream it goes on drawing from."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(DATA_STREAM,)))
+    kind = draw_behaviour(rng)
+    if kind == "oracle" and learner is not None and draw_learner(seed, learner.share):
+        kind = "learner"
+    return kind, rng
 
 
 def episode_name(task: str, index: int) -> str:
@@ -90,10 +105,8 @@ def record_episode(
     env = CollabEnv(task, split=split, config=config)
     try:
         obs, _ = env.reset(seed=seed)
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(DATA_STREAM,)))
-        kind, policy = draw_behaviour(rng), None
-        if kind == "oracle" and learner is not None and draw_learner(seed, learner.share):
-            kind, policy = "learner", learner_policy(str(learner.checkpoint))
+        kind, rng = draw_episode_behaviour(seed, learner)
+        policy = learner_policy(str(learner.checkpoint)) if kind == "learner" else None
         behaviour, oracle = Behaviour(kind, env.task, rng, policy), OraclePolicy()
         oracle.reset(env.task, rng)
         classes = detection_classes(env.session.world)
@@ -120,7 +133,7 @@ def record_episode(
             "look_scale": env.look_scale,
         }
         if learner is not None:
-            meta["learner"] = {"checkpoint": str(learner.checkpoint), "share": learner.share}
+            meta["learner"] = learner.to_meta()
         return {"meta": meta, "records": records}, frames
     finally:
         env.close()
@@ -185,7 +198,9 @@ def learner_of(folder: Path) -> Learner | None:
     """The ``--learner`` the episodes in ``folder`` were generated with (None: none, or no
     episodes there)."""
     found = (first_meta(folder) or {}).get("learner")
-    return None if found is None else Learner(Path(found["checkpoint"]), found["share"])
+    if found is None:
+        return None
+    return Learner(Path(found["checkpoint"]), found["share"], found.get("only", False))
 
 
 def version_of(folder: Path) -> str | None:

@@ -3,6 +3,8 @@
 ``--config default`` is the shipped model's recipe; ``--config tiny`` trains in about a minute
 (tests). ``--no-graph`` trains the ViLing-MMT-G ablation (no relation embedding). A checkpoint
 is written after every stage-two epoch; running again with the same ``--out`` resumes from it.
+``--dagger FOLDER`` adds the ``learner`` episodes of ``generate_data --learner``'s folder to stage
+two's data (DAgger's aggregated data set; stage one still trains on ``--data`` alone).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import torch
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.dataset import SimDataset, Vocabulary
-from hri_demo.data.generate import GENERATOR_VERSION, look_of, version_of
+from hri_demo.data.generate import GENERATOR_VERSION, learner_of, look_of, version_of
 from hri_demo.evaluation.detection import detector_map
 from hri_demo.locations import POLICIES_DIR, RUNS_DIR
 from hri_demo.model.config import ModelConfig
@@ -249,6 +251,16 @@ def main(argv=None) -> int:
         " (same data and seed give the same detector, so the ablation can share it)",
     )
     ap.add_argument(
+        "--dagger",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FOLDER",
+        help="also train stage two on the learner episodes of this generate_data --learner --out"
+        " folder (DAgger: the oracle's labels of the states the learned robot reached); repeat"
+        " for more rounds",
+    )
+    ap.add_argument(
         "--seed",
         type=int,
         help="the recipe's seed (default: the config's, 0): anchors, detector, stage two and init"
@@ -260,28 +272,25 @@ def main(argv=None) -> int:
         cfg = replace(cfg, seed=args.seed)
     name = "vilingmmt_nograph" if args.no_graph else "vilingmmt"
     out = args.out or RUNS_DIR / "train" / f"{name}-{args.config}.pt"
-    try:
-        train = SimDataset(args.data, "train")
-    except FileNotFoundError as err:
-        fail(f"--data: {err}")
-    look = look_of(args.data / "train" / "episodes")
-    if look != cfg.randomise_look:
-        fail(
-            f"--data {args.data}: its training split was generated with --randomise-look {look},"
-            f" --config {args.config} needs {cfg.randomise_look} (generate it into another --out)"
+    train = training_split("--data", args.data, cfg, args.config)
+    stage_two, rounds = train, []
+    for folder in args.dagger:
+        more = training_split("--dagger", folder, cfg, args.config, ("learner",))
+        learner = learner_of(folder / "train" / "episodes")
+        stage_two = stage_two + more
+        rounds.append(
+            {
+                "folder": str(folder),
+                "learner": str(learner.checkpoint),
+                "episodes": len(more.episodes),
+            }
         )
-    version = version_of(args.data / "train" / "episodes")
-    if version != GENERATOR_VERSION:
-        fail(
-            f"--data {args.data}: its training split was written by generator version {version},"
-            f" this checkout's is {GENERATOR_VERSION} (its targets differ: generate it again"
-            " into another --out)"
-        )
+    data = Data(train, stage_two, rounds)
     members = member_configs(cfg)
-    train_member(cfg, args, train, out, args.detector)
+    train_member(cfg, args, data, out, args.detector)
     paths = [member_path(out, i) for i in range(1, len(members))]
     for path, member in zip(paths, members[1:], strict=True):
-        train_member(member, args, train, path, out)  # on the first member's detector
+        train_member(member, args, data, path, out)  # on the first member's detector
     if paths:
         combine(out, paths)
     if args.ship is not None:
@@ -293,6 +302,41 @@ def main(argv=None) -> int:
         )
         print(json.dumps({"shipped": str(shipped), "bytes": shipped.stat().st_size}))
     return 0
+
+
+@dataclass(frozen=True)
+class Data:
+    """What a run trains on: stage one (anchors, detector) on ``train``, stage two (vocabulary,
+    prior, cache) on ``stage_two``: ``train`` plus the ``--dagger`` folders' learner episodes."""
+
+    train: SimDataset
+    stage_two: SimDataset
+    dagger: list[dict]  # per --dagger folder: the folder, its learner checkpoint, its episodes
+
+
+def training_split(
+    flag: str, root: Path, cfg: TrainConfig, config: str, behaviours: tuple[str, ...] | None = None
+) -> SimDataset:
+    """``root``'s training split, or a one-line error naming ``flag`` when it is missing or was
+    generated with another look share or generator version than the recipe needs."""
+    try:
+        data = SimDataset(root, "train", behaviours)
+    except FileNotFoundError as err:
+        fail(f"{flag}: {err}")
+    look = look_of(root / "train" / "episodes")
+    if look != cfg.randomise_look:
+        fail(
+            f"{flag} {root}: its training split was generated with --randomise-look {look},"
+            f" --config {config} needs {cfg.randomise_look} (generate it into another --out)"
+        )
+    version = version_of(root / "train" / "episodes")
+    if version != GENERATOR_VERSION:
+        fail(
+            f"{flag} {root}: its training split was written by generator version {version},"
+            f" this checkout's is {GENERATOR_VERSION} (its targets differ: generate it again"
+            " into another --out)"
+        )
+    return data
 
 
 def member_configs(cfg: TrainConfig) -> list[TrainConfig]:
@@ -324,8 +368,9 @@ def combine(out: Path, paths: list[Path]) -> None:
     print(json.dumps({"ensemble": str(out), "members": 1 + len(members)}))
 
 
-def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector: Path | None):
+def train_member(cfg: TrainConfig, args, data: Data, out: Path, detector: Path | None):
     """Stage one (or ``detector``'s) and stage two of one model, into ``out`` (resumable)."""
+    train = data.train
     torch.manual_seed(cfg.seed)
     if args.threads < 1:
         fail("--threads: must be >= 1")
@@ -341,7 +386,7 @@ def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector:
         with log_path.open("a") as f:
             f.write(json.dumps(row) + "\n")
 
-    vocab = build_vocabulary(train)
+    vocab = build_vocabulary(data.stage_two)
     out.parent.mkdir(parents=True, exist_ok=True)
     recipe = recipe_of(cfg)
     if out.exists():
@@ -356,6 +401,8 @@ def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector:
             blob["extra"].get("epoch", 0),
             CooccurrenceCounts.from_dict(blob["prior"]),
         )
+        if blob["extra"].get("dagger", []) != data.dagger:
+            fail(f"--out {out}: trained with other --dagger data (use another --out)")
         earlier_seconds = blob["extra"].get("train_seconds", 0.0)
         log({"resumed_from_epoch": start_epoch})
     else:
@@ -395,6 +442,8 @@ def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector:
             )
             report_detector(model, args.data, log)
     extra = {"train_config": recipe, "config_name": args.config}
+    if data.dagger:
+        extra["dagger"] = data.dagger
 
     def checkpoint(epoch: int) -> None:
         save_checkpoint(
@@ -414,7 +463,7 @@ def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector:
         # one detector pass serves prior and cache
         detected = detect_split(
             model,
-            train,
+            data.stage_two,
             jitter=cfg.image_jitter,
             rng=jitter_rng,
             randomisation=cfg.cache_randomisation,
@@ -422,7 +471,7 @@ def train_member(cfg: TrainConfig, args, train: SimDataset, out: Path, detector:
         if prior is None:  # a fresh model: the prior is counted over the training detections
             prior = prior_from(detected)
         cached = cache_split(
-            model, train, vocab, prior, detected, cfg.ignore_busy_moves, cfg.settle_frames
+            model, data.stage_two, vocab, prior, detected, cfg.ignore_busy_moves, cfg.settle_frames
         )
         train_encoder_decoder(
             model,
