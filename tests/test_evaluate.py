@@ -165,7 +165,40 @@ def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, caps
         "| make_tea | wrong | mug | 2 |" in text and "| make_tea | missed | get_sugar | 1 |" in text
     )
     assert "cup" not in text  # a correct move is no error
+    assert "| pooled | vilingmmt | 0.333 | 0.667 | 0.444 |" in text  # 1 of 3 moves, 2 of 3 windows
     capsys.readouterr()
     with pytest.raises(SystemExit):
         breakdown_main(["--eval", str(tmp_path / "nowhere")])
     assert "--eval" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        breakdown_main(["--eval", str(tmp_path), "--exclude", "make_tea"])
+    assert "--exclude 'make_tea': expected TASK:OBJECT" in capsys.readouterr().err
+
+
+def test_decision_scores_leave_out_the_excluded_pairs_windows_and_moves():
+    from hri_demo.evaluation.breakdown import POOLED, decision_scores
+
+    def row(split, interventions, windows):
+        return {
+            "status": "ok", "split": split, "task": "make_tea", "policy": "p",
+            "interventions": [{"object": o, "outcome": x} for o, x in interventions],
+            "opportunities": [{"object": o, "outcome": x} for o, x in windows],
+        }  # fmt: skip
+
+    moves, windows = (
+        [("mug", "wrong"), ("spoon", "correct")],
+        [("cup", "missed"), ("spoon", "helped")],
+    )
+    rows = [
+        row("val", moves, windows),
+        row("val_shifted", [("sugar", "correct")], [("sugar", "helped"), ("spoon", "missed")]),
+    ]
+    found = decision_scores(rows)
+    assert found[("val", "p")].precision == 0.5 and found[("val", "p")].recall == 0.5
+    pooled = found[(POOLED, "p")]
+    assert (pooled.precision, pooled.recall) == (2 / 3, 2 / 4)
+    left = decision_scores(rows, frozenset({("make_tea", "mug"), ("make_tea", "cup")}))
+    assert left[("val", "p")].f1 == 1.0  # the spoon alone: moved and helped
+    assert (left[(POOLED, "p")].precision, left[(POOLED, "p")].recall) == (1.0, 2 / 3)
+    other_task = decision_scores(rows, frozenset({("make_coffee", "mug")}))
+    assert other_task == found

@@ -1,6 +1,7 @@
 """``python -m hri_demo.breakdown --eval DIR``: each policy's bad moves and missed windows per
 split, task and object, from an evaluation folder (``hri_demo.evaluation.breakdown``); printed
-as markdown and written to ``DIR/breakdown.md``."""
+as markdown and written to ``DIR/breakdown.md``, after each policy's precision, recall and F1
+per split and pooled (``--exclude TASK:OBJECT``: also without that pair's windows and moves)."""
 
 from __future__ import annotations
 
@@ -10,15 +11,30 @@ from pathlib import Path
 
 from hri_demo.cli.errors import fail
 from hri_demo.evaluation.batch import read_rows
-from hri_demo.evaluation.breakdown import breakdown, to_markdown
+from hri_demo.evaluation.breakdown import breakdown, scores_markdown, to_markdown
 from hri_demo.evaluation.summary import latest_rows
+
+
+def _pair(text: str) -> tuple[str, str]:
+    task, sep, obj = text.partition(":")
+    if not (sep and task and obj):
+        fail(f"--exclude {text!r}: expected TASK:OBJECT, e.g. make_tea:mug")
+    return task, obj
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m hri_demo.breakdown", description=__doc__)
     ap.add_argument("--eval", type=Path, required=True, help="a folder evaluate wrote")
     ap.add_argument("--policy", help="only policies whose name contains this")
+    ap.add_argument(
+        "--exclude",
+        action="append",
+        default=[],
+        metavar="TASK:OBJECT",
+        help="also score without this task's windows and moves of this object (repeatable)",
+    )
     args = ap.parse_args(argv)
+    exclude = frozenset(_pair(e) for e in args.exclude)
     try:
         rows = latest_rows(read_rows(args.eval / "results.jsonl"))
     except ValueError as err:
@@ -27,7 +43,8 @@ def main(argv=None) -> int:
         rows = [r for r in rows if args.policy in r["policy"]]
     if not rows:
         fail(f"--eval {args.eval}: no results.jsonl rows (for --policy {args.policy})")
-    text = "\n".join(["# Errors by task", "", *to_markdown(breakdown(rows))])
+    scores = ["# Decision metrics", "", *scores_markdown(rows, exclude), ""]
+    text = "\n".join([*scores, "# Errors by task", "", *to_markdown(breakdown(rows))])
     (args.eval / "breakdown.md").write_text(text)
     print(text)
     return 0

@@ -2,13 +2,20 @@
 
 Read from the rows ``python -m hri_demo.evaluate`` writes (``results.jsonl``): each intervention
 that was not ``correct`` counts under (task, object, outcome), each missed opportunity under
-(task, step). Baselines that never move (``none``, ``reactive``) only miss.
+(task, step). Baselines that never move (``none``, ``reactive``) only miss. :func:`decision_scores`
+gives each policy's precision, recall and F1 per split and pooled over the splits, optionally
+leaving out the windows and moves of some (task, object) pairs: a judge that sets one known,
+run-to-run error apart (the val cue's cup-or-mug guess, policies/README.md).
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
+
+from hri_demo.evaluation.scoring import Counts, DecisionMetrics, decision_metrics
+
+POOLED = "pooled"  # decision_scores' split name for the sum over the splits
 
 
 @dataclass
@@ -50,4 +57,52 @@ def to_markdown(found: dict[tuple[str, str], Errors]) -> list[str]:
         if not rows:
             lines.append("| — | none | — | 0 |")
         lines.append("")
+    return lines
+
+
+def _counts(row: dict, exclude: frozenset[tuple[str, str]]) -> Counts:
+    moves = [iv for iv in row["interventions"] if (row["task"], iv["object"]) not in exclude]
+    windows = [o for o in row["opportunities"] if (row["task"], o.get("object")) not in exclude]
+    return Counts(
+        interventions=len(moves),
+        correct=sum(iv["outcome"] == "correct" for iv in moves),
+        opportunities=len(windows),
+        helped=sum(o["outcome"] == "helped" for o in windows),
+    )
+
+
+def decision_scores(
+    rows: list[dict], exclude: frozenset[tuple[str, str]] = frozenset()
+) -> dict[tuple[str, str], DecisionMetrics]:
+    """(split, policy) -> precision, recall and F1 (micro average, as ``evaluate``), and
+    (:data:`POOLED`, policy) over all splits; the windows and moves of ``exclude``'s (task,
+    object) pairs are left out."""
+    totals: dict[tuple[str, str], Counts] = {}
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        counts = _counts(r, exclude)
+        for key in ((r["split"], r["policy"]), (POOLED, r["policy"])):
+            totals[key] = totals.get(key, Counts()) + counts
+    return {key: decision_metrics(c) for key, c in totals.items()}
+
+
+def scores_markdown(
+    rows: list[dict], exclude: frozenset[tuple[str, str]] = frozenset()
+) -> list[str]:
+    """A table of each (split, policy)'s P, R and F1; with ``exclude``, also without those pairs."""
+    found = decision_scores(rows)
+    left = decision_scores(rows, exclude) if exclude else {}
+    head = "| split | policy | P | R | F1 |"
+    if exclude:
+        pairs = ", ".join(f"{t}:{o}" for t, o in sorted(exclude))
+        head += f" P, R, F1 without {pairs} |"
+    lines = [head, "|---|---|---|---|---|" + ("---|" if exclude else "")]
+    fmt = lambda m: " | ".join("—" if x is None else f"{x:.3f}" for x in m)  # noqa: E731
+    for (split, policy), m in sorted(found.items(), key=lambda kv: (kv[0][0] == POOLED, kv[0])):
+        line = f"| {split} | {policy} | {fmt((m.precision, m.recall, m.f1))} |"
+        if exclude:
+            k = left[(split, policy)]
+            line += f" {fmt((k.precision, k.recall, k.f1)).replace(' | ', ', ')} |"
+        lines.append(line)
     return lines
