@@ -22,7 +22,7 @@ import torch
 
 from hri_demo.cli.errors import fail
 from hri_demo.data.dataset import SimDataset, Vocabulary
-from hri_demo.data.generate import GENERATOR_VERSION, learner_of, look_of, version_of
+from hri_demo.data.generate import GENERATOR_VERSION, look_of, version_of
 from hri_demo.evaluation.detection import detector_map
 from hri_demo.locations import POLICIES_DIR, RUNS_DIR
 from hri_demo.model.config import ModelConfig
@@ -276,15 +276,9 @@ def main(argv=None) -> int:
     stage_two, rounds = train, []
     for folder in args.dagger:
         more = training_split("--dagger", folder, cfg, args.config, ("learner",))
-        learner = learner_of(folder / "train" / "episodes")
+        learner = more.episodes[0]["meta"]["learner"]["checkpoint"]  # one learner per folder
         stage_two = stage_two + more
-        rounds.append(
-            {
-                "folder": str(folder),
-                "learner": str(learner.checkpoint),
-                "episodes": len(more.episodes),
-            }
-        )
+        rounds.append({"folder": str(folder), "learner": learner, "episodes": len(more.episodes)})
     data = Data(train, stage_two, rounds)
     members = member_configs(cfg)
     train_member(cfg, args, data, out, args.detector)
