@@ -236,3 +236,17 @@ def test_stemmed_encoding_maps_unknown_words_to_a_known_stem_only():
     assert plain.count(unk) == 3 and stemmed.count(unk) == 1
     # a known word keeps its own id, even where a shorter word shares its stem
     assert vocab.encode("making toast", stems=True) == vocab.encode("making toast")
+
+
+def test_encoding_asks_near_only_for_words_outside_vocabulary_and_stems():
+    vocab = Vocabulary.build(["Let me get a glass of coffee."])
+    asked = []
+
+    def near(word):
+        asked.append(word)
+        return vocab.ids["coffee"] if word == "espresso" else None
+
+    ids = vocab.encode("An espresso in the glasses", stems=True, near=near)
+    assert vocab.decode(ids) == "coffee glass"  # "an", "in", "the" stay <unk>
+    assert asked == ["an", "espresso", "in", "the"]  # "glasses" was read by its stem first
+    assert vocab.encode("a glass", near=near) == vocab.encode("a glass") and len(asked) == 4

@@ -107,6 +107,14 @@ def test_decision_rules_can_be_switched_by_name():
     assert not make_policy("vilingmmt:busy_agrees=0").busy_agrees
     with pytest.raises(UnknownPolicyError, match="policy option 'agree=0'"):
         make_policy("vilingmmt:agree=0")
+    assert make_policy("vilingmmt").near_words == 55  # the default chosen on val (session 15)
+    near = make_policy("vilingmmt:near_words=55")
+    assert near.near_words == 55 and near.near.threshold == 0.55
+    assert near.vocab.words[near.near("espresso")] == "coffee"  # outside the vocabulary
+    assert make_policy("vilingmmt:near_words=0").near is None  # 0: off
+    for bad in ("near_words=101", "near_words=-1", "near_words=0.5"):
+        with pytest.raises(UnknownPolicyError, match=f"policy option '{bad}'"):
+            make_policy(f"vilingmmt:{bad}")
 
 
 def test_agree_starts_a_move_only_after_that_many_proposals_in_a_row(tasks):

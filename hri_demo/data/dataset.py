@@ -128,17 +128,22 @@ class Vocabulary:
             out.setdefault(_stem(w), self.ids[w])
         return out
 
-    def encode(self, text: str, stems: bool = False) -> list[int]:
+    def encode(self, text: str, stems: bool = False, near=None) -> list[int]:
         """Ids of ``text``'s words, ``<unk>`` for a word outside the vocabulary; with ``stems``
         such a word first takes the id of a vocabulary word with its Porter stem ("glasses" ->
-        "glass", "toasted" -> "toast"). Words inside the vocabulary keep their own id."""
+        "glass", "toasted" -> "toast"); then ``near`` (word -> id or ``None``, e.g.
+        ``word_neighbours.NearestWords``) may give it the id of a word near it in meaning.
+        Words inside the vocabulary keep their own id."""
         unk = self.ids["<unk>"]
-        if not stems:
-            return [self.ids.get(w, unk) for w in tokenize(text)]
-        return [
-            self.ids[w] if w in self.ids else self.stem_ids.get(_stem(w), unk)
-            for w in tokenize(text)
-        ]
+        out = []
+        for w in tokenize(text):
+            i = self.ids.get(w)
+            if i is None and stems:
+                i = self.stem_ids.get(_stem(w))
+            if i is None and near is not None:
+                i = near(w)
+            out.append(unk if i is None else i)
+        return out
 
     def decode(self, ids) -> str:
         return " ".join(self.words[i] for i in ids if self.words[i] not in SPECIALS)

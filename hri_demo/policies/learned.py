@@ -12,6 +12,7 @@ import numpy as np
 import torch
 
 from hri_demo.data.dataset import Vocabulary
+from hri_demo.data.word_neighbours import NearestWords
 from hri_demo.locations import POLICIES_DIR
 from hri_demo.model.backbone import fuse_batchnorm
 from hri_demo.model.decoder import greedy_decode
@@ -51,7 +52,11 @@ class ViLingPolicy(Policy):
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
-    ``<unk>`` (on by default: chosen on the val split's held-out paraphrases, policies/README.md).
+    ``<unk>`` (on by default: chosen on the val split's held-out paraphrases, policies/README.md);
+    ``near_words=P`` then gives a word still outside it the id of the vocabulary word nearest it
+    in a pretrained word embedding, when their cosine similarity is at least P / 100
+    (``hri_demo.data.word_neighbours``; default 55, chosen on the val splits in session 15 from
+    50, 55 and 60; 0: off, as every row measured before session 15).
     """
 
     name = "vilingmmt"
@@ -66,9 +71,12 @@ class ViLingPolicy(Policy):
         agree: int = 2,
         busy_agrees: bool = True,
         started_agrees: bool = False,
+        near_words: int = 55,
     ) -> None:
         if agree < 1:
             raise ValueError(f"agree must be >= 1, got {agree}")
+        if not 0 <= near_words <= 100:
+            raise ValueError(f"near_words must be a percentage in [0, 100], got {near_words}")
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
         self.busy_agrees, self.started_agrees = busy_agrees, started_agrees
         self.stem_words, self.skip_unknown = stem_words, skip_unknown
@@ -77,6 +85,8 @@ class ViLingPolicy(Policy):
         fuse_batchnorm(self.model.detector)  # inference only from here on (shared by members)
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
+        self.near_words = near_words
+        self.near = NearestWords(self.vocab, near_words / 100) if near_words else None
         self.checkpoint = Path(checkpoint)
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
 
@@ -100,7 +110,9 @@ class ViLingPolicy(Policy):
         self.counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
         limit = cfg.max_utterance_tokens
-        ids = utterance_ids(self.vocab, utterances, limit, self.stem_words, self.skip_unknown)
+        ids = utterance_ids(
+            self.vocab, utterances, limit, self.stem_words, self.skip_unknown, self.near
+        )
         words = ids[None]  # (1, L)
         state = torch.tensor([busy]), torch.tensor([class_index(carrying)])  # (1,), (1,)
         memories = self.memories(pooled, boxes, classes, rel, words, *state)

@@ -40,16 +40,16 @@ LEARNED_OPTIONS = (
     "busy_agrees",
     "started_agrees",
 )
-LEARNED_COUNTS = {"agree": 1}
+LEARNED_COUNTS = {"agree": 1, "near_words": 0}  # near_words: a percentage, at most 100
 
 
 def _option(part: str) -> tuple[str, bool | int]:
     key, _, value = part.partition("=")
     if key in LEARNED_OPTIONS and value in ("0", "1"):
         return key, value == "1"
-    if key in LEARNED_COUNTS and value.isdigit() and int(value) >= LEARNED_COUNTS[key]:
+    if key in LEARNED_COUNTS and value.isdigit() and LEARNED_COUNTS[key] <= int(value) <= 100:
         return key, int(value)
-    counts = " or ".join(f"{k}=N (N >= {v})" for k, v in LEARNED_COUNTS.items())
+    counts = " or ".join(f"{k}=N ({v} <= N <= 100)" for k, v in LEARNED_COUNTS.items())
     raise UnknownPolicyError(
         f"policy option {part!r}: use {' or '.join(LEARNED_OPTIONS)} with =0 or =1, or {counts}"
     )

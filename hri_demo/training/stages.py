@@ -147,13 +147,18 @@ def detections(model: ViLingMMT, images: list[np.ndarray]):
 
 
 def utterance_ids(
-    vocab: Vocabulary, text: str, limit: int, stems: bool = False, skip_unknown: bool = False
+    vocab: Vocabulary,
+    text: str,
+    limit: int,
+    stems: bool = False,
+    skip_unknown: bool = False,
+    near=None,
 ) -> torch.Tensor:
-    """(L,) ids of the last ``limit`` words of ``text`` (``Vocabulary.encode``), at least one
-    (``<unk>`` alone when nothing was said); ``skip_unknown`` leaves out the words that encode
-    to ``<unk>``."""
+    """(L,) ids of the last ``limit`` words of ``text`` (``Vocabulary.encode``, with ``stems``
+    and ``near``), at least one (``<unk>`` alone when nothing was said); ``skip_unknown``
+    leaves out the words that encode to ``<unk>``."""
     unk = vocab.ids["<unk>"]
-    ids = vocab.encode(text, stems)
+    ids = vocab.encode(text, stems, near)
     if skip_unknown:
         ids = [i for i in ids if i != unk]
     return torch.tensor(ids[-limit:] or [unk], dtype=torch.long)

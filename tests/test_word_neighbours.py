@@ -1,0 +1,38 @@
+"""The pretrained word-embedding fallback for words outside the vocabulary."""
+
+import pytest
+
+from hri_demo.data.dataset import Vocabulary
+from hri_demo.data.word_neighbours import NearestWords, embed
+
+
+@pytest.fixture(scope="module")
+def vocab():
+    return Vocabulary.build(["coffee cereal knife milk stir towel"])
+
+
+def test_embedding_is_unit_length_and_deterministic():
+    a, b = embed(["espresso", "cornflakes"]), embed(["espresso", "cornflakes"])
+    assert a.shape == (2, 384) and (a == b).all()
+    assert abs(float((a * a).sum(axis=1).max()) - 1.0) < 1e-5
+
+
+@pytest.mark.parametrize(
+    "word, expected", [("espresso", "coffee"), ("cornflakes", "cereal"), ("cutlery", "knife")]
+)
+def test_a_paraphrase_word_finds_its_vocabulary_word(vocab, word, expected):
+    near = NearestWords(vocab, 0.3)
+    assert vocab.words[near(word)] == expected
+    assert near.neighbour(word)[0] == expected
+
+
+def test_below_the_threshold_a_word_stays_unknown(vocab):
+    word, sim = NearestWords(vocab, 0.3).neighbour("espresso")
+    assert NearestWords(vocab, min(1.0, sim + 0.01))("espresso") is None
+    assert NearestWords(vocab, sim)("espresso") == vocab.ids[word]
+
+
+@pytest.mark.parametrize("threshold", [0.0, -0.5, 1.5])
+def test_a_threshold_outside_the_unit_interval_is_refused(vocab, threshold):
+    with pytest.raises(ValueError, match="threshold must be in"):
+        NearestWords(vocab, threshold)
