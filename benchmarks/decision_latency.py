@@ -1,8 +1,10 @@
 """Decision latency of ViLing-MMT, split into its parts, and the detector's FLOP rate.
 
 Per decision (median and p95 over ``--decisions`` frames of a make_tea episode): render, detector,
-region features, encoder, decoder (greedy), parsing; ``decision`` is frame to skill call (all
-but the render, which the env does anyway), ``total`` includes the render. Then the detector's
+region features, words (reading the utterance), encoder, decoder (greedy), parsing; ``decision``
+is frame to skill call (all but the render, which the env does anyway), ``total`` includes the
+render. Before that, the cost of reading words outside the vocabulary (``near_words``: the
+first loads the embedding model, then each new word is embedded once). Then the detector's
 achieved FLOP rate (forward FLOPs counted with torch.utils.flop_counter) as a ratio of a large
 matrix multiply's rate measured in the same run.
 
@@ -31,6 +33,10 @@ from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
 from hri_demo.training.stages import images_tensor, utterance_ids
 
+SAID = "I'll boil some water."  # what the person says at every timed decision (all known words)
+#: Words outside the vocabulary, none in a task file, for the timing of ``word_reading``.
+NEW_WORDS = ("americano", "biscuit", "saucer", "teapot", "ladle", "crumbs", "muffin", "waffle")
+
 
 def timed(parts: dict, key: str, fn):
     t0 = time.perf_counter()
@@ -49,12 +55,35 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     pooled = timed(parts, "regions", lambda: m.regions.pool(feats, [boxes]))
     policy.counts.add_frame(classes.tolist())
     rel = torch.from_numpy(relation_matrix(policy.prior + policy.counts))[None]
-    words = utterance_ids(policy.vocab, "I'll boil some water.", cfg.max_utterance_tokens)[None]
+    read = (policy.vocab, SAID, cfg.max_utterance_tokens, policy.stem_words, policy.skip_unknown)
+    words = timed(parts, "words", lambda: utterance_ids(*read, policy.near)[None])  # (1, L)
     memories = timed(
         parts, "encoder", lambda: policy.memories(pooled[0], boxes, classes, rel, words, None, None)
     )  # every ensemble member's
     ids = timed(parts, "decoder", lambda: policy.decode(memories))  # drafted greedy decoding
     timed(parts, "parsing", lambda: parse_output(decode_words(ids, policy.vocab)))
+
+
+def word_reading(policy: ViLingPolicy) -> str:
+    """Reading words outside the vocabulary (``near_words``): the first one, which loads the
+    embedding model (once per process), then the median over new words, then over the same
+    words again, now remembered."""
+    if policy.near is None:
+        return "words outside the vocabulary: near_words=0, read as <unk> or by their stem"
+
+    def seconds(word: str) -> float:
+        t0 = time.perf_counter()
+        policy.near(word)
+        return time.perf_counter() - t0
+
+    first = seconds(NEW_WORDS[0])
+    new = statistics.median(seconds(w) for w in NEW_WORDS[1:])
+    again = statistics.median(seconds(w) for w in NEW_WORDS[1:])
+    return (
+        f"words outside the vocabulary (near_words={policy.near_words}): the first {first:.2f} s "
+        f"(loads the embedding model), a new word {new * 1e3:.1f} ms, "
+        f"a word already read {again * 1e6:.1f} us (medians)"
+    )
 
 
 def matmul_rate(n: int = 1024, reps: int = 5) -> float:
@@ -102,6 +131,7 @@ def main() -> None:
     ap.add_argument("--threads", default="1,2", help="torch thread counts, one pass each")
     args = ap.parse_args()
     policy = ViLingPolicy(args.checkpoint)
+    print(word_reading(policy))
     for threads in (int(t) for t in args.threads.split(",")):
         torch.set_num_threads(threads)
         parts = latency(policy, args.decisions)

@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from hri_demo.cli.errors import fail
+from hri_demo.data.word_neighbours import EmbeddingMissingError
 from hri_demo.locations import RUNS_DIR
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
 
@@ -60,7 +61,10 @@ def main(argv=None) -> int:
         fail(f"--images {args.images}: not a folder")
     if not args.checkpoint.exists():
         fail(f"--checkpoint {args.checkpoint}: no such file (train with python -m hri_demo.train)")
-    policy = ViLingPolicy(args.checkpoint)
+    try:
+        policy = ViLingPolicy(args.checkpoint)
+    except EmbeddingMissingError as err:
+        fail(str(err))
     policy.reset(None, np.random.default_rng(0))
     size = policy.model.config.image_size
     frames = image_frames(args.images) if args.images else video_frames(args.video)

@@ -72,9 +72,13 @@ def make_policy(name: str) -> Policy:
     if base in ("vilingmmt", "vilingmmt_nograph") and checkpoint is not None:
         if not checkpoint.exists():
             raise UnknownPolicyError(f"policy {base!r}: checkpoint {checkpoint} does not exist")
+        from hri_demo.data.word_neighbours import EmbeddingMissingError
         from hri_demo.policies.learned import ViLingPolicy
 
-        return ViLingPolicy(checkpoint, **learned_options(options))
+        try:
+            return ViLingPolicy(checkpoint, **learned_options(options))
+        except EmbeddingMissingError as err:
+            raise UnknownPolicyError(f"policy {base!r}: {err}") from None
     hint = (
         " (learned policies need their checkpoint in policies/)"
         if base.startswith("viling")
