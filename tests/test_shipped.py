@@ -107,6 +107,7 @@ def test_decision_rules_can_be_switched_by_name():
     assert not make_policy("vilingmmt:busy_agrees=0").busy_agrees
     with pytest.raises(UnknownPolicyError, match="policy option 'agree=0'"):
         make_policy("vilingmmt:agree=0")
+    assert make_policy("vilingmmt:agree=150").agree == 150  # a count: no upper bound
     assert make_policy("vilingmmt").near_words == 55  # the default chosen on val (session 15)
     near = make_policy("vilingmmt:near_words=55")
     assert near.near_words == 55 and near.near.threshold == 0.55

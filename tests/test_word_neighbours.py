@@ -3,7 +3,7 @@
 import pytest
 
 from hri_demo.data.dataset import Vocabulary
-from hri_demo.data.word_neighbours import PACKAGE, NearestWords, embed
+from hri_demo.data.word_neighbours import PACKAGE, NearestWords, embed, word_vector
 
 
 @pytest.fixture(scope="module")
@@ -15,6 +15,14 @@ def test_embedding_is_unit_length_and_deterministic():
     a, b = embed(["espresso", "cornflakes"]), embed(["espresso", "cornflakes"])
     assert a.shape == (2, 384) and (a == b).all()
     assert abs(float((a * a).sum(axis=1).max()) - 1.0) < 1e-5
+
+
+def test_a_word_is_embedded_once_per_process_and_its_vector_is_read_only():
+    first = word_vector("espresso")
+    assert word_vector("espresso") is first  # the next policy's episode reuses it
+    assert (first == embed(["espresso"])[0]).all()
+    with pytest.raises(ValueError):
+        first[0] = 0.0  # shared between policies: nobody may change it
 
 
 @pytest.mark.parametrize(

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 
@@ -51,11 +51,20 @@ def vocabulary_vectors(words: tuple[str, ...]) -> np.ndarray:
     return embed(list(words))
 
 
+@lru_cache(maxsize=4096)
+def word_vector(word: str) -> np.ndarray:
+    """(384,) read-only :func:`embed` of one word, kept per process: an evaluation makes a policy
+    for every episode, and the same unknown words recur across episodes."""
+    vector = embed([word])[0]
+    vector.flags.writeable = False
+    return vector
+
+
 class NearestWords:
     """``near(word)`` -> id of the vocabulary word nearest ``word`` in meaning, or ``None`` when
     no vocabulary word has cosine similarity >= ``threshold`` (in [0, 1]). The vocabulary's
-    vectors are computed at the first call (:func:`vocabulary_vectors`); each new word's result
-    is remembered."""
+    vectors are computed at the first call (:func:`vocabulary_vectors`), each word's once per
+    process (:func:`word_vector`); each new word's result is remembered."""
 
     def __init__(self, vocab: Vocabulary, threshold: float) -> None:
         if not 0.0 < threshold <= 1.0:
@@ -76,7 +85,7 @@ class NearestWords:
 
     def neighbour(self, word: str) -> tuple[str, float]:
         """The nearest vocabulary word and its cosine similarity (for reports and tests)."""
-        sims = vocabulary_vectors(self.words) @ embed([word])[0]  # (V',)
+        sims = vocabulary_vectors(self.words) @ word_vector(word)  # (V',)
         best = int(np.argmax(sims))
         return self.words[best], float(sims[best])
 

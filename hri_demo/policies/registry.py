@@ -40,18 +40,32 @@ LEARNED_OPTIONS = (
     "busy_agrees",
     "started_agrees",
 )
-LEARNED_COUNTS = {"agree": 1, "near_words": 0}  # near_words: a percentage, at most 100
+#: name -> (smallest, largest or None): agree is a count of decisions, near_words a percentage
+LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {"agree": (1, None), "near_words": (0, 100)}
+
+
+def _in_range(key: str, value: int) -> bool:
+    low, high = LEARNED_COUNTS[key]
+    return low <= value and (high is None or value <= high)
+
+
+def _count_forms() -> str:
+    forms = (
+        f"{k}=N (N >= {low})" if high is None else f"{k}=N ({low} <= N <= {high})"
+        for k, (low, high) in LEARNED_COUNTS.items()
+    )
+    return " or ".join(forms)
 
 
 def _option(part: str) -> tuple[str, bool | int]:
     key, _, value = part.partition("=")
     if key in LEARNED_OPTIONS and value in ("0", "1"):
         return key, value == "1"
-    if key in LEARNED_COUNTS and value.isdigit() and LEARNED_COUNTS[key] <= int(value) <= 100:
+    if key in LEARNED_COUNTS and value.isdigit() and _in_range(key, int(value)):
         return key, int(value)
-    counts = " or ".join(f"{k}=N ({v} <= N <= 100)" for k, v in LEARNED_COUNTS.items())
     raise UnknownPolicyError(
-        f"policy option {part!r}: use {' or '.join(LEARNED_OPTIONS)} with =0 or =1, or {counts}"
+        f"policy option {part!r}: use {' or '.join(LEARNED_OPTIONS)} with =0 or =1, or"
+        f" {_count_forms()}"
     )
 
 
