@@ -288,14 +288,18 @@ def main(argv=None) -> int:
     if paths:
         combine(out, paths)
     if args.ship is not None:
-        shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
-        model, blob = load_checkpoint(out)
-        members = load_members(model, blob)[1:]
-        save_checkpoint(
-            shipped, model, blob["vocab"], blob["prior"], blob["extra"], half=True, members=members
-        )
-        print(json.dumps({"shipped": str(shipped), "bytes": shipped.stat().st_size}))
+        ship(out, Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt")
     return 0
+
+
+def ship(out: Path, shipped: Path) -> None:
+    """Write the compact (float16) copy of the trained ``out``, ensemble members included."""
+    model, blob = load_checkpoint(out)
+    members = load_members(model, blob)[1:]
+    save_checkpoint(
+        shipped, model, blob["vocab"], blob["prior"], blob["extra"], half=True, members=members
+    )
+    print(json.dumps({"shipped": str(shipped), "bytes": shipped.stat().st_size}))
 
 
 @dataclass(frozen=True)
