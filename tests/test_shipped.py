@@ -113,7 +113,10 @@ def test_decision_rules_can_be_switched_by_name():
     assert near.near_words == 55 and near.near.threshold == 0.55
     assert near.vocab.words[near.near("espresso")] == "coffee"  # outside the vocabulary
     assert make_policy("vilingmmt:near_words=0").near is None  # 0: off
-    for bad in ("near_words=101", "near_words=-1", "near_words=0.5"):
+    margin = make_policy("vilingmmt:near_margin=10")
+    assert margin.near_margin == 10 and margin.near.margin == 0.10
+    assert make_policy("vilingmmt").near.margin == 0.0  # off unless asked for
+    for bad in ("near_words=101", "near_words=-1", "near_words=0.5", "near_margin=100"):
         with pytest.raises(UnknownPolicyError, match=f"policy option '{bad}'"):
             make_policy(f"vilingmmt:{bad}")
 

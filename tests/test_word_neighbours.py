@@ -40,6 +40,23 @@ def test_below_the_threshold_a_word_stays_unknown(vocab):
     assert NearestWords(vocab, sim)("espresso") == vocab.ids[word]
 
 
+def test_an_ambiguous_nearest_word_is_refused_by_the_margin(vocab):
+    near = NearestWords(vocab, 0.3)
+    (first, sim), (second, runner_up) = near.neighbours("cutlery", 2)
+    assert (first, second) == ("knife", "milk") and sim > runner_up  # nearest first
+    assert near.neighbours("cutlery", 2)[0] == near.neighbour("cutlery")
+    gap = sim - runner_up
+    assert NearestWords(vocab, 0.3, gap - 1e-4)("cutlery") == vocab.ids[first]
+    assert NearestWords(vocab, 0.3, gap + 1e-4)("cutlery") is None  # too close a runner-up
+    assert NearestWords(vocab, 0.3, 0.0)("cutlery") == near("cutlery")  # 0: no condition
+
+
+@pytest.mark.parametrize("margin", [-0.1, 1.0, 2.0])
+def test_a_margin_outside_its_interval_is_refused(vocab, margin):
+    with pytest.raises(ValueError, match="margin must be in"):
+        NearestWords(vocab, 0.5, margin)
+
+
 @pytest.mark.parametrize("threshold", [0.0, -0.5, 1.5])
 def test_a_threshold_outside_the_unit_interval_is_refused(vocab, threshold):
     with pytest.raises(ValueError, match="threshold must be in"):

@@ -56,7 +56,8 @@ class ViLingPolicy(Policy):
     ``near_words=P`` then gives a word still outside it the id of the vocabulary word nearest it
     in a pretrained word embedding, when their cosine similarity is at least P / 100
     (``hri_demo.data.word_neighbours``; default 55, chosen on the val splits in session 15 from
-    50, 55 and 60; 0: off, as every row measured before session 15).
+    50, 55 and 60; 0: off, as every row measured before session 15); ``near_margin=M`` refuses
+    a nearest word less than M / 100 nearer than the runner-up (default 0: no such condition).
     """
 
     name = "vilingmmt"
@@ -72,11 +73,14 @@ class ViLingPolicy(Policy):
         busy_agrees: bool = True,
         started_agrees: bool = False,
         near_words: int = 55,
+        near_margin: int = 0,
     ) -> None:
         if agree < 1:
             raise ValueError(f"agree must be >= 1, got {agree}")
         if not 0 <= near_words <= 100:
             raise ValueError(f"near_words must be a percentage in [0, 100], got {near_words}")
+        if not 0 <= near_margin < 100:
+            raise ValueError(f"near_margin must be a percentage in [0, 99], got {near_margin}")
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
         self.busy_agrees, self.started_agrees = busy_agrees, started_agrees
         self.stem_words, self.skip_unknown = stem_words, skip_unknown
@@ -85,8 +89,9 @@ class ViLingPolicy(Policy):
         fuse_batchnorm(self.model.detector)  # inference only from here on (shared by members)
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
-        self.near_words = near_words
-        self.near = NearestWords(self.vocab, near_words / 100) if near_words else None
+        self.near_words, self.near_margin = near_words, near_margin
+        near = NearestWords(self.vocab, near_words / 100, near_margin / 100) if near_words else None
+        self.near = near
         self.checkpoint = Path(checkpoint)
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
 

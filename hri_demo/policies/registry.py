@@ -40,8 +40,13 @@ LEARNED_OPTIONS = (
     "busy_agrees",
     "started_agrees",
 )
-#: name -> (smallest, largest or None): agree is a count of decisions, near_words a percentage
-LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {"agree": (1, None), "near_words": (0, 100)}
+#: name -> (smallest, largest or None): agree is a count of decisions, near_words and near_margin
+#: percentages
+LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {
+    "agree": (1, None),
+    "near_words": (0, 100),
+    "near_margin": (0, 99),
+}
 
 
 def _in_range(key: str, value: int) -> bool:
