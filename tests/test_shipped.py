@@ -47,6 +47,17 @@ def test_shipped_checkpoint_loads_with_its_config_vocabulary_and_prior(name):
     assert name in policy_names()
 
 
+def test_the_pair_shares_its_detector_and_its_dagger_round():
+    """The ablation's two files differ only in R_emb and stage two's draws (model card)."""
+    (graph, g), (nograph, n) = (load_checkpoint(CHECKPOINTS[k]) for k in CHECKPOINTS)
+    assert g["extra"]["dagger"] == n["extra"]["dagger"]  # the same learner episodes
+    (dagger,) = g["extra"]["dagger"]
+    assert dagger["episodes"] == 64  # one round, aggregated with the 240 oracle episodes
+    mine, theirs = graph.detector.state_dict(), nograph.detector.state_dict()
+    assert mine.keys() == theirs.keys()
+    assert all(torch.equal(mine[k], theirs[k]) for k in mine)
+
+
 def test_run_make_tea_defaults_to_the_learned_policy(tmp_path):
     """README's main command, as is (but headless and without the person-alone rerun)."""
     assert DEFAULT_POLICY == "vilingmmt"
