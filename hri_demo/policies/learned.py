@@ -20,6 +20,7 @@ from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.policies.base import Decision, Policy
+from hri_demo.policies.registry import count_range, in_count_range
 from hri_demo.training.stages import CLASSES, class_index, detections, utterance_ids
 
 #: Learned policies and the checkpoints they ship with (registered when the file exists).
@@ -75,12 +76,10 @@ class ViLingPolicy(Policy):
         near_words: int = 55,
         near_margin: int = 0,
     ) -> None:
-        if agree < 1:
-            raise ValueError(f"agree must be >= 1, got {agree}")
-        if not 0 <= near_words <= 100:
-            raise ValueError(f"near_words must be a percentage in [0, 100], got {near_words}")
-        if not 0 <= near_margin < 100:
-            raise ValueError(f"near_margin must be a percentage in [0, 99], got {near_margin}")
+        counts = {"agree": agree, "near_words": near_words, "near_margin": near_margin}
+        for key, value in counts.items():  # the ranges the registry's option parser allows
+            if not in_count_range(key, value):
+                raise ValueError(f"{key} must be {count_range(key)}, got {value}")
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
         self.busy_agrees, self.started_agrees = busy_agrees, started_agrees
         self.stem_words, self.skip_unknown = stem_words, skip_unknown
@@ -90,8 +89,9 @@ class ViLingPolicy(Policy):
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
         self.near_words, self.near_margin = near_words, near_margin
-        near = NearestWords(self.vocab, near_words / 100, near_margin / 100) if near_words else None
-        self.near = near
+        self.near = (
+            NearestWords(self.vocab, near_words / 100, near_margin / 100) if near_words else None
+        )
         self.checkpoint = Path(checkpoint)
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
 

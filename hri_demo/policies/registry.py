@@ -49,24 +49,27 @@ LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {
 }
 
 
-def _in_range(key: str, value: int) -> bool:
+def in_count_range(key: str, value: int) -> bool:
+    """Whether ``value`` is allowed for the learned policy's whole-number option ``key``."""
     low, high = LEARNED_COUNTS[key]
     return low <= value and (high is None or value <= high)
 
 
+def count_range(key: str) -> str:
+    """``key``'s allowed values in words, e.g. ``"N >= 1"`` or ``"0 <= N <= 100"``."""
+    low, high = LEARNED_COUNTS[key]
+    return f"N >= {low}" if high is None else f"{low} <= N <= {high}"
+
+
 def _count_forms() -> str:
-    forms = (
-        f"{k}=N (N >= {low})" if high is None else f"{k}=N ({low} <= N <= {high})"
-        for k, (low, high) in LEARNED_COUNTS.items()
-    )
-    return " or ".join(forms)
+    return " or ".join(f"{k}=N ({count_range(k)})" for k in LEARNED_COUNTS)
 
 
 def _option(part: str) -> tuple[str, bool | int]:
     key, _, value = part.partition("=")
     if key in LEARNED_OPTIONS and value in ("0", "1"):
         return key, value == "1"
-    if key in LEARNED_COUNTS and value.isdigit() and _in_range(key, int(value)):
+    if key in LEARNED_COUNTS and value.isdigit() and in_count_range(key, int(value)):
         return key, int(value)
     raise UnknownPolicyError(
         f"policy option {part!r}: use {' or '.join(LEARNED_OPTIONS)} with =0 or =1, or"
