@@ -8,6 +8,7 @@ import pytest
 from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.data.behaviours import draw_behaviour
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
+from hri_demo.data.card import episode_digests, split_digest
 from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.data.generate import DATA_STREAM, record_episode
 from hri_demo.envs.session import Session
@@ -43,6 +44,19 @@ def test_same_seed_same_records():
     a, fa = record_episode("pour_juice", "train", 1)
     b, fb = record_episode("pour_juice", "train", 1)
     assert a == b and all(np.array_equal(x, y) for x, y in zip(fa, fb, strict=True))
+
+
+def test_the_split_digest_names_the_episodes_whose_records_differ(tmp_path):
+    for name in ("a", "b"):
+        (tmp_path / name / "episodes").mkdir(parents=True)
+        for ep in ("make_tea-000000", "set_table-000001"):
+            (tmp_path / name / "episodes" / f"{ep}.json").write_text('{"records": [1, 2]}')
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert split_digest(a) == split_digest(b) and len(split_digest(a)) == 16
+    (b / "episodes" / "set_table-000001.json").write_text('{"records": [1, 3]}')
+    assert split_digest(a) != split_digest(b)
+    da, db = episode_digests(a), episode_digests(b)
+    assert [k for k in da if da[k] != db[k]] == ["set_table-000001"]
 
 
 def _index_with(behaviour, split="train"):
@@ -209,6 +223,12 @@ def test_cli_is_resumable_and_the_reader_reads_it_back(tmp_path, capsys):
     assert first[0].stat().st_mtime_ns == stamp  # not regenerated
     card = json.loads((out / "train" / "card.json").read_text())
     assert card["episodes"] == 2 and card["frames"] > 20 and "person" in card["boxes_per_class"]
+    assert set(card["packages"]) == {"python", "numpy", "pybullet"}
+    assert card["packages"]["numpy"] == np.__version__
+    assert (
+        len(card["episode_digests"]) == 2
+        and card["digest"] in (out / "train" / "card.md").read_text()
+    )
     ds = SimDataset(out, "train")
     sample = ds[len(ds) - 1]
     assert sample.image.shape == (128, 128, 3) and len(sample.references) == 5

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from hri_demo.cli.generate_data import main as generate_data
+from hri_demo.data.card import split_digest
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
 from hri_demo.training.stages import CLASSES
@@ -567,6 +568,9 @@ def test_dagger_adds_the_learner_episodes_to_stage_two_only(data, trained, tmp_p
     assert train([*args, "--dagger", str(rounds)]) == 0
     model, blob = load_checkpoint(out)
     assert blob["extra"]["dagger"] == [{"folder": str(rounds), "learner": "l.pt", "episodes": 2}]
+    digests = blob["extra"]["data_digests"]  # which data, checkable against a regenerated copy
+    assert list(digests) == [str(data), str(rounds)]
+    assert digests[str(data)] == split_digest(data / "train") != digests[str(rounds)]
     plain, _ = load_checkpoint(trained)
     for (k, v), w in zip(
         model.detector.state_dict().items(), plain.detector.state_dict().values(), strict=True

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import platform
 from collections import Counter
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from hri_demo.data.generate import GENERATOR_VERSION
@@ -17,6 +20,38 @@ SIZES_RATIONALE = (
     "(policies/README.md; a single model took 28 minutes, on slower machines of earlier "
     "sessions about 15 and 49)."
 )
+
+
+#: the packages whose versions can change what the generator writes for one seed: numpy's
+#: ``Generator`` streams are not guaranteed across its releases (NEP 19), and pybullet's physics
+PACKAGES = ("numpy", "pybullet")
+
+
+def package_versions() -> dict[str, str]:
+    """The Python version and each of :data:`PACKAGES`'s installed versions."""
+
+    def installed(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "not installed"
+
+    return {"python": platform.python_version(), **{n: installed(n) for n in PACKAGES}}
+
+
+def episode_digests(split_dir: Path) -> dict[str, str]:
+    """Per episode file name (without ``.json``): the first 16 hex digits of the SHA-256 of its
+    record file, which holds every state, box, utterance and target of the episode."""
+    paths = sorted((split_dir / "episodes").glob("*.json"))
+    return {p.stem: hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in paths}
+
+
+def split_digest(split_dir: Path) -> str:
+    """One SHA-256 (16 hex digits) over a split's episode digests: equal for two folders
+    exactly when every episode's records are, so a regenerated split can be checked against
+    the one a checkpoint was trained on (``extra["data_digests"]``)."""
+    text = json.dumps(episode_digests(split_dir), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def build_card(split_dir: Path) -> dict:
@@ -46,6 +81,9 @@ def build_card(split_dir: Path) -> dict:
         "suggestions": dict(suggestions.most_common()),
         "bytes_on_disk": size,
         "sizes_rationale": SIZES_RATIONALE,
+        "packages": package_versions(),
+        "digest": split_digest(split_dir),
+        "episode_digests": episode_digests(split_dir),
     }
 
 
@@ -58,6 +96,8 @@ def write_card(split_dir: Path) -> dict:
         f"- generator version {card['generator_version']}",
         f"- {card['episodes']} episodes, {card['frames']} frames, "
         f"{card['bytes_on_disk'] / 1e6:.1f} MB on disk",
+        f"- digest {card['digest']} (per episode in card.json: `episode_digests`)",
+        "- written with " + ", ".join(f"{k} {v}" for k, v in card["packages"].items()),
         "",
         card["sizes_rationale"],
         "",

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from hri_demo.cli.errors import fail
+from hri_demo.data.card import split_digest
 from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.data.generate import GENERATOR_VERSION, look_of, version_of
 from hri_demo.evaluation.detection import detector_map
@@ -279,7 +280,8 @@ def main(argv=None) -> int:
         learner = more.episodes[0]["meta"]["learner"]["checkpoint"]  # one learner per folder
         stage_two = stage_two + more
         rounds.append({"folder": str(folder), "learner": learner, "episodes": len(more.episodes)})
-    data = Data(train, stage_two, rounds)
+    digests = {str(f): split_digest(f / "train") for f in (args.data, *args.dagger)}
+    data = Data(train, stage_two, rounds, digests)
     members = member_configs(cfg)
     train_member(cfg, args, data, out, args.detector)
     paths = [member_path(out, i) for i in range(1, len(members))]
@@ -310,6 +312,7 @@ class Data:
     train: SimDataset
     stage_two: SimDataset
     dagger: list[dict]  # per --dagger folder: the folder, its learner checkpoint, its episodes
+    digests: dict[str, str]  # per folder (--data, then --dagger): its train split's digest
 
 
 def training_split(
@@ -439,7 +442,7 @@ def train_member(cfg: TrainConfig, args, data: Data, out: Path, detector: Path |
                 cfg.detector_randomisation,
             )
             report_detector(model, args.data, log)
-    extra = {"train_config": recipe, "config_name": args.config}
+    extra = {"train_config": recipe, "config_name": args.config, "data_digests": data.digests}
     if data.dagger:
         extra["dagger"] = data.dagger
 
