@@ -46,12 +46,16 @@ def episode_digests(split_dir: Path) -> dict[str, str]:
     return {p.stem: hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in paths}
 
 
+def combined_digest(digests: dict[str, str]) -> str:
+    """One SHA-256 (16 hex digits) over :func:`episode_digests`' answer."""
+    return hashlib.sha256(json.dumps(digests, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def split_digest(split_dir: Path) -> str:
-    """One SHA-256 (16 hex digits) over a split's episode digests: equal for two folders
-    exactly when every episode's records are, so a regenerated split can be checked against
-    the one a checkpoint was trained on (``extra["data_digests"]``)."""
-    text = json.dumps(episode_digests(split_dir), sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    """The digest of a split: equal for two folders exactly when every episode's records are,
+    so a regenerated split can be checked against the one a checkpoint was trained on
+    (``extra["data_digests"]``)."""
+    return combined_digest(episode_digests(split_dir))
 
 
 def build_card(split_dir: Path) -> dict:
@@ -68,6 +72,7 @@ def build_card(split_dir: Path) -> dict:
             boxes.update(b["cls"] for b in r["boxes"])
             suggestions[r["suggestion"] or "none"] += 1
     size = sum(p.stat().st_size for p in (split_dir / "episodes").iterdir())
+    digests = episode_digests(split_dir)
     return {
         "split": split_dir.name,
         "generator_version": GENERATOR_VERSION,
@@ -82,8 +87,8 @@ def build_card(split_dir: Path) -> dict:
         "bytes_on_disk": size,
         "sizes_rationale": SIZES_RATIONALE,
         "packages": package_versions(),
-        "digest": split_digest(split_dir),
-        "episode_digests": episode_digests(split_dir),
+        "digest": combined_digest(digests),
+        "episode_digests": digests,
     }
 
 
