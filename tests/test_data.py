@@ -1,6 +1,7 @@
 """Training data from the simulator: boxes, determinism, splits, targets, reader, CLI."""
 
 import json
+import platform
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ import pytest
 from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.data.behaviours import draw_behaviour
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
-from hri_demo.data.card import episode_digests, split_digest
+from hri_demo.data.card import cpu_model, episode_digests, split_digest
 from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.data.generate import DATA_STREAM, record_episode
 from hri_demo.envs.session import Session
@@ -225,6 +226,8 @@ def test_cli_is_resumable_and_the_reader_reads_it_back(tmp_path, capsys):
     assert card["episodes"] == 2 and card["frames"] > 20 and "person" in card["boxes_per_class"]
     assert set(card["packages"]) == {"python", "numpy", "pybullet"}
     assert card["packages"]["numpy"] == np.__version__
+    card_md = (out / "train" / "card.md").read_text()
+    assert card["machine"]["cpu"] and card["machine"]["cpu"] in card_md
     assert (
         len(card["episode_digests"]) == 2
         and card["digest"] in (out / "train" / "card.md").read_text()
@@ -270,3 +273,10 @@ def test_encoding_asks_near_only_for_words_outside_vocabulary_and_stems():
     assert vocab.decode(ids) == "coffee glass"  # "an", "in", "the" stay <unk>
     assert asked == ["an", "espresso", "in", "the"]  # "glasses" was read by its stem first
     assert vocab.encode("a glass", near=near) == vocab.encode("a glass") and len(asked) == 4
+
+
+def test_the_cpu_model_is_read_from_cpuinfo_and_falls_back_without_it(tmp_path):
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nmodel name\t: Example CPU 9000 @ 3.0GHz\nflags\t: sse\n")
+    assert cpu_model(info) == "Example CPU 9000 @ 3.0GHz"
+    assert cpu_model(tmp_path / "absent") == (platform.processor() or platform.machine())

@@ -39,6 +39,28 @@ def package_versions() -> dict[str, str]:
     return {"python": platform.python_version(), **{n: installed(n) for n in PACKAGES}}
 
 
+def machine_description() -> dict[str, object]:
+    """The CPU that wrote the data and the SIMD extensions numpy dispatches to on it: numpy's
+    float64 ``sin``, ``exp`` and the like take other code paths (last-bit different results)
+    on CPUs with other extensions, so two machines with the same packages may write slightly
+    different episodes."""
+    import numpy as np
+
+    simd = np.show_config(mode="dicts").get("SIMD Extensions", {})
+    return {"cpu": cpu_model(), "numpy_simd": list(simd.get("found", []))}
+
+
+def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The CPU's model name from ``cpuinfo`` (Linux), else what :mod:`platform` says."""
+    try:
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def episode_digests(split_dir: Path) -> dict[str, str]:
     """Per episode file name (without ``.json``): the first 16 hex digits of the SHA-256 of its
     record file, which holds every state, box, utterance and target of the episode."""
@@ -87,6 +109,7 @@ def build_card(split_dir: Path) -> dict:
         "bytes_on_disk": size,
         "sizes_rationale": SIZES_RATIONALE,
         "packages": package_versions(),
+        "machine": machine_description(),
         "digest": combined_digest(digests),
         "episode_digests": digests,
     }
@@ -103,6 +126,8 @@ def write_card(split_dir: Path) -> dict:
         f"{card['bytes_on_disk'] / 1e6:.1f} MB on disk",
         f"- digest {card['digest']} (per episode in card.json: `episode_digests`)",
         "- written with " + ", ".join(f"{k} {v}" for k, v in card["packages"].items()),
+        f"- on {card['machine']['cpu']} (numpy SIMD: "
+        f"{', '.join(card['machine']['numpy_simd']) or 'baseline only'})",
         "",
         card["sizes_rationale"],
         "",
