@@ -228,10 +228,7 @@ def test_cli_is_resumable_and_the_reader_reads_it_back(tmp_path, capsys):
     assert card["packages"]["numpy"] == np.__version__
     card_md = (out / "train" / "card.md").read_text()
     assert card["machine"]["cpu"] and card["machine"]["cpu"] in card_md
-    assert (
-        len(card["episode_digests"]) == 2
-        and card["digest"] in (out / "train" / "card.md").read_text()
-    )
+    assert len(card["episode_digests"]) == 2 and card["digest"] in card_md
     ds = SimDataset(out, "train")
     sample = ds[len(ds) - 1]
     assert sample.image.shape == (128, 128, 3) and len(sample.references) == 5

@@ -9,6 +9,8 @@ from collections import Counter
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+import numpy as np
+
 from hri_demo.data.generate import GENERATOR_VERSION
 
 SIZES_RATIONALE = (
@@ -40,12 +42,11 @@ def package_versions() -> dict[str, str]:
 
 
 def machine_description() -> dict[str, object]:
-    """The CPU that wrote the data and the SIMD extensions numpy dispatches to on it: numpy's
-    float64 ``sin``, ``exp`` and the like take other code paths (last-bit different results)
-    on CPUs with other extensions, so two machines with the same packages may write slightly
-    different episodes."""
-    import numpy as np
-
+    """The CPU that wrote the data and the SIMD extensions numpy dispatches to on it. Float64
+    ``sin``, ``exp`` and the like take other code paths (last-bit different results) on CPUs
+    with other extensions, numpy's by the extensions listed here and the C library's (called by
+    pybullet and :mod:`math`) by the CPU, so two machines with the same packages may write
+    slightly different episodes."""
     simd = np.show_config(mode="dicts").get("SIMD Extensions", {})
     return {"cpu": cpu_model(), "numpy_simd": list(simd.get("found", []))}
 
