@@ -202,3 +202,32 @@ def test_decision_scores_leave_out_the_excluded_pairs_windows_and_moves():
     assert (left[(POOLED, "p")].precision, left[(POOLED, "p")].recall) == (1.0, 2 / 3)
     other_task = decision_scores(rows, frozenset({("make_coffee", "mug")}))
     assert other_task == found
+
+
+def test_move_timing_measures_each_matched_moves_lead_after_its_window_opened(tmp_path):
+    from hri_demo.cli.breakdown import main as breakdown_main
+    from hri_demo.evaluation.breakdown import move_timing
+
+    keys = ("t", "object", "outcome", "step")
+
+    def row(seed, moves):
+        return {
+            "status": "ok", "split": "test", "task": "set_table", "policy": "p", "seed": seed,
+            "interventions": [dict(zip(keys, m, strict=True)) for m in moves],
+            "opportunities": [{"step": "get_napkin", "object": "napkin", "t_open": 5.0,
+                               "outcome": "helped"}],
+        }  # fmt: skip
+
+    napkin = lambda t, outcome: (t, "napkin", outcome, "get_napkin")  # noqa: E731
+    rows = [
+        row(0, [napkin(4.5, "too_early"), napkin(6.0, "correct")]),
+        row(1, [napkin(5.5, "correct"), (7.0, "mug", "wrong", None)]),  # a wrong move: no window
+        {**row(2, [napkin(9.0, "correct")]), "status": "error"},
+    ]
+    assert move_timing(rows) == {("test", "p", "set_table", "napkin"): [-0.5, 1.0, 0.5]}
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert breakdown_main(["--eval", str(tmp_path)]) == 0
+    assert "# Move timing" not in (tmp_path / "breakdown.md").read_text()  # only when asked
+    assert breakdown_main(["--eval", str(tmp_path), "--timing"]) == 0
+    text = (tmp_path / "breakdown.md").read_text()
+    assert "| test | p | set_table | napkin | 3 | +0.50 | -0.50 | 1 |" in text

@@ -1,7 +1,8 @@
 """``python -m hri_demo.breakdown --eval DIR``: each policy's bad moves and missed windows per
 split, task and object, from an evaluation folder (``hri_demo.evaluation.breakdown``); printed
 as markdown and written to ``DIR/breakdown.md``, after each policy's precision, recall and F1
-per split and pooled (``--exclude TASK:OBJECT``: also without that pair's windows and moves)."""
+per split and pooled (``--exclude TASK:OBJECT``: also without that pair's windows and moves);
+``--timing`` adds how long after its window opened each matched move started."""
 
 from __future__ import annotations
 
@@ -11,7 +12,12 @@ from pathlib import Path
 
 from hri_demo.cli.errors import fail
 from hri_demo.evaluation.batch import read_rows
-from hri_demo.evaluation.breakdown import breakdown, scores_markdown, to_markdown
+from hri_demo.evaluation.breakdown import (
+    breakdown,
+    scores_markdown,
+    timing_markdown,
+    to_markdown,
+)
 from hri_demo.evaluation.summary import latest_rows
 
 
@@ -33,6 +39,11 @@ def main(argv=None) -> int:
         metavar="TASK:OBJECT",
         help="also score without this task's windows and moves of this object (repeatable)",
     )
+    ap.add_argument(
+        "--timing",
+        action="store_true",
+        help="also tabulate each matched move's lead after its window opened (s)",
+    )
     args = ap.parse_args(argv)
     exclude = frozenset(_pair(e) for e in args.exclude)
     try:
@@ -44,7 +55,8 @@ def main(argv=None) -> int:
     if not rows:
         fail(f"--eval {args.eval}: no results.jsonl rows (for --policy {args.policy})")
     scores = ["# Decision metrics", "", *scores_markdown(rows, exclude), ""]
-    text = "\n".join([*scores, "# Errors by task", "", *to_markdown(breakdown(rows))])
+    timing = ["", "# Move timing", "", *timing_markdown(rows)] if args.timing else []
+    text = "\n".join([*scores, "# Errors by task", "", *to_markdown(breakdown(rows)), *timing])
     (args.eval / "breakdown.md").write_text(text)
     print(text)
     return 0

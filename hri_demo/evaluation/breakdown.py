@@ -5,11 +5,15 @@ that was not ``correct`` counts under (task, object, outcome), each missed oppor
 (task, step). Baselines that never move (``none``, ``reactive``) only miss. :func:`decision_scores`
 gives each policy's precision, recall and F1 per split and pooled over the splits, optionally
 leaving out the windows and moves of some (task, object) pairs: a judge that sets one known,
-run-to-run error apart (the val cue's cup-or-mug guess, policies/README.md).
+run-to-run error apart (the val cue's cup-or-mug guess, policies/README.md). :func:`move_timing`
+gives how long after its window opened each move that matched a window started: a move that
+lands just after the opening on val may land before it where the person moves differently
+(session 20's napkin, policies/README.md).
 """
 
 from __future__ import annotations
 
+import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -105,4 +109,36 @@ def scores_markdown(
             k = left[(split, policy)]
             line += f" {fmt((k.precision, k.recall, k.f1)).replace(' | ', ', ')} |"
         lines.append(line)
+    return lines
+
+
+def move_timing(rows: list[dict]) -> dict[tuple[str, str, str, str], list[float]]:
+    """(split, policy, task, object) -> for each move that matched a window (correct, too early
+    or late), its decision time minus the window's opening, in seconds of simulation time
+    (negative: too early)."""
+    out: dict[tuple[str, str, str, str], list[float]] = {}
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        opened = {o["step"]: o["t_open"] for o in r["opportunities"]}
+        for iv in r["interventions"]:
+            if iv.get("step") in opened:
+                key = (r["split"], r["policy"], r["task"], iv["object"])
+                out.setdefault(key, []).append(iv["t"] - opened[iv["step"]])
+    return out
+
+
+def timing_markdown(rows: list[dict]) -> list[str]:
+    """A table of each (split, policy, task, object)'s matched moves: how many, the median and
+    the smallest lead after the window opened (s), and how many started before it."""
+    lines = [
+        "| split | policy | task | object | moves | median lead (s) | smallest (s) | before |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (split, policy, task, obj), leads in sorted(move_timing(rows).items()):
+        median, least, early = statistics.median(leads), min(leads), sum(t < 0 for t in leads)
+        lines.append(
+            f"| {split} | {policy} | {task} | {obj} | {len(leads)} | {median:+.2f} | {least:+.2f}"
+            f" | {early} |"
+        )
     return lines
