@@ -129,9 +129,11 @@ def main(argv=None) -> int:
         "",
         *commands(rows, args),
         "",
-        "Every episode here uses seeds of the held-out splits (SPEC §7): never used in training "
-        "or model selection. Decision metrics are micro averages; BLEU is corpus-level over all "
-        "decision steps; speedup is against the `none` row of the same task and seed.",
+        "Every episode here uses seeds of the held-out splits (SPEC §7): never used in training; "
+        "models are chosen on the val splits, and the model card (`policies/README.md`) names "
+        "any choice that held-out episodes decided. Decision metrics are micro averages; BLEU is "
+        "corpus-level over all decision steps; speedup is against the `none` row of the same "
+        "task and seed.",
         "",
         "## Targets (SPEC §8)",
         "",
