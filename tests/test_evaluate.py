@@ -1,6 +1,7 @@
 """Batch evaluation: resumable results, error rows, summaries recomputed from the rows."""
 
 import json
+import math
 
 import pytest
 
@@ -225,6 +226,9 @@ def test_move_timing_measures_each_matched_moves_lead_after_its_window_opened(tm
         {**row(2, [napkin(9.0, "correct")]), "status": "error"},
     ]
     assert move_timing(rows) == {("test", "p", "set_table", "napkin"): [-0.5, 1.0, 0.5]}
+    never = row(3, [napkin(2.0, "too_early")])
+    never["opportunities"][0]["t_open"] = None  # a prerequisite never done: stored as None
+    assert move_timing([never]) == {("test", "p", "set_table", "napkin"): [-math.inf]}
     (tmp_path / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     assert breakdown_main(["--eval", str(tmp_path)]) == 0
     assert "# Move timing" not in (tmp_path / "breakdown.md").read_text()  # only when asked

@@ -13,6 +13,7 @@ lands just after the opening on val may land before it where the person moves di
 
 from __future__ import annotations
 
+import math
 import statistics
 from collections import Counter
 from dataclasses import dataclass, field
@@ -115,12 +116,15 @@ def scores_markdown(
 def move_timing(rows: list[dict]) -> dict[tuple[str, str, str, str], list[float]]:
     """(split, policy, task, object) -> for each move that matched a window (correct, too early
     or late), its decision time minus the window's opening, in seconds of simulation time
-    (negative: too early)."""
+    (negative: too early; ``-inf`` for a window that never opened, whose ``t_open`` a row
+    stores as None)."""
     out: dict[tuple[str, str, str, str], list[float]] = {}
     for r in rows:
         if r["status"] != "ok":
             continue
-        opened = {o["step"]: o["t_open"] for o in r["opportunities"]}
+        opened = {
+            o["step"]: math.inf if o["t_open"] is None else o["t_open"] for o in r["opportunities"]
+        }
         for iv in r["interventions"]:
             if iv.get("step") in opened:
                 key = (r["split"], r["policy"], r["task"], iv["object"])
