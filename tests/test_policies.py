@@ -39,6 +39,17 @@ def test_unknown_policy_is_a_clear_error():
         make_policy("psychic")
 
 
+@pytest.mark.parametrize(
+    "content", [b"not a checkpoint", b"\x80\x02}q\x00."], ids=["text", "pickle"]
+)
+def test_an_unreadable_checkpoint_is_a_one_line_policy_error(content, tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(content)
+    with pytest.raises(UnknownPolicyError, match="not a readable ViLing-MMT checkpoint") as err:
+        make_policy(f"vilingmmt={bad}")
+    assert str(bad) in str(err.value) and "\n" not in str(err.value)
+
+
 @pytest.fixture(scope="module")
 def rows():
     """Every task, test split episode 0, with each baseline."""

@@ -590,3 +590,63 @@ def test_dagger_refuses_a_folder_without_learner_episodes(data, tmp_path, capsys
             train(["--config", "tiny", "--data", str(data), "--dagger", str(folder)])
         err = capsys.readouterr().err.strip()
         assert err.startswith("error: --dagger") and why in err and "\n" not in err
+
+
+def test_detector_only_writes_stage_one_and_a_later_run_takes_it_from_there(
+    data, trained, tmp_path, capsys
+):
+    out = tmp_path / "det.pt"
+    args = ["--config", "tiny", "--data", str(data), "--out", str(out), "--threads", "2"]
+    assert train([*args, "--detector-only"]) == 0
+    model, blob = load_checkpoint(out)
+    full, full_blob = load_checkpoint(trained)
+    assert blob["extra"]["epoch"] == 0 and not any(blob["prior"]["n"])
+    for (k, v), w in zip(
+        model.detector.state_dict().items(), full.detector.state_dict().values(), strict=True
+    ):
+        assert torch.equal(v, w), k  # the same seed's stage one as the full run's
+    assert not any(r.get("stage") == "encoder_decoder" for r in _log(out))
+    assert train(args) == 0  # resumed: stage two on it, the prior counted afresh
+    again, again_blob = load_checkpoint(out)
+    assert again_blob["extra"]["epoch"] == 8 and again_blob["prior"] == full_blob["prior"]
+    capsys.readouterr()  # the runs' progress bars
+    for flag in (["--detector", str(trained)], ["--ship"]):
+        with pytest.raises(SystemExit):
+            train([*args, "--detector-only", *flag])
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error: --detector-only") and flag[0] in err and "\n" not in err
+
+
+def test_detector_map_benchmark_tabulates_checkpoints_side_by_side(data, trained, tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "benchmarks" / "detector_map.py"
+    spec = importlib.util.spec_from_file_location("detector_map", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    out = tmp_path / "map.json"
+    args = ["--data", str(data), "--splits", "test", "--out", str(out)]
+    assert bench.main(["--checkpoints", f"{trained},{trained}", *args]) == 0
+    table = capsys.readouterr().out
+    assert "| class | [0] test | [1] test |" in table and "| mAP |" in table
+    results = json.loads(out.read_text())
+    assert set(results[str(trained)]["test"]["ap"]) == set(CLASSES)
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(SystemExit):
+        bench.main(["--checkpoints", str(bad), *args])
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: --checkpoints") and "\n" not in err
+
+
+def test_describe_names_an_unreadable_checkpoint_in_one_line(tmp_path, capsys):
+    from hri_demo.cli.describe import main as describe
+
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(SystemExit) as exit_:
+        describe(["--images", str(tmp_path), "--checkpoint", str(bad)])
+    err = capsys.readouterr().err.strip()
+    assert exit_.value.code == 2 and err.startswith(f"error: --checkpoint {bad}")
+    assert "\n" not in err

@@ -14,9 +14,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hri_demo.cli.errors import fail
+from hri_demo.cli.errors import fail, reason
 from hri_demo.data.word_neighbours import EmbeddingMissingError
 from hri_demo.locations import RUNS_DIR
+from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".webp"}
@@ -65,6 +66,8 @@ def main(argv=None) -> int:
         policy = ViLingPolicy(args.checkpoint)
     except EmbeddingMissingError as err:
         fail(str(err))
+    except CHECKPOINT_ERRORS as err:
+        fail(f"--checkpoint {args.checkpoint}: not a ViLing-MMT checkpoint ({reason(err)})")
     policy.reset(None, np.random.default_rng(0))
     size = policy.model.config.image_size
     frames = image_frames(args.images) if args.images else video_frames(args.video)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from hri_demo.cli.errors import fail
+from hri_demo.cli.errors import fail, reason
 from hri_demo.data.card import write_card
 from hri_demo.data.generate import (
     GENERATOR_VERSION,
@@ -51,7 +51,7 @@ def _learner(args) -> Learner | None:
     try:
         load_checkpoint(args.learner)
     except CHECKPOINT_ERRORS as err:
-        fail(f"--learner {args.learner}: not a readable ViLing-MMT checkpoint ({err})")
+        fail(f"--learner {args.learner}: not a readable ViLing-MMT checkpoint ({reason(err)})")
     return Learner(args.learner, args.learner_share, args.learner_only)
 
 

@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import fail
+from hri_demo.cli.errors import fail, reason
 from hri_demo.data.dataset import SimDataset
 from hri_demo.evaluation.batch import read_rows
 from hri_demo.evaluation.detection import detector_map
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
     try:
         model, _ = load_checkpoint(args.checkpoint)
     except CHECKPOINT_ERRORS as err:
-        fail(f"--checkpoint {args.checkpoint}: cannot load ({err})")
+        fail(f"--checkpoint {args.checkpoint}: cannot load ({reason(err)})")
     summary = summarize(rows)
     detection = detector_map(model, data)
     lines = [

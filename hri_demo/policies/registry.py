@@ -94,13 +94,21 @@ def make_policy(name: str) -> Policy:
     if base in ("vilingmmt", "vilingmmt_nograph") and checkpoint is not None:
         if not checkpoint.exists():
             raise UnknownPolicyError(f"policy {base!r}: checkpoint {checkpoint} does not exist")
+        from hri_demo.cli.errors import reason
         from hri_demo.data.word_neighbours import EmbeddingMissingError
+        from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
         from hri_demo.policies.learned import ViLingPolicy
 
+        settings = learned_options(options)
         try:
-            return ViLingPolicy(checkpoint, **learned_options(options))
+            return ViLingPolicy(checkpoint, **settings)
         except EmbeddingMissingError as err:
             raise UnknownPolicyError(f"policy {base!r}: {err}") from None
+        except CHECKPOINT_ERRORS as err:
+            raise UnknownPolicyError(
+                f"policy {base!r}: {checkpoint} is not a readable ViLing-MMT checkpoint"
+                f" ({reason(err)})"
+            ) from None
     hint = (
         " (learned policies need their checkpoint in policies/)"
         if base.startswith("viling")

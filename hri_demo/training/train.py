@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hri_demo.cli.errors import fail
+from hri_demo.cli.errors import fail, reason
 from hri_demo.data.card import split_digest
 from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.data.generate import GENERATOR_VERSION, look_of, version_of
@@ -162,6 +162,18 @@ CONFIGS["tiny_carried"] = replace(
     CONFIGS["tiny"], epochs=2, model=ModelConfig.tiny(robot_state=True, robot_object=True)
 )
 
+# default with stage one's frames also randomised in image space (augment.Randomisation, half
+# the frames) on top of the data's randomised looks: against the detector's loss under the
+# shifted look, the camera's move above all (session 21: val_shifted mAP, policies/README.md)
+CONFIGS["shift_detector"] = replace(
+    CONFIGS["default"], detector_randomisation=Randomisation(probability=0.5)
+)
+# shift_detector with stage one 8 epochs long: randomised frames are harder to learn
+CONFIGS["shift_detector_long"] = replace(CONFIGS["shift_detector"], detector_epochs=8)
+# default with stage one 8 epochs long instead of 5: its detector underfits the randomised
+# half of its own training frames (session 21: train mAP 0.75 there, 0.90 on the plain half)
+CONFIGS["long_stage_one"] = replace(CONFIGS["default"], detector_epochs=8)
+
 # tiny as a two-member ensemble, shorter: for the tests of ensemble training
 CONFIGS["tiny_ensemble"] = replace(CONFIGS["tiny"], epochs=2, ensemble_word_dropout=(0.5,))
 
@@ -212,7 +224,7 @@ def load_source_detector(path: Path) -> ViLingMMT:
     try:
         model, _ = load_checkpoint(path)
     except CHECKPOINT_ERRORS as err:
-        fail(f"--detector {path}: not a readable ViLing-MMT checkpoint ({err})")
+        fail(f"--detector {path}: not a readable ViLing-MMT checkpoint ({reason(err)})")
     return model
 
 
@@ -252,6 +264,12 @@ def main(argv=None) -> int:
         " (same data and seed give the same detector, so the ablation can share it)",
     )
     ap.add_argument(
+        "--detector-only",
+        action="store_true",
+        help="train stage one only and write its checkpoint (no stage-two epoch, an empty"
+        " relation prior): a later run takes it as --detector, or resumes it with the same --out",
+    )
+    ap.add_argument(
         "--dagger",
         type=Path,
         action="append",
@@ -282,8 +300,13 @@ def main(argv=None) -> int:
         rounds.append({"folder": str(folder), "learner": learner, "episodes": len(more.episodes)})
     digests = {str(f): split_digest(f / "train") for f in (args.data, *args.dagger)}
     data = Data(train, stage_two, rounds, digests)
+    if args.detector_only and (args.detector or args.ship is not None):
+        flag = "--detector" if args.detector else "--ship"
+        fail(f"--detector-only: {flag} does not go with it (stage one alone is trained and kept)")
     members = member_configs(cfg)
     train_member(cfg, args, data, out, args.detector)
+    if args.detector_only:
+        return 0
     paths = [member_path(out, i) for i in range(1, len(members))]
     for path, member in zip(paths, members[1:], strict=True):
         train_member(member, args, data, path, out)  # on the first member's detector
@@ -398,10 +421,9 @@ def train_member(cfg: TrainConfig, args, data: Data, out: Path, detector: Path |
                 f"{blob['extra'].get('train_config', {}).get('seed')}, not --config {args.config}"
                 f" --seed {cfg.seed} (use another --out)"
             )
-        start_epoch, prior = (
-            blob["extra"].get("epoch", 0),
-            CooccurrenceCounts.from_dict(blob["prior"]),
-        )
+        start_epoch = blob["extra"].get("epoch", 0)
+        # a stage-one-only checkpoint (epoch 0) holds no prior yet: it is counted below
+        prior = CooccurrenceCounts.from_dict(blob["prior"]) if start_epoch else None
         if blob["extra"].get("dagger", []) != data.dagger:
             fail(f"--out {out}: trained with other --dagger data (use another --out)")
         earlier_seconds = blob["extra"].get("train_seconds", 0.0)
@@ -459,6 +481,12 @@ def train_member(cfg: TrainConfig, args, data: Data, out: Path, detector: Path |
             },
         )
 
+    if args.detector_only:
+        if not out.exists():
+            prior = CooccurrenceCounts.zeros(len(CLASSES))
+            checkpoint(0)
+        log({"checkpoint": str(out), "stage": "detector_only"})
+        return
     remaining = max(0, cfg.epochs - start_epoch)
     if remaining:
         # one detector pass serves prior and cache

@@ -1,0 +1,70 @@
+"""Detectors side by side: mAP@0.5 per class of each checkpoint's detector on generated splits.
+
+The split to choose a detector on is ``val_shifted`` (and ``val``): their seeds, paraphrases and
+layouts are val's, never held-out ones. A ``train --detector-only`` checkpoint works here as
+well as a fully trained one.
+
+    python benchmarks/detector_map.py --checkpoints policies/vilingmmt.pt,runs/x.pt
+        [--data runs/data4] [--splits val,val_shifted] [--out runs/detector_map.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from hri_demo.cli.errors import fail, reason
+from hri_demo.data.dataset import SimDataset
+from hri_demo.evaluation.detection import detector_map
+from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
+from hri_demo.training.stages import CLASSES
+
+
+def table(results: dict, paths: list[str], splits: list[str]) -> str:
+    """Markdown: a row per class (and mAP), a column per (checkpoint, split)."""
+    cols = [(k, s) for k in range(len(paths)) for s in splits]
+    head = "| class | " + " | ".join(f"[{k}] {s}" for k, s in cols) + " |"
+    rows = [head, "|---" * (len(cols) + 1) + "|"]
+    for name in ("mAP", *CLASSES):
+        cells = []
+        for k, s in cols:
+            r = results[paths[k]][s]
+            v = r["mAP"] if name == "mAP" else r["ap"][name]
+            cells.append("—" if v is None else f"{v:.3f}")
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    legend = "\n".join(f"[{k}] {p}" for k, p in enumerate(paths))
+    return legend + "\n\n" + "\n".join(rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--checkpoints", required=True, help="comma-separated checkpoint files")
+    ap.add_argument("--data", type=Path, default=Path("runs/data4"), help="generate_data's --out")
+    ap.add_argument("--splits", default="val,val_shifted", help="comma-separated splits")
+    ap.add_argument("--out", type=Path, help="also write the results as JSON here")
+    args = ap.parse_args(argv)
+    paths, splits = args.checkpoints.split(","), args.splits.split(",")
+    data = {}
+    for s in splits:
+        try:
+            data[s] = SimDataset(args.data, s)
+        except FileNotFoundError as err:
+            fail(f"--splits {s}: {err}")
+    results = {}
+    for p in paths:
+        try:
+            model, _ = load_checkpoint(Path(p))
+        except CHECKPOINT_ERRORS as err:
+            fail(f"--checkpoints {p}: not a readable ViLing-MMT checkpoint ({reason(err)})")
+        results[p] = {s: detector_map(model, d) for s, d in data.items()}
+    print(table(results, paths, splits))
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(results, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
