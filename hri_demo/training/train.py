@@ -286,6 +286,9 @@ def main(argv=None) -> int:
         " all draw from it",
     )
     args = ap.parse_args(argv)
+    if args.detector_only and (args.detector or args.ship is not None):
+        flag = "--detector" if args.detector else "--ship"
+        fail(f"--detector-only: {flag} does not go with it (stage one alone is trained and kept)")
     cfg = CONFIGS[args.config]
     if args.seed is not None:
         cfg = replace(cfg, seed=args.seed)
@@ -300,9 +303,6 @@ def main(argv=None) -> int:
         rounds.append({"folder": str(folder), "learner": learner, "episodes": len(more.episodes)})
     digests = {str(f): split_digest(f / "train") for f in (args.data, *args.dagger)}
     data = Data(train, stage_two, rounds, digests)
-    if args.detector_only and (args.detector or args.ship is not None):
-        flag = "--detector" if args.detector else "--ship"
-        fail(f"--detector-only: {flag} does not go with it (stage one alone is trained and kept)")
     members = member_configs(cfg)
     train_member(cfg, args, data, out, args.detector)
     if args.detector_only:
