@@ -95,17 +95,26 @@ SINGLE = TrainConfig(
     model=ModelConfig(robot_state=True),
 )
 
+# SINGLE's model, then an ensemble of two encoder-decoders on its detector: SINGLE's and one
+# with utterance words masked to <unk> (rate per sample from U(0, 0.6)); the shipped recipe of
+# sessions 9 to 21 (with DAgger since session 17)
+ENSEMBLE = replace(SINGLE, ensemble_word_dropout=(0.6,))
+
 CONFIGS = {
-    # the shipped checkpoints' recipe (session 9): SINGLE's model, then an ensemble of two
-    # encoder-decoders on its detector: SINGLE's and one with utterance words masked to <unk>
-    # (rate per sample from U(0, 0.6))
-    "default": replace(SINGLE, ensemble_word_dropout=(0.6,)),
-    # default's first member alone: shipped in session 8 (trained as --config looks, the same)
+    # the shipped checkpoints' recipe (session 22): ENSEMBLE with stage one 8 epochs long and
+    # half its frames randomised in image space (augment.Randomisation) on top of the data's
+    # randomised looks, against the detector's loss under the shifted look (session 21)
+    "default": replace(
+        ENSEMBLE, detector_epochs=8, detector_randomisation=Randomisation(probability=0.5)
+    ),
+    # the recipe shipped in sessions 9 to 21 (the default experiments of those sessions ran on)
+    "ensemble": ENSEMBLE,
+    # ensemble's first member alone: shipped in session 8 (trained as --config looks, the same)
     "single": SINGLE,
-    # default's second member alone: SINGLE with words masked, so that the model reads the scene
+    # ensemble's second member alone: SINGLE with words masked, so that the model reads the scene
     # where the words say nothing it knows, as with the held-out paraphrases (session 9)
     "default_words": replace(SINGLE, word_dropout=0.6),
-    # default on plain training data (--randomise-look 0), 3 detector epochs: shipped in session 7
+    # ensemble on plain training data (--randomise-look 0), 3 detector epochs: shipped in session 7
     "plain": TrainConfig(ignore_busy_moves=True, model=ModelConfig(robot_state=True)),
     # plain without the robot-state token: the recipe shipped before session 7; its model
     # takes the robot for busy after a move it was blocked from starting (policies/README.md)
@@ -149,30 +158,31 @@ CONFIGS = {
     ),
 }
 
-# default with each move's target held back 2 frames (1 s) after its window opens, against the
+# ensemble with each move's target held back 2 frames (1 s) after its window opens, against the
 # moves a step too early (session 10)
-CONFIGS["settled"] = replace(CONFIGS["default"], settle_frames=2)
+CONFIGS["settled"] = replace(CONFIGS["ensemble"], settle_frames=2)
 
-# default with the object of the robot's own current move added to its state token (session 13):
+# ensemble with the object of the robot's own current move added to its state token (session 13):
 # against the model taking the milk it carries for the sugar (policies/README.md)
 CONFIGS["carried"] = replace(
-    CONFIGS["default"], model=ModelConfig(robot_state=True, robot_object=True)
+    CONFIGS["ensemble"], model=ModelConfig(robot_state=True, robot_object=True)
 )
 CONFIGS["tiny_carried"] = replace(
     CONFIGS["tiny"], epochs=2, model=ModelConfig.tiny(robot_state=True, robot_object=True)
 )
 
-# default with stage one's frames also randomised in image space (augment.Randomisation, half
+# ensemble with stage one's frames also randomised in image space (augment.Randomisation, half
 # the frames) on top of the data's randomised looks: against the detector's loss under the
 # shifted look, the camera's move above all (session 21: val_shifted mAP, policies/README.md)
 CONFIGS["shift_detector"] = replace(
-    CONFIGS["default"], detector_randomisation=Randomisation(probability=0.5)
+    CONFIGS["ensemble"], detector_randomisation=Randomisation(probability=0.5)
 )
-# shift_detector with stage one 8 epochs long: randomised frames are harder to learn
+# shift_detector with stage one 8 epochs long: randomised frames are harder to learn; the
+# default since session 22 (the shipped files were trained under this name)
 CONFIGS["shift_detector_long"] = replace(CONFIGS["shift_detector"], detector_epochs=8)
-# default with stage one 8 epochs long instead of 5: its detector underfits the randomised
+# ensemble with stage one 8 epochs long instead of 5: its detector underfits the randomised
 # half of its own training frames (session 21: train mAP 0.75 there, 0.90 on the plain half)
-CONFIGS["long_stage_one"] = replace(CONFIGS["default"], detector_epochs=8)
+CONFIGS["long_stage_one"] = replace(CONFIGS["ensemble"], detector_epochs=8)
 
 # tiny as a two-member ensemble, shorter: for the tests of ensemble training
 CONFIGS["tiny_ensemble"] = replace(CONFIGS["tiny"], epochs=2, ensemble_word_dropout=(0.5,))
