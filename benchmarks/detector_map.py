@@ -15,10 +15,9 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import fail, reason
+from hri_demo.cli.errors import checkpoint_or_fail, fail
 from hri_demo.data.dataset import SimDataset
 from hri_demo.evaluation.detection import detector_map
-from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
 from hri_demo.training.stages import CLASSES
 
 
@@ -54,10 +53,7 @@ def main(argv=None) -> int:
             fail(f"--splits {s}: {err}")
     results = {}
     for p in paths:
-        try:
-            model, _ = load_checkpoint(Path(p))
-        except CHECKPOINT_ERRORS as err:
-            fail(f"--checkpoints {p}: not a readable ViLing-MMT checkpoint ({reason(err)})")
+        model, _ = checkpoint_or_fail(Path(p), "--checkpoints")
         results[p] = {s: detector_map(model, d) for s, d in data.items()}
     print(table(results, paths, splits))
     if args.out:

@@ -1,6 +1,7 @@
 """One-line errors for the command-line entry points (no tracebacks for bad input)."""
 
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 
@@ -14,3 +15,14 @@ def reason(err: BaseException) -> str:
 def fail(message: str, code: int = 2) -> NoReturn:
     print(f"error: {message}", file=sys.stderr)
     raise SystemExit(code)
+
+
+def checkpoint_or_fail(path: Path, flag: str):
+    """``load_checkpoint(path)``'s model and fields, or a one-line error naming ``flag`` and the
+    file (never a traceback): for the entry points that take a checkpoint by flag."""
+    from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
+
+    try:
+        return load_checkpoint(Path(path))
+    except CHECKPOINT_ERRORS as err:
+        fail(f"{flag} {path}: not a readable ViLing-MMT checkpoint ({reason(err)})")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from hri_demo.cli.errors import fail, reason
+from hri_demo.cli.errors import checkpoint_or_fail, fail
 from hri_demo.data.card import write_card
 from hri_demo.data.generate import (
     GENERATOR_VERSION,
@@ -27,7 +27,6 @@ from hri_demo.data.generate import (
 )
 from hri_demo.evaluation.splits import SPLITS, episode_seed
 from hri_demo.locations import RUNS_DIR
-from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
 
@@ -48,10 +47,7 @@ def _learner(args) -> Learner | None:
         return None
     if not 0 < args.learner_share <= 1:
         fail("--learner-share must be above 0 and at most 1")
-    try:
-        load_checkpoint(args.learner)
-    except CHECKPOINT_ERRORS as err:
-        fail(f"--learner {args.learner}: not a readable ViLing-MMT checkpoint ({reason(err)})")
+    checkpoint_or_fail(args.learner, "--learner")
     return Learner(args.learner, args.learner_share, args.learner_only)
 
 

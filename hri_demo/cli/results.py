@@ -15,14 +15,13 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import fail, reason
+from hri_demo.cli.errors import checkpoint_or_fail, fail
 from hri_demo.data.dataset import SimDataset
 from hri_demo.evaluation.batch import read_rows
 from hri_demo.evaluation.detection import detector_map
 from hri_demo.evaluation.regression import compact_row
 from hri_demo.evaluation.summary import latest_rows, summarize, to_markdown
 from hri_demo.locations import POLICIES_DIR, ROOT, RUNS_DIR
-from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
 
 DOCS = ROOT / "docs"
 LEARNED = ("vilingmmt", "vilingmmt_nograph")
@@ -116,10 +115,7 @@ def main(argv=None) -> int:
     except FileNotFoundError as err:
         fail(f"--data: {err}")
     args.map_episodes = len(data.episodes)
-    try:
-        model, _ = load_checkpoint(args.checkpoint)
-    except CHECKPOINT_ERRORS as err:
-        fail(f"--checkpoint {args.checkpoint}: cannot load ({reason(err)})")
+    model, _ = checkpoint_or_fail(args.checkpoint, "--checkpoint")
     summary = summarize(rows)
     detection = detector_map(model, data)
     lines = [

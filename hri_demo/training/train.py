@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hri_demo.cli.errors import fail, reason
+from hri_demo.cli.errors import checkpoint_or_fail, fail
 from hri_demo.data.card import split_digest
 from hri_demo.data.dataset import SimDataset, Vocabulary
 from hri_demo.data.generate import GENERATOR_VERSION, look_of, version_of
@@ -31,7 +31,6 @@ from hri_demo.model.detector import fit_anchors, fit_anchors_per_head
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.suggestion import target_words
 from hri_demo.model.vilingmmt import (
-    CHECKPOINT_ERRORS,
     ViLingMMT,
     load_checkpoint,
     load_members,
@@ -227,15 +226,6 @@ def same_recipe(a: dict | None, b: dict | None) -> bool:
     base = recipe_of(TrainConfig())
     full = lambda r: {**base, **r, "model": {**base["model"], **r.get("model", {})}}  # noqa: E731
     return json.dumps(full(a), sort_keys=True) == json.dumps(full(b), sort_keys=True)
-
-
-def load_source_detector(path: Path) -> ViLingMMT:
-    """The model of ``--detector``'s checkpoint, or a one-line error naming the flag."""
-    try:
-        model, _ = load_checkpoint(path)
-    except CHECKPOINT_ERRORS as err:
-        fail(f"--detector {path}: not a readable ViLing-MMT checkpoint ({reason(err)})")
-    return model
 
 
 def report_detector(model: ViLingMMT, root: Path, log) -> None:
@@ -451,7 +441,7 @@ def train_member(cfg: TrainConfig, args, data: Data, out: Path, detector: Path |
         )
         if detector:
             with torch.random.fork_rng():  # loading builds a model: keep the init stream as is
-                source = load_source_detector(detector)
+                source, _ = checkpoint_or_fail(detector, "--detector")
             mcfg = replace(mcfg, anchors=source.config.anchors)
         model, start_epoch, prior, earlier_seconds = ViLingMMT(mcfg), 0, None, 0.0
         if detector:
