@@ -255,6 +255,46 @@ def test_an_object_out_of_everyones_reach_goes_back_to_storage(tasks, xy, return
     s.close()
 
 
+@pytest.mark.parametrize(
+    "y, claimed, returned",
+    [(0.19, False, True), (0.24, False, True), (0.11, False, False), (0.19, True, False)],
+    ids=["storage-beyond-the-arm", "beside-storage", "off-its-slot-in-reach", "robot-claimed"],
+)
+def test_an_object_beyond_the_persons_arm_goes_back_to_its_slot(y, claimed, returned):
+    """In storage or outside every place; the robot could reach it, but that does not count."""
+    w = World({"bowl": 5})  # slot (0.60, 0.08)
+    body, robot = PersonBody(w), Robot(w)
+    w.sim.set_base_pose("bowl", (0.6, y, w.heights["bowl"] / 2 + 0.002))
+    w.claimed_by_robot = "bowl" if claimed else None
+    for _ in range(60):
+        w.sim.step()
+    assert w.location("bowl") == (STORAGE_NAME if y < 0.2 else None)
+    assert robot.reachable(w.position("bowl")[:2])
+    assert w.return_beyond_person(body.can_reach) == (["bowl"] if returned else [])
+    for _ in range(30):
+        w.sim.step()
+    assert np.allclose(w.position("bowl")[:2], (0.6, 0.08 if returned else y), atol=0.01)
+    w.close()
+
+
+def test_a_bowl_pushed_by_a_missed_grasp_does_not_stall_the_task():
+    """Test set_table 2000008: the gripper misses the napkin beside the person's hand and shoves
+    the bowl across the storage row, beyond the person's arm. The person used to try for ever."""
+    env = CollabEnv(task="set_table", split="test")
+    env.reset(seed=2000008)
+    moves = {12: Move("napkin", "tray"), 27: Move("fork", "tray"), 51: Move("knife", "tray")}
+    texts = []
+    for i in range(200):
+        *_, terminated, _, info = env.step(encode(moves.get(i)))
+        texts += [f"{e['kind']}: {e['text']}" for e in info["events"]]
+        if terminated:
+            break
+    assert "skill: move(napkin, tray) failed: no_contact" in texts
+    assert "returned: bowl beyond the person's reach: back on its storage slot" in texts
+    assert env.unwrapped.session.completed
+    env.close()
+
+
 def test_a_napkin_dropped_by_the_robot_base_does_not_stall_the_task():
     """Test pour_juice 2000000: the person's arm knocks the napkin out of the gripper; it lands
     by the robot's base, where neither can pick it up. The person used to try for ever."""

@@ -36,8 +36,10 @@ from hri_demo.policies.simple import OraclePolicy
 # reach has an inner limit (episodes without such a drop are as version 2 wrote them); 4: the
 # oracle teacher takes the first open step in task order, not the last (targets and the robot's
 # behaviour change); 5: each record also says which object the robot's current move handles
-# (``robot_object``, None while idle: what the policy knows of its own move; all else as 4 wrote)
-GENERATOR_VERSION = "5"
+# (``robot_object``, None while idle: what the policy knows of its own move; all else as 4 wrote);
+# 6: an object at rest off its slot, in storage or outside every place, beyond the person's arm
+# goes back to its slot (episodes without such a push are as 5 wrote them: 1 of data7's 240)
+GENERATOR_VERSION = "6"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 

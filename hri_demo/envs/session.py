@@ -186,11 +186,15 @@ class Session:
                     return
 
     def _return_lost_objects(self) -> None:
-        """Objects nobody in the scene can pick up any more go back to storage (a task line)."""
+        """Objects nobody in the scene can pick up any more, then those beyond the person's arm,
+        go back to their storage slots (a task line each)."""
         for name in self.world.return_fallen():
             self._log("task", "returned", None, f"{name} fell off the counter: back in storage")
         for name in self.world.return_stranded(self._can_be_picked):
             self._log("task", "returned", None, f"{name} out of everyone's reach: back in storage")
+        for name in self.world.return_beyond_person(self.person.body.can_reach):
+            text = f"{name} beyond the person's reach: back on its storage slot"
+            self._log("task", "returned", None, text)
 
     def _can_be_picked(self, top) -> bool:
         return self.robot.reachable(top[:2]) or self.person.body.can_reach(top)

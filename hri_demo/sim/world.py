@@ -21,6 +21,7 @@ COUNTER_HALF = (0.62, 0.25, 0.375)  # half extents of the counter block, m
 COUNTER_CENTRE = (0.12, 0.0, -0.375)
 STORAGE_X_MIN = 0.44  # objects with x beyond this lie in storage, m
 RESTING_HEIGHT = 0.03  # an object whose bottom is within this of the counter top rests on it, m
+SLOT_TOLERANCE = 0.02  # an object this far (m) from its storage slot's centre is off its slot
 FALLEN_Z = -0.2  # an object whose centre is this far below the counter top has fallen off, m
 CULLED_BODIES = ("robot",)  # bodies whose unseen links renders leave out (sim.culling)
 
@@ -108,6 +109,26 @@ class World:
         for name in stranded:
             self._put_in_storage(name)
         return stranded
+
+    def return_beyond_person(self, person_can_reach) -> list[str]:
+        """Put back on its slot every object at rest in storage or outside every place that is
+        off its slot (by more than ``SLOT_TOLERANCE``) and beyond the person's arm:
+        ``person_can_reach(point)`` is False for its top point (world, m). The person takes each
+        object from wherever it lies and would try for ever; the robot's reach does not count,
+        as it moves only what its policy chooses. (A gripper that misses an object beside the
+        person's hand can shove its neighbour across the storage row.)"""
+        beyond = [
+            o
+            for o in self.objects
+            if o != self.claimed_by_robot
+            and self.location(o) in (None, STORAGE_NAME)
+            and self._resting(o)
+            and np.linalg.norm(self.position(o)[:2] - self.storage_xy[o]) > SLOT_TOLERANCE
+            and not person_can_reach(self._top_point(o))
+        ]
+        for name in beyond:
+            self._put_in_storage(name)
+        return beyond
 
     def _resting(self, name: str) -> bool:
         """Not held, on the counter and still (below 1 cm/s)."""
