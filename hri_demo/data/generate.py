@@ -37,9 +37,10 @@ from hri_demo.policies.simple import OraclePolicy
 # oracle teacher takes the first open step in task order, not the last (targets and the robot's
 # behaviour change); 5: each record also says which object the robot's current move handles
 # (``robot_object``, None while idle: what the policy knows of its own move; all else as 4 wrote);
-# 6: an object at rest off its slot, in storage or outside every place, beyond the person's arm
-# goes back to its slot (episodes without such a push are as 5 wrote them: 1 of data7's 240)
-GENERATOR_VERSION = "6"
+# 7 (6 named a reverted experiment's data, commit ec563d9): an object at rest off its slot, in
+# storage or outside every place, beyond the person's arm goes back to its slot (episodes without
+# such a push are as 5 wrote them: 1 of data7's 240 and 2 of data8's 64 learner episodes)
+GENERATOR_VERSION = "7"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 
