@@ -277,38 +277,42 @@ def test_an_object_beyond_the_persons_arm_goes_back_to_its_slot(y, claimed, retu
     w.close()
 
 
-def test_a_bowl_pushed_by_a_missed_grasp_does_not_stall_the_task():
-    """Test set_table 2000008: the gripper misses the napkin beside the person's hand and shoves
-    the bowl across the storage row, beyond the person's arm. The person used to try for ever."""
-    env = CollabEnv(task="set_table", split="test")
-    env.reset(seed=2000008)
-    moves = {12: Move("napkin", "tray"), 27: Move("fork", "tray"), 51: Move("knife", "tray")}
+STALLS = {
+    # pour_juice 2000000: the person's arm knocks the napkin out of the gripper; it lands by the
+    # robot's base, where neither can pick it up.
+    "napkin-dropped-by-the-robot-base": (
+        "pour_juice",
+        2000000,
+        {12: Move("napkin", "tray"), 29: Move("bread", "counter_left")},
+        "skill: move(napkin, tray) failed: unreachable",
+        "returned: napkin out of everyone's reach: back in storage",
+    ),
+    # set_table 2000008: the gripper misses the napkin beside the person's hand and shoves the
+    # bowl across the storage row, beyond the person's arm.
+    "bowl-pushed-by-a-missed-grasp": (
+        "set_table",
+        2000008,
+        {12: Move("napkin", "tray"), 27: Move("fork", "tray"), 51: Move("knife", "tray")},
+        "skill: move(napkin, tray) failed: no_contact",
+        "returned: bowl beyond the person's reach: back on its storage slot",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", STALLS, ids=str)
+def test_an_object_out_of_the_persons_reach_does_not_stall_the_task(case):
+    """Test episodes replayed with their robot moves (env steps of 0.5 s); the person used to try
+    for ever."""
+    task, seed, moves, failure, returned = STALLS[case]
+    env = CollabEnv(task=task, split="test")
+    env.reset(seed=seed)
     texts = []
     for i in range(200):
         *_, terminated, _, info = env.step(encode(moves.get(i)))
         texts += [f"{e['kind']}: {e['text']}" for e in info["events"]]
         if terminated:
             break
-    assert "skill: move(napkin, tray) failed: no_contact" in texts
-    assert "returned: bowl beyond the person's reach: back on its storage slot" in texts
-    assert env.unwrapped.session.completed
-    env.close()
-
-
-def test_a_napkin_dropped_by_the_robot_base_does_not_stall_the_task():
-    """Test pour_juice 2000000: the person's arm knocks the napkin out of the gripper; it lands
-    by the robot's base, where neither can pick it up. The person used to try for ever."""
-    env = CollabEnv(task="pour_juice", split="test")
-    env.reset(seed=2000000)
-    moves = {12: Move("napkin", "tray"), 29: Move("bread", "counter_left")}
-    texts = []
-    for i in range(120):
-        *_, terminated, _, info = env.step(encode(moves.get(i)))
-        texts += [f"{e['kind']}: {e['text']}" for e in info["events"]]
-        if terminated:
-            break
-    assert "skill: move(napkin, tray) failed: unreachable" in texts
-    assert "returned: napkin out of everyone's reach: back in storage" in texts
+    assert failure in texts and returned in texts
     assert env.unwrapped.session.completed
     env.close()
 
