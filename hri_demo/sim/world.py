@@ -98,17 +98,9 @@ class World:
         """Put back in storage every object at rest on the counter outside the places and storage
         that nobody can pick up: ``can_be_picked(point)`` is False for its top point (world, m).
         (A dropped object can land by the robot's base, out of the person's reach.)"""
-        stranded = [
-            o
-            for o in self.objects
-            if o != self.claimed_by_robot
-            and self.location(o) is None
-            and self._resting(o)
-            and not can_be_picked(self._top_point(o))
-        ]
-        for name in stranded:
-            self._put_in_storage(name)
-        return stranded
+        return self._return_resting(
+            lambda o: self.location(o) is None and not can_be_picked(self._top_point(o))
+        )
 
     def return_beyond_person(self, person_can_reach) -> list[str]:
         """Put back on its slot every object at rest in storage or outside every place that is
@@ -117,18 +109,23 @@ class World:
         object from wherever it lies and would try for ever; the robot's reach does not count,
         as it moves only what its policy chooses. (A gripper that misses an object beside the
         person's hand can shove its neighbour across the storage row.)"""
-        beyond = [
-            o
-            for o in self.objects
-            if o != self.claimed_by_robot
-            and self.location(o) in (None, STORAGE_NAME)
-            and self._resting(o)
-            and np.linalg.norm(self.position(o)[:2] - self.storage_xy[o]) > SLOT_TOLERANCE
-            and not person_can_reach(self._top_point(o))
+        return self._return_resting(
+            lambda o: (
+                self.location(o) in (None, STORAGE_NAME)
+                and np.linalg.norm(self.position(o)[:2] - self.storage_xy[o]) > SLOT_TOLERANCE
+                and not person_can_reach(self._top_point(o))
+            )
+        )
+
+    def _return_resting(self, lost) -> list[str]:
+        """Put every object at rest that the robot has not claimed and ``lost(name)`` holds for
+        back upright on its storage slot; returns their names."""
+        names = [
+            o for o in self.objects if o != self.claimed_by_robot and self._resting(o) and lost(o)
         ]
-        for name in beyond:
+        for name in names:
             self._put_in_storage(name)
-        return beyond
+        return names
 
     def _resting(self, name: str) -> bool:
         """Not held, on the counter and still (below 1 cm/s)."""
