@@ -1,5 +1,7 @@
 """The simulated kitchen: camera view, the person's body, the robot's skill, the person's script."""
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
@@ -277,42 +279,56 @@ def test_an_object_beyond_the_persons_arm_goes_back_to_its_slot(y, claimed, retu
     w.close()
 
 
+@dataclass(frozen=True)
+class Stall:
+    """A test episode that used to stall, replayed with its robot moves (env step index: move)."""
+
+    task: str
+    seed: int
+    moves: dict
+    failure: str  # the robot's failed skill that set it off
+    returned: str  # the task line that now puts the object back
+    steps: int  # env steps of 0.5 s within which the task must now complete
+
+
 STALLS = {
-    # pour_juice 2000000: the person's arm knocks the napkin out of the gripper; it lands by the
-    # robot's base, where neither can pick it up.
-    "napkin-dropped-by-the-robot-base": (
+    # the person's arm knocks the napkin out of the gripper; it lands by the robot's base, where
+    # neither can pick it up
+    "napkin-dropped-by-the-robot-base": Stall(
         "pour_juice",
         2000000,
         {12: Move("napkin", "tray"), 29: Move("bread", "counter_left")},
         "skill: move(napkin, tray) failed: unreachable",
         "returned: napkin out of everyone's reach: back in storage",
+        steps=120,
     ),
-    # set_table 2000008: the gripper misses the napkin beside the person's hand and shoves the
-    # bowl across the storage row, beyond the person's arm.
-    "bowl-pushed-by-a-missed-grasp": (
+    # the gripper misses the napkin beside the person's hand and shoves the bowl across the
+    # storage row, beyond the person's arm
+    "bowl-pushed-by-a-missed-grasp": Stall(
         "set_table",
         2000008,
         {12: Move("napkin", "tray"), 27: Move("fork", "tray"), 51: Move("knife", "tray")},
         "skill: move(napkin, tray) failed: no_contact",
         "returned: bowl beyond the person's reach: back on its storage slot",
+        steps=200,
     ),
 }
 
 
 @pytest.mark.parametrize("case", STALLS, ids=str)
 def test_an_object_out_of_the_persons_reach_does_not_stall_the_task(case):
-    """Test episodes replayed with their robot moves (env steps of 0.5 s); the person used to try
-    for ever."""
-    task, seed, moves, failure, returned = STALLS[case]
-    env = CollabEnv(task=task, split="test")
-    env.reset(seed=seed)
+    """The person used to try for ever."""
+    stall = STALLS[case]
+    env = CollabEnv(task=stall.task, split="test")
+    env.reset(seed=stall.seed)
     texts = []
-    for i in range(200):
-        *_, terminated, _, info = env.step(encode(moves.get(i)))
+    for i in range(stall.steps):
+        *_, terminated, _, info = env.step(encode(stall.moves.get(i)))
         texts += [f"{e['kind']}: {e['text']}" for e in info["events"]]
         if terminated:
             break
-    assert failure in texts and returned in texts
+    assert stall.failure in texts
+    assert stall.returned in texts
     assert env.unwrapped.session.completed
     env.close()
 
