@@ -19,6 +19,9 @@ from hri_demo.policies.registry import DEFAULT_POLICY, policy_names
 from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
 
 MB = 1 << 20
+# the recipe the shipped pair was trained with (session 22): --config default with 8 stage-two
+# epochs, where the default has 6 since session 24 (policies/README.md)
+SHIPPED_CONFIG = "shift_detector_long"
 RERUN = (("make_tea", 0), ("set_table", 0))  # (task, test-split index) rerun per checkpoint
 
 
@@ -34,11 +37,12 @@ def test_shipped_checkpoint_loads_with_its_config_vocabulary_and_prior(name):
     assert (model.relation is None) == (name == "vilingmmt_nograph")
     assert len(blob["vocab"]) == model.config.vocab_size
     assert blob["prior"]["n"]
-    recipe = recipe_of(CONFIGS["default"])
-    assert same_recipe(blob["extra"]["train_config"], recipe)  # the --config default recipe
+    config = CONFIGS[SHIPPED_CONFIG]  # the model card's recipe: --config shift_detector_long
+    assert blob["extra"]["config_name"] == SHIPPED_CONFIG
+    assert same_recipe(blob["extra"]["train_config"], recipe_of(config))
     assert blob["extra"]["train_seconds"] > 0
     members = load_members(model, blob)  # the recipe's ensemble, on one detector
-    assert len(members) == 1 + len(CONFIGS["default"].ensemble_word_dropout) == 2
+    assert len(members) == 1 + len(config.ensemble_word_dropout) == 2
     assert all(m.detector is model.detector and m.config == model.config for m in members)
     states = [blob["state_dict"], *(m["state_dict"] for m in blob["members"])]
     floats = [v for state in states for v in state.values() if v.is_floating_point()]

@@ -536,6 +536,33 @@ def test_an_ensemble_recipe_trains_its_members_on_one_detector_and_ships_them(
     assert any("resumed_from_epoch" in r for r in _log(member_file))
 
 
+def test_ensemble_members_share_stage_two_inputs_exactly(data, trained, tmp_path, monkeypatch):
+    """The second member takes the first member's detector pass and cache (one pass, not two)
+    and trains to the very weights a pass of its own gives."""
+    import hri_demo.training.train as train_module
+
+    passes, detect, inputs = [], train_module.detect_split, train_module.stage_two_inputs
+    monkeypatch.setattr(
+        train_module, "detect_split", lambda *a, **k: [passes.append(1), detect(*a, **k)][1]
+    )
+
+    def ensemble(name: str) -> tuple[list[dict], dict, int]:
+        out, passes[:] = tmp_path / name, []
+        args = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(out)]
+        assert train([*args, "--detector", str(trained)]) == 0
+        blob = load_checkpoint(out)[1]
+        return [blob["state_dict"], *(m["state_dict"] for m in blob["members"])], blob, len(passes)
+
+    shared, shared_blob, one_pass = ensemble("shared.pt")
+    # every member its own pass, as before the inputs were shared
+    monkeypatch.setattr(train_module, "stage_two_inputs", lambda *a: inputs(*a[:-1], {}))
+    alone, alone_blob, two_passes = ensemble("alone.pt")
+    assert (one_pass, two_passes) == (1, 2)
+    assert shared_blob["prior"] == alone_blob["prior"] and len(shared) == len(alone) == 2
+    for x, y in zip(shared, alone, strict=True):
+        assert x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
+
+
 def test_a_member_that_does_not_fit_is_a_checkpoint_error(trained, tmp_path):
     from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_members
 

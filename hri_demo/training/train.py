@@ -99,13 +99,19 @@ SINGLE = TrainConfig(
 # sessions 9 to 21 (with DAgger since session 17)
 ENSEMBLE = replace(SINGLE, ensemble_word_dropout=(0.6,))
 
+# ENSEMBLE with stage one 8 epochs long and half its frames randomised in image space
+# (augment.Randomisation) on top of the data's randomised looks, against the detector's loss
+# under the shifted look (session 21); the shipped checkpoints' recipe since session 22, trained
+# as --config shift_detector_long (below), the same
+SHIFT_DETECTOR_LONG = replace(
+    ENSEMBLE, detector_epochs=8, detector_randomisation=Randomisation(probability=0.5)
+)
+
 CONFIGS = {
-    # the shipped checkpoints' recipe (session 22): ENSEMBLE with stage one 8 epochs long and
-    # half its frames randomised in image space (augment.Randomisation) on top of the data's
-    # randomised looks, against the detector's loss under the shifted look (session 21)
-    "default": replace(
-        ENSEMBLE, detector_epochs=8, detector_randomisation=Randomisation(probability=0.5)
-    ),
+    # the recipe of SPEC §8's 90 minutes (session 24): the shipped checkpoints' recipe
+    # (SHIFT_DETECTOR_LONG) with 6 stage-two epochs instead of 8, which saves about 14 of its
+    # minutes on 2 cores (policies/README.md, "Session 24")
+    "default": replace(SHIFT_DETECTOR_LONG, epochs=6),
     # the recipe shipped in sessions 9 to 21 (the default experiments of those sessions ran on)
     "ensemble": ENSEMBLE,
     # ensemble's first member alone: shipped in session 8 (trained as --config looks, the same)
@@ -177,8 +183,8 @@ CONFIGS["shift_detector"] = replace(
     CONFIGS["ensemble"], detector_randomisation=Randomisation(probability=0.5)
 )
 # shift_detector with stage one 8 epochs long: randomised frames are harder to learn; the
-# default since session 22 (the shipped files were trained under this name)
-CONFIGS["shift_detector_long"] = replace(CONFIGS["shift_detector"], detector_epochs=8)
+# shipped files' recipe (session 22; the default until session 24, which shortened stage two)
+CONFIGS["shift_detector_long"] = SHIFT_DETECTOR_LONG
 # ensemble with stage one 8 epochs long instead of 5: its detector underfits the randomised
 # half of its own training frames (session 21: train mAP 0.75 there, 0.90 on the plain half)
 CONFIGS["long_stage_one"] = replace(CONFIGS["ensemble"], detector_epochs=8)
@@ -304,12 +310,13 @@ def main(argv=None) -> int:
     digests = {str(f): split_digest(f / "train") for f in (args.data, *args.dagger)}
     data = Data(train, stage_two, rounds, digests)
     members = member_configs(cfg)
-    train_member(cfg, args, data, out, args.detector)
+    inputs: dict = {}  # stage two's inputs, computed once for the members that share them
+    train_member(cfg, args, data, out, args.detector, inputs)
     if args.detector_only:
         return 0
     paths = [member_path(out, i) for i in range(1, len(members))]
     for path, member in zip(paths, members[1:], strict=True):
-        train_member(member, args, data, path, out)  # on the first member's detector
+        train_member(member, args, data, path, out, inputs)  # on the first member's detector
     if paths:
         combine(out, paths)
     if args.ship is not None:
@@ -392,8 +399,48 @@ def combine(out: Path, paths: list[Path]) -> None:
     print(json.dumps({"ensemble": str(out), "members": 1 + len(members)}))
 
 
-def train_member(cfg: TrainConfig, args, data: Data, out: Path, detector: Path | None):
-    """Stage one (or ``detector``'s) and stage two of one model, into ``out`` (resumable)."""
+def cache_key(cfg: TrainConfig) -> tuple:
+    """What stage two's inputs depend on besides the detector and the data: members of one
+    ensemble (:func:`member_configs`) differ only in word dropout, so they share one key."""
+    return (
+        cfg.seed,
+        cfg.image_jitter,
+        cfg.cache_randomisation,
+        cfg.ignore_busy_moves,
+        cfg.settle_frames,
+    )
+
+
+def stage_two_inputs(model, cfg: TrainConfig, data: Data, vocab, prior, rng, inputs: dict):
+    """(prior, cached frames) of stage two: the detector's pass over ``data.stage_two`` (the
+    relation prior counted from it when ``prior`` is None) and :func:`cache_split`. ``inputs``
+    keeps them for the next member on the same detector under :func:`cache_key`: the pass
+    draws only from ``rng``, which each member seeds alike, so a member gets the very tensors
+    its own pass would give, and the ensemble's second pass (about 2 min) is saved."""
+    key = cache_key(cfg)
+    if key not in inputs:
+        detected = detect_split(
+            model,
+            data.stage_two,
+            jitter=cfg.image_jitter,
+            rng=rng,
+            randomisation=cfg.cache_randomisation,
+        )
+        if prior is None:
+            prior = prior_from(detected)
+        cached = cache_split(
+            model, data.stage_two, vocab, prior, detected, cfg.ignore_busy_moves, cfg.settle_frames
+        )
+        inputs[key] = (prior, cached)
+    return inputs[key]
+
+
+def train_member(
+    cfg: TrainConfig, args, data: Data, out: Path, detector: Path | None, inputs: dict
+):
+    """Stage one (or ``detector``'s) and stage two of one model, into ``out`` (resumable);
+    ``inputs``: stage two's inputs shared between the members of one run
+    (:func:`stage_two_inputs`)."""
     train = data.train
     torch.manual_seed(cfg.seed)
     if args.threads < 1:
@@ -489,19 +536,8 @@ def train_member(cfg: TrainConfig, args, data: Data, out: Path, detector: Path |
         return
     remaining = max(0, cfg.epochs - start_epoch)
     if remaining:
-        # one detector pass serves prior and cache
-        detected = detect_split(
-            model,
-            data.stage_two,
-            jitter=cfg.image_jitter,
-            rng=jitter_rng,
-            randomisation=cfg.cache_randomisation,
-        )
-        if prior is None:  # a fresh model: the prior is counted over the training detections
-            prior = prior_from(detected)
-        cached = cache_split(
-            model, data.stage_two, vocab, prior, detected, cfg.ignore_busy_moves, cfg.settle_frames
-        )
+        # one detector pass serves prior and cache; a fresh model counts its prior there
+        prior, cached = stage_two_inputs(model, cfg, data, vocab, prior, jitter_rng, inputs)
         train_encoder_decoder(
             model,
             cached,
