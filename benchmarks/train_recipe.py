@@ -1,4 +1,4 @@
-"""The whole training recipe of the shipped model, from a clean checkout, timed part by part.
+"""The whole training recipe, from a clean checkout, timed part by part (default: the shipped one).
 
 python benchmarks/train_recipe.py [--out runs/recipe] [--config default] [--twin]
 

@@ -19,8 +19,7 @@ from hri_demo.policies.registry import DEFAULT_POLICY, policy_names
 from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
 
 MB = 1 << 20
-# the recipe the shipped pair was trained with (session 22): --config default with 8 stage-two
-# epochs, where the default has 6 since session 24 (policies/README.md)
+# the name the shipped pair was trained under (session 22); its recipe is --config default's
 SHIPPED_CONFIG = "shift_detector_long"
 RERUN = (("make_tea", 0), ("set_table", 0))  # (task, test-split index) rerun per checkpoint
 
@@ -37,9 +36,9 @@ def test_shipped_checkpoint_loads_with_its_config_vocabulary_and_prior(name):
     assert (model.relation is None) == (name == "vilingmmt_nograph")
     assert len(blob["vocab"]) == model.config.vocab_size
     assert blob["prior"]["n"]
-    config = CONFIGS[SHIPPED_CONFIG]  # the model card's recipe: --config shift_detector_long
+    config = CONFIGS["default"]
     assert blob["extra"]["config_name"] == SHIPPED_CONFIG
-    assert same_recipe(blob["extra"]["train_config"], recipe_of(config))
+    assert same_recipe(blob["extra"]["train_config"], recipe_of(config))  # --config default's
     assert blob["extra"]["train_seconds"] > 0
     members = load_members(model, blob)  # the recipe's ensemble, on one detector
     assert len(members) == 1 + len(config.ensemble_word_dropout) == 2

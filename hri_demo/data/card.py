@@ -75,9 +75,11 @@ def combined_digest(digests: dict[str, str]) -> str:
 
 
 def split_digest(split_dir: Path) -> str:
-    """The digest of a split: equal for two folders exactly when every episode's records are,
-    so a regenerated split can be checked against the one a checkpoint was trained on
-    (``extra["data_digests"]``)."""
+    """The digest of a split: equal for two folders exactly when every episode's file is, so a
+    regenerated split can be checked against the one a checkpoint was trained on
+    (``extra["data_digests"]``). The file holds the episode's meta too: a ``--learner`` folder
+    made with the same learner saved under another path has the same records but another
+    digest (``meta.learner.checkpoint`` is the path as given)."""
     return combined_digest(episode_digests(split_dir))
 
 

@@ -108,10 +108,8 @@ SHIFT_DETECTOR_LONG = replace(
 )
 
 CONFIGS = {
-    # the recipe of SPEC §8's 90 minutes (session 24): the shipped checkpoints' recipe
-    # (SHIFT_DETECTOR_LONG) with 6 stage-two epochs instead of 8, which saves about 14 of its
-    # minutes on 2 cores (policies/README.md, "Session 24")
-    "default": replace(SHIFT_DETECTOR_LONG, epochs=6),
+    # the shipped checkpoints' recipe (session 22), SHIFT_DETECTOR_LONG
+    "default": SHIFT_DETECTOR_LONG,
     # the recipe shipped in sessions 9 to 21 (the default experiments of those sessions ran on)
     "ensemble": ENSEMBLE,
     # ensemble's first member alone: shipped in session 8 (trained as --config looks, the same)
@@ -183,8 +181,12 @@ CONFIGS["shift_detector"] = replace(
     CONFIGS["ensemble"], detector_randomisation=Randomisation(probability=0.5)
 )
 # shift_detector with stage one 8 epochs long: randomised frames are harder to learn; the
-# shipped files' recipe (session 22; the default until session 24, which shortened stage two)
+# shipped files' recipe (session 22: they were trained under this name), now the default
 CONFIGS["shift_detector_long"] = SHIFT_DETECTOR_LONG
+# the default with 6 stage-two epochs instead of 8, for SPEC §8's 90 minutes: 77 min on 2 cores
+# from a clean checkout, but test F1 0.930 against the shipped pair's 0.967 (one draw; session
+# 24, trained as commit 5f08d54's --config default; not adopted, policies/README.md)
+CONFIGS["short_stage_two"] = replace(SHIFT_DETECTOR_LONG, epochs=6)
 # ensemble with stage one 8 epochs long instead of 5: its detector underfits the randomised
 # half of its own training frames (session 21: train mAP 0.75 there, 0.90 on the plain half)
 CONFIGS["long_stage_one"] = replace(CONFIGS["ensemble"], detector_epochs=8)
