@@ -29,20 +29,9 @@ import time
 from pathlib import Path
 
 import torch
+from decision_latency import matmul_rate  # benchmarks/ is the script's folder
 
 LEARNER_COMMIT = "a4b2abf"  # session 11's policies/vilingmmt.pt: the DAgger round's learner
-
-
-def matmul_gflops(threads: int = 2, n: int = 1024, reps: int = 50) -> float:
-    """Median-free quick rate of an n x n float32 matrix multiply, GFLOP/s, after a warm-up."""
-    torch.set_num_threads(threads)
-    a, b = torch.randn(n, n), torch.randn(n, n)
-    for _ in range(10):
-        a @ b
-    start = time.perf_counter()
-    for _ in range(reps):
-        a @ b
-    return 2 * n**3 * reps / (time.perf_counter() - start) / 1e9
 
 
 def parts(out: Path, config: str, twin: bool) -> list[tuple[str, list[str]]]:
@@ -63,9 +52,11 @@ def parts(out: Path, config: str, twin: bool) -> list[tuple[str, list[str]]]:
     ]
     if twin:
         ablation = ["--no-graph", "--detector", str(out / "vilingmmt.pt")]
-        files = ["--out", str(out / "vilingmmt_nograph.pt")]
-        files += ["--ship", str(out / "vilingmmt_nograph.f16.pt")]
-        steps.append(("twin (--no-graph, not in the recipe's time)", [*train, *ablation, *files]))
+        twin_files = ["--out", str(out / "vilingmmt_nograph.pt")]
+        twin_files += ["--ship", str(out / "vilingmmt_nograph.f16.pt")]
+        steps.append(
+            ("twin (--no-graph, not in the recipe's time)", [*train, *ablation, *twin_files])
+        )
     return steps
 
 
@@ -84,7 +75,9 @@ def main(argv=None) -> int:
     if learner.returncode:
         sys.exit(f"git show {LEARNER_COMMIT}: {learner.stderr.decode().strip()}")
     (args.out / "s11-vilingmmt.pt").write_bytes(learner.stdout)
-    report = {"config": args.config, "matmul_gflops_2_threads": round(matmul_gflops(), 1)}
+    torch.set_num_threads(2)
+    rate = matmul_rate(reps=50) / 1e9  # GFLOP/s
+    report = {"config": args.config, "matmul_gflops_2_threads": round(rate, 1)}
     report["parts_s"], recipe_s = {}, 0.0
     for name, cmd in parts(args.out, args.config, args.twin):
         print(json.dumps({"part": name, "command": " ".join(cmd)}), flush=True)

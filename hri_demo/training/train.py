@@ -401,16 +401,10 @@ def combine(out: Path, paths: list[Path]) -> None:
     print(json.dumps({"ensemble": str(out), "members": 1 + len(members)}))
 
 
-def cache_key(cfg: TrainConfig) -> tuple:
-    """What stage two's inputs depend on besides the detector and the data: members of one
-    ensemble (:func:`member_configs`) differ only in word dropout, so they share one key."""
-    return (
-        cfg.seed,
-        cfg.image_jitter,
-        cfg.cache_randomisation,
-        cfg.ignore_busy_moves,
-        cfg.settle_frames,
-    )
+def cache_key(cfg: TrainConfig) -> TrainConfig:
+    """``cfg`` without what :func:`member_configs` varies between the members of one ensemble
+    (their word dropout, which stage two applies after the cache), so they share one key."""
+    return replace(cfg, word_dropout=0.0, ensemble_word_dropout=())
 
 
 def stage_two_inputs(model, cfg: TrainConfig, data: Data, vocab, prior, rng, inputs: dict):
