@@ -2,6 +2,7 @@
 
 import json
 import pickle
+from pathlib import Path
 
 import pytest
 import torch
@@ -549,7 +550,7 @@ def test_ensemble_members_share_stage_two_inputs_exactly(data, trained, tmp_path
     def ensemble(name: str) -> tuple[list[dict], dict, int]:
         out, passes[:] = tmp_path / name, []
         args = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(out)]
-        assert train([*args, "--detector", str(trained)]) == 0
+        assert train([*args, "--detector", str(trained), "--members-in-turn"]) == 0
         blob = load_checkpoint(out)[1]
         return [blob["state_dict"], *(m["state_dict"] for m in blob["members"])], blob, len(passes)
 
@@ -561,6 +562,53 @@ def test_ensemble_members_share_stage_two_inputs_exactly(data, trained, tmp_path
     assert shared_blob["prior"] == alone_blob["prior"] and len(shared) == len(alone) == 2
     for x, y in zip(shared, alone, strict=True):
         assert x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
+
+
+def test_members_side_by_side_train_exactly_as_one_thread_in_turn(data, trained, tmp_path):
+    """With --threads 2 an ensemble's members train stage two at once, one process and one
+    thread each, to the very weights that --threads 1 (one after another) gives."""
+    import os
+
+    from hri_demo.training.train import member_path
+
+    def ensemble(name: str, *flags: str) -> tuple[list[dict], Path]:
+        out = tmp_path / name
+        args = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(out), *flags]
+        assert train([*args, "--detector", str(trained)]) == 0
+        blob = load_checkpoint(out)[1]
+        return [blob["state_dict"], *(m["state_dict"] for m in blob["members"])], out
+
+    in_turn, _ = ensemble("in_turn.pt", "--threads", "1")
+    at_once, out = ensemble("at_once.pt", "--threads", "2")
+    rows = [
+        next(r for r in _log(path) if "stage_two_threads" in r)
+        for path in (out, member_path(out, 1))
+    ]
+    assert [r["stage_two_threads"] for r in rows] == [1, 1]
+    pids = {r["pid"] for r in rows}
+    assert len(pids) == 2 and os.getpid() not in pids  # two processes, neither this one
+    assert len(in_turn) == len(at_once) == 2
+    for x, y in zip(in_turn, at_once, strict=True):
+        assert x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
+
+
+def test_a_member_failing_side_by_side_is_named_and_the_others_epochs_are_kept(
+    data, trained, tmp_path, capsys
+):
+    import shutil
+
+    from hri_demo.training.train import member_path
+
+    out = tmp_path / "e.pt"
+    shutil.copy(trained, member_path(out, 1))  # another recipe's file: that member refuses it
+    args = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(out)]
+    with pytest.raises(SystemExit) as err:
+        train([*args, "--detector", str(trained), "--threads", "2"])
+    assert err.value.code == 2
+    message = capsys.readouterr().err.strip().splitlines()[-1]
+    assert message.startswith(f"error: --out {member_path(out, 1)}: its stage two stopped")
+    assert "Traceback" not in message
+    assert load_checkpoint(out)[1]["extra"]["epoch"] == 2  # the first member finished
 
 
 def test_a_member_that_does_not_fit_is_a_checkpoint_error(trained, tmp_path):

@@ -311,13 +311,15 @@ def train_encoder_decoder(
     done_epochs: int = 0,
     loss_weights: tuple[float, float, float] = (1.0, 1.0, 1.0),
     word_dropout: float = 0.0,
+    bar: tuple[str, int | None] = ("encoder-decoder", None),
 ) -> list[float]:
     """Stage two: teacher-forced cross-entropy of the output sequence; detector frozen.
 
     Trains ``epochs`` more epochs; ``done_epochs`` were taken by an earlier run (resume), so the
     learning-rate curve spans ``done_epochs + epochs``. ``loss_weights`` weight the tokens of the
     description, intent and suggestion (:func:`weighted_loss`); ``word_dropout`` is
-    :func:`mask_words`' largest rate. Returns the plain cross-entropy per epoch.
+    :func:`mask_words`' largest rate. ``bar``: the progress bar's label and line (members trained
+    side by side each take a line of their own). Returns the plain cross-entropy per epoch.
     """
     for p in model.detector.parameters():
         p.requires_grad_(False)
@@ -332,7 +334,9 @@ def train_encoder_decoder(
         model.train()
         model.detector.eval()
         order, total, total_w = rng.permutation(len(cached)), 0.0, 0.0
-        for i in tqdm(range(0, len(order), batch), desc=f"encoder-decoder {epoch + 1}/{epochs}"):
+        label, line = bar
+        bars = tqdm(range(0, len(order), batch), f"{label} {epoch + 1}/{epochs}", position=line)
+        for i in bars:
             pooled, boxes, classes, rel, words, busy, carrying, t_in, t_out, segment = collate(
                 [cached[int(j)] for j in order[i : i + batch]]
             )

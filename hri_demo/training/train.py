@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
@@ -288,6 +290,13 @@ def main(argv=None) -> int:
         " for more rounds",
     )
     ap.add_argument(
+        "--members-in-turn",
+        action="store_true",
+        help="train an ensemble's members' stage two one after another with all --threads (by"
+        " default they train side by side, one process each, when --threads covers them: faster"
+        " on 2 cores, where one stage-two process gains only about 1.4 times from a second thread)",
+    )
+    ap.add_argument(
         "--seed",
         type=int,
         help="the recipe's seed (default: the config's, 0): anchors, detector, stage two and init"
@@ -313,12 +322,15 @@ def main(argv=None) -> int:
     data = Data(train, stage_two, rounds, digests)
     members = member_configs(cfg)
     inputs: dict = {}  # stage two's inputs, computed once for the members that share them
-    train_member(cfg, args, data, out, args.detector, inputs)
-    if args.detector_only:
-        return 0
     paths = [member_path(out, i) for i in range(1, len(members))]
-    for path, member in zip(paths, members[1:], strict=True):
-        train_member(member, args, data, path, out, inputs)  # on the first member's detector
+    if side_by_side(args, members):
+        train_side_by_side(members, args, data, [out, *paths], inputs)
+    else:
+        train_member(cfg, args, data, out, args.detector, inputs)
+        if args.detector_only:
+            return 0
+        for path, member in zip(paths, members[1:], strict=True):
+            train_member(member, args, data, path, out, inputs)  # on the first member's detector
     if paths:
         combine(out, paths)
     if args.ship is not None:
@@ -431,12 +443,61 @@ def stage_two_inputs(model, cfg: TrainConfig, data: Data, vocab, prior, rng, inp
     return inputs[key]
 
 
+def side_by_side(args, members: list[TrainConfig]) -> bool:
+    """Whether the members' stage two run side by side (:func:`train_side_by_side`): an ensemble,
+    at least one thread each, not ``--members-in-turn`` or ``--detector-only``."""
+    alone = args.members_in_turn or args.detector_only
+    return not alone and 2 <= len(members) <= args.threads
+
+
+def train_side_by_side(members: list[TrainConfig], args, data: Data, paths: list[Path], inputs):
+    """Stage one of ``members[0]`` (or ``--detector``'s) and stage two's shared inputs in this
+    process, then each member's stage two in a process of its own (forked: it inherits the
+    inputs) with ``--threads`` shared out between them. With one thread each, the members come
+    out exactly as ``--threads 1 --members-in-turn`` trains them (every member draws from its own
+    seeded streams, and the first resumes the stage-one checkpoint written here). A member whose
+    process fails is named in a one-line error; its epochs so far stay in its file, and the same
+    command resumes every member."""
+    train_member(members[0], args, data, paths[0], args.detector, inputs, stage_two=False)
+    each = argparse.Namespace(**{**vars(args), "threads": args.threads // len(members)})
+    fork = multiprocessing.get_context("fork")
+    jobs = [
+        fork.Process(target=train_member, args=(m, each, data, p, paths[0], inputs, True, i))
+        for i, (m, p) in enumerate(zip(members, paths, strict=True))
+    ]
+    for job in jobs:
+        job.start()
+    for job in jobs:
+        job.join()
+    failed = [(p, job.exitcode) for p, job in zip(paths, jobs, strict=True) if job.exitcode]
+    if failed:
+        path, code = failed[0]
+        fail(
+            f"--out {path}: its stage two stopped (exit code {code}; log {log_path_of(path)}):"
+            " run the same command again to resume every member"
+        )
+
+
+def log_path_of(out: Path) -> Path:
+    """The loss log (JSON lines) written beside checkpoint ``out``."""
+    return out.with_suffix(".log.jsonl")
+
+
 def train_member(
-    cfg: TrainConfig, args, data: Data, out: Path, detector: Path | None, inputs: dict
+    cfg: TrainConfig,
+    args,
+    data: Data,
+    out: Path,
+    detector: Path | None,
+    inputs: dict,
+    stage_two: bool = True,
+    line: int | None = None,
 ):
     """Stage one (or ``detector``'s) and stage two of one model, into ``out`` (resumable);
     ``inputs``: stage two's inputs shared between the members of one run
-    (:func:`stage_two_inputs`)."""
+    (:func:`stage_two_inputs`). ``stage_two=False`` stops once those inputs are ready, with
+    stage one kept in ``out`` (epoch 0) for the members' processes; ``line``: the progress
+    bar's line (members side by side)."""
     train = data.train
     torch.manual_seed(cfg.seed)
     if args.threads < 1:
@@ -444,7 +505,7 @@ def train_member(
     torch.set_num_threads(args.threads)
     # one stream per use: stage two draws the same with or without --detector
     anchor_rng, detector_rng, stage2_rng, jitter_rng = np.random.default_rng(cfg.seed).spawn(4)
-    log_path = out.with_suffix(".log.jsonl")
+    log_path = log_path_of(out)
     started = time.perf_counter()
 
     def log(row: dict) -> None:
@@ -534,6 +595,11 @@ def train_member(
     if remaining:
         # one detector pass serves prior and cache; a fresh model counts its prior there
         prior, cached = stage_two_inputs(model, cfg, data, vocab, prior, jitter_rng, inputs)
+        if not stage_two:
+            if not out.exists():
+                checkpoint(0)
+            return
+        log({"stage_two_threads": args.threads, "pid": os.getpid()})
         train_encoder_decoder(
             model,
             cached,
@@ -546,6 +612,7 @@ def train_member(
             done_epochs=start_epoch,
             loss_weights=cfg.loss_weights,
             word_dropout=cfg.word_dropout,
+            bar=(out.stem if line is not None else "encoder-decoder", line),
         )
     log({"checkpoint": str(out)})
 
