@@ -4,7 +4,9 @@
 (tests). ``--no-graph`` trains the ViLing-MMT-G ablation (no relation embedding). A checkpoint
 is written after every stage-two epoch; running again with the same ``--out`` resumes from it.
 ``--dagger FOLDER`` adds the ``learner`` episodes of ``generate_data --learner``'s folder to stage
-two's data (DAgger's aggregated data set; stage one still trains on ``--data`` alone).
+two's data (DAgger's aggregated data set; stage one still trains on ``--data`` alone). An
+ensemble's members train stage two side by side, one process each, when ``--threads`` covers them
+(:func:`train_side_by_side`), else one after another.
 """
 
 from __future__ import annotations

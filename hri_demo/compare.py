@@ -1,0 +1,8 @@
+"""Entry point of ``python -m hri_demo.compare`` (code: :mod:`hri_demo.cli.compare`)."""
+
+import sys
+
+from hri_demo.cli.compare import main
+
+if __name__ == "__main__":
+    sys.exit(main())
