@@ -77,7 +77,6 @@ def main() -> None:
     model.detector.load_state_dict(source.detector.state_dict())
     model.eval()
     sub = Subset(full, min(len(full), members[0].batch * args.batches))
-    sub.episodes = full.episodes
     detected = detect_split(model, sub)
     cached = cache_split(model, sub, vocab, prior_from(detected), detected, True)
     times = {"in turn": [], "side by side": []}

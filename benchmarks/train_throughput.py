@@ -26,9 +26,13 @@ from hri_demo.training.train import CONFIGS, build_vocabulary
 
 
 class Subset:
+    """The first ``n`` frames of a SimDataset, with what ``cache_split`` reads of it (the
+    frame index and the episodes' records)."""
+
     def __init__(self, data, n):
         self.data, self.n = data, n
         self.index = data.index[:n]
+        self.episodes = data.episodes
 
     def __len__(self):
         return self.n
