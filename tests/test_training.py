@@ -592,6 +592,15 @@ def test_members_side_by_side_train_exactly_as_one_thread_in_turn(data, trained,
         assert x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
 
 
+@pytest.mark.parametrize(
+    "threads, members, shares", [(2, 2, [1, 1]), (3, 2, [2, 1]), (4, 2, [2, 2]), (5, 3, [2, 2, 1])]
+)
+def test_side_by_side_members_share_out_every_thread(threads, members, shares):
+    from hri_demo.training.train import thread_shares
+
+    assert thread_shares(threads, members) == shares
+
+
 def test_a_member_failing_side_by_side_is_named_and_the_others_epochs_are_kept(
     data, trained, tmp_path, capsys
 ):

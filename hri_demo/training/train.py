@@ -455,16 +455,17 @@ def side_by_side(args, members: list[TrainConfig]) -> bool:
 def train_side_by_side(members: list[TrainConfig], args, data: Data, paths: list[Path], inputs):
     """Stage one of ``members[0]`` (or ``--detector``'s) and stage two's shared inputs in this
     process, then each member's stage two in a process of its own (forked: it inherits the
-    inputs) with ``--threads`` shared out between them. With one thread each, the members come
-    out exactly as ``--threads 1 --members-in-turn`` trains them (every member draws from its own
-    seeded streams, and the first resumes the stage-one checkpoint written here). A member whose
-    process fails is named in a one-line error; its epochs so far stay in its file, and the same
-    command resumes every member."""
+    inputs) with ``--threads`` shared out between them (:func:`thread_shares`). With one thread
+    each, the members come out exactly as ``--threads 1 --members-in-turn`` trains them (every
+    member draws from its own seeded streams, and the first resumes the stage-one checkpoint
+    written here). A member whose process fails is named in a one-line error; its epochs so far
+    stay in its file, and the same command resumes every member."""
     train_member(members[0], args, data, paths[0], args.detector, inputs, stage_two=False)
-    each = argparse.Namespace(**{**vars(args), "threads": args.threads // len(members)})
+    shares = thread_shares(args.threads, len(members))
+    each = [argparse.Namespace(**{**vars(args), "threads": n}) for n in shares]
     fork = multiprocessing.get_context("fork")
     jobs = [
-        fork.Process(target=train_member, args=(m, each, data, p, paths[0], inputs, True, i))
+        fork.Process(target=train_member, args=(m, each[i], data, p, paths[0], inputs, True, i))
         for i, (m, p) in enumerate(zip(members, paths, strict=True))
     ]
     for job in jobs:
@@ -478,6 +479,13 @@ def train_side_by_side(members: list[TrainConfig], args, data: Data, paths: list
             f"--out {path}: its stage two stopped (exit code {code}; log {log_path_of(path)}):"
             " run the same command again to resume every member"
         )
+
+
+def thread_shares(threads: int, members: int) -> list[int]:
+    """Torch threads of each member side by side: ``threads`` shared out as evenly as they go,
+    the first members taking one more where they do not divide (3 between 2: 2 and 1), so no
+    thread is left idle."""
+    return [threads // members + (i < threads % members) for i in range(members)]
 
 
 def log_path_of(out: Path) -> Path:
