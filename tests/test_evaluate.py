@@ -235,3 +235,24 @@ def test_move_timing_measures_each_matched_moves_lead_after_its_window_opened(tm
     assert breakdown_main(["--eval", str(tmp_path), "--timing"]) == 0
     text = (tmp_path / "breakdown.md").read_text()
     assert "| test | p | set_table | napkin | 3 | +0.50 | -0.50 | 1 |" in text
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["hri_demo.cli.results"],
+        ["hri_demo.cli.breakdown"],
+        ["hri_demo.cli.compare", "--policies", "a,b"],
+    ],
+    ids=["results", "breakdown", "compare"],
+)
+def test_an_evaluation_folder_with_a_broken_line_is_a_one_line_error(command, tmp_path, capsys):
+    import importlib
+
+    main = importlib.import_module(command[0]).main
+    path = tmp_path / "results.jsonl"
+    path.write_text('{"status": "ok"}\nnot json\n{"status": "ok"}\n')  # torn in the middle
+    with pytest.raises(SystemExit) as exit_:
+        main(["--eval", str(tmp_path), *command[1:]])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err == f"error: --eval: {path}: line 2 is not valid JSON\n"

@@ -10,8 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import fail
-from hri_demo.evaluation.batch import read_rows
+from hri_demo.cli.errors import fail, results_or_fail
 from hri_demo.evaluation.breakdown import (
     breakdown,
     scores_markdown,
@@ -46,10 +45,7 @@ def main(argv=None) -> int:
     )
     args = ap.parse_args(argv)
     exclude = frozenset(_pair(e) for e in args.exclude)
-    try:
-        rows = latest_rows(read_rows(args.eval / "results.jsonl"))
-    except ValueError as err:
-        fail(f"--eval: {err}")
+    rows = latest_rows(results_or_fail(args.eval))
     if args.policy:
         rows = [r for r in rows if args.policy in r["policy"]]
     if not rows:

@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.cli.errors import fail
-from hri_demo.evaluation.batch import read_rows
+from hri_demo.cli.errors import fail, results_or_fail
 from hri_demo.evaluation.paired import paired_gap, shared_episodes
 from hri_demo.evaluation.summary import latest_rows
 
@@ -21,13 +20,9 @@ from hri_demo.evaluation.summary import latest_rows
 def _rows(folders: list[Path]) -> list[dict]:
     rows = []
     for folder in folders:
-        path = folder / "results.jsonl"
-        if not path.exists():
+        if not (folder / "results.jsonl").exists():
             fail(f"--eval {folder}: no results.jsonl there")
-        try:
-            rows += read_rows(path)
-        except ValueError as err:
-            fail(f"--eval: {err}")
+        rows += results_or_fail(folder)
     return latest_rows(rows)
 
 

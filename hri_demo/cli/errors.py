@@ -26,3 +26,15 @@ def checkpoint_or_fail(path: Path, flag: str):
         return load_checkpoint(Path(path))
     except CHECKPOINT_ERRORS as err:
         fail(f"{flag} {path}: not a readable ViLing-MMT checkpoint ({reason(err)})")
+
+
+def results_or_fail(folder: Path, flag: str = "--eval") -> list[dict]:
+    """The rows of ``folder/results.jsonl`` (``evaluate``'s ``--out``; none where the file is not
+    there), or a one-line error naming ``flag`` and the line that is not JSON: for the entry
+    points that read an evaluation folder."""
+    from hri_demo.evaluation.batch import read_rows
+
+    try:
+        return read_rows(Path(folder) / "results.jsonl")
+    except ValueError as err:
+        fail(f"{flag}: {err}")

@@ -15,9 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import checkpoint_or_fail, fail
+from hri_demo.cli.errors import checkpoint_or_fail, fail, results_or_fail
 from hri_demo.data.dataset import SimDataset
-from hri_demo.evaluation.batch import read_rows
 from hri_demo.evaluation.detection import detector_map
 from hri_demo.evaluation.regression import compact_row
 from hri_demo.evaluation.summary import latest_rows, summarize, to_markdown
@@ -107,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    rows = latest_rows(read_rows(args.eval / "results.jsonl"))
+    rows = latest_rows(results_or_fail(args.eval))
     if not rows:
         fail(f"--eval {args.eval}: no results.jsonl rows (run python -m hri_demo.evaluate)")
     try:
