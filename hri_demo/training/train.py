@@ -465,8 +465,8 @@ def train_side_by_side(members: list[TrainConfig], args, data: Data, paths: list
     each = [argparse.Namespace(**{**vars(args), "threads": n}) for n in shares]
     fork = multiprocessing.get_context("fork")
     jobs = [
-        fork.Process(target=train_member, args=(m, each[i], data, p, paths[0], inputs, True, i))
-        for i, (m, p) in enumerate(zip(members, paths, strict=True))
+        fork.Process(target=train_member, args=(m, a, data, p, paths[0], inputs, True, i))
+        for i, (m, a, p) in enumerate(zip(members, each, paths, strict=True))
     ]
     for job in jobs:
         job.start()
