@@ -28,10 +28,10 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.model.detector import decode
+from hri_demo.model.inputs import images_tensor, utterance_ids
 from hri_demo.model.relation import relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
-from hri_demo.training.stages import images_tensor, utterance_ids
 
 SAID = "I'll boil some water."  # what the person says at every timed decision (all known words)
 #: Words outside the vocabulary, none in a task file, for the timing of ``word_reading``.
@@ -48,7 +48,7 @@ def timed(parts: dict, key: str, fn):
 @torch.no_grad()
 def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     m, cfg = policy.model, policy.model.config
-    image = timed(parts, "render", lambda: env.session.world.render().rgb)
+    image = timed(parts, "render", lambda: env.state.world.render().rgb)
     x = images_tensor([image], cfg.image_size)
     outputs, feats = timed(parts, "detector", lambda: m.detector(x))
     ((boxes, _, classes),) = timed(parts, "detector", lambda: decode(outputs, cfg))

@@ -17,8 +17,8 @@ from pathlib import Path
 
 from hri_demo.cli.errors import checkpoint_or_fail, fail
 from hri_demo.data.dataset import SimDataset
-from hri_demo.evaluation.detection import detector_map
-from hri_demo.training.stages import CLASSES
+from hri_demo.model.inputs import CLASSES
+from hri_demo.training.detection import detector_map
 
 
 def table(results: dict, paths: list[str], splits: list[str]) -> str:

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.envs.actions import encode
 from hri_demo.envs.collab import CollabEnv
-from hri_demo.evaluation.episode import policy_rng, run_episode
+from hri_demo.harness.episode import policy_rng, run_episode
 from hri_demo.policies.registry import make_policy
+from hri_demo.vocab.actions import encode
 
 
 def episode_ratio(policy: str, seed: int, out: Path) -> tuple[float, float]:
@@ -43,7 +43,7 @@ def step_overhead(seed: int, steps: int = 40) -> tuple[float, float, float, floa
     obs, _ = env.reset(seed=seed)
     policy = make_policy("oracle")
     policy.reset(env.task, policy_rng(seed))
-    world = env.session.world
+    world = env.state.world
     env_times, full, culled = [], [], []
     for _ in range(steps):
         t0 = time.perf_counter()
@@ -52,7 +52,7 @@ def step_overhead(seed: int, steps: int = 40) -> tuple[float, float, float, floa
         world.render()
         culled.append(time.perf_counter() - t1)
         full.append(t1 - t0)
-        action = encode(policy.act(obs, env.session).move)
+        action = encode(policy.act(obs, env.state).move)
         t0 = time.perf_counter()
         obs, _, term, trunc, _ = env.step(action)
         env_times.append(time.perf_counter() - t0)

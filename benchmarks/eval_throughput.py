@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from hri_demo.cli.evaluate import parse_seeds
-from hri_demo.evaluation.batch import Job, run_jobs
+from hri_demo.harness.batch import Job, run_jobs
 
 
 def rate(jobs, workers: int) -> float:

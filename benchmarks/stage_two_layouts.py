@@ -26,8 +26,9 @@ from train_throughput import Subset  # benchmarks/ is the script's folder
 
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint
+from hri_demo.training.recipes import CONFIGS, member_configs
 from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
-from hri_demo.training.train import CONFIGS, build_vocabulary, member_configs
+from hri_demo.training.train import build_vocabulary
 
 
 def train_one(model, cached, cfg, threads: int) -> None:

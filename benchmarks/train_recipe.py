@@ -8,8 +8,8 @@ after another (never two at once, so each has both cores):
 
 1. the training split (``generate_data --split train``, 240 episodes);
 2. 24 test episodes, on which stage one reports its mAP@0.5 per class;
-3. the DAgger round: 64 episodes driven by session 11's checkpoint, taken from git (commit
-   ``a4b2abf``; the model card, "Session 17"), labelled by the oracle;
+3. the DAgger round: 64 episodes driven by an earlier checkpoint, taken from git (commit
+   ``a4b2abf``; the model card), labelled by the oracle;
 4. ``train --config CONFIG --data ... --dagger ...``: stage one, then each ensemble member's
    stage two, and the float16 copy (``--ship``) that ``--policy vilingmmt=FILE`` runs.
 
@@ -31,7 +31,7 @@ from pathlib import Path
 import torch
 from decision_latency import matmul_rate  # benchmarks/ is the script's folder
 
-LEARNER_COMMIT = "a4b2abf"  # session 11's policies/vilingmmt.pt: the DAgger round's learner
+LEARNER_COMMIT = "a4b2abf"  # its policies/vilingmmt.pt is the DAgger round's learner
 
 
 def parts(out: Path, config: str, twin: bool) -> list[tuple[str, list[str]]]:

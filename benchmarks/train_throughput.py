@@ -15,6 +15,7 @@ import torch
 
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.vilingmmt import ViLingMMT
+from hri_demo.training.recipes import CONFIGS
 from hri_demo.training.stages import (
     cache_split,
     detect_split,
@@ -22,7 +23,7 @@ from hri_demo.training.stages import (
     train_detector,
     train_encoder_decoder,
 )
-from hri_demo.training.train import CONFIGS, build_vocabulary
+from hri_demo.training.train import build_vocabulary
 
 
 class Subset:

@@ -1,4 +1,4 @@
-"""Entry point of ``python -m hri_demo.breakdown`` (code: :mod:`hri_demo.cli.breakdown`)."""
+"""``python -m hri_demo.breakdown``: see :mod:`hri_demo.cli.breakdown`."""
 
 import sys
 

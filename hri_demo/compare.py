@@ -1,4 +1,4 @@
-"""Entry point of ``python -m hri_demo.compare`` (code: :mod:`hri_demo.cli.compare`)."""
+"""``python -m hri_demo.compare``: see :mod:`hri_demo.cli.compare`."""
 
 import sys
 

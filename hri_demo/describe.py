@@ -1,4 +1,4 @@
-"""Entry point of ``python -m hri_demo.describe`` (the code is in :mod:`hri_demo.cli.describe`)."""
+"""``python -m hri_demo.describe``: see :mod:`hri_demo.cli.describe`."""
 
 import sys
 

@@ -1,4 +1,4 @@
-"""Entry point of ``python -m hri_demo.evaluate`` (the code is in :mod:`hri_demo.cli.evaluate`)."""
+"""``python -m hri_demo.evaluate``: see :mod:`hri_demo.cli.evaluate`."""
 
 import sys
 

@@ -1,4 +1,4 @@
-"""Entry point of ``python -m hri_demo.generate_data`` (code: :mod:`hri_demo.cli.generate_data`)."""
+"""``python -m hri_demo.generate_data``: see :mod:`hri_demo.cli.generate_data`."""
 
 import sys
 

@@ -1,4 +1,4 @@
-"""Entry point of ``python -m hri_demo.results`` (the code is in :mod:`hri_demo.cli.results`)."""
+"""``python -m hri_demo.results``: see :mod:`hri_demo.cli.results`."""
 
 import sys
 

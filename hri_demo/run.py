@@ -1,4 +1,4 @@
-"""Entry point of ``python -m hri_demo.run`` (the code is in :mod:`hri_demo.cli.run`)."""
+"""``python -m hri_demo.run``: see :mod:`hri_demo.cli.run`."""
 
 import sys
 

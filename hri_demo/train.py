@@ -1,8 +1,8 @@
-"""Entry point of ``python -m hri_demo.train`` (the code is in :mod:`hri_demo.training.train`)."""
+"""``python -m hri_demo.train``: see :mod:`hri_demo.cli.train`."""
 
 import sys
 
-from hri_demo.training.train import main
+from hri_demo.cli.train import main
 
 if __name__ == "__main__":
     sys.exit(main())

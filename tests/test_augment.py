@@ -5,6 +5,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from hri_demo.model.inputs import SEP_ID, UNK_ID
 from hri_demo.model.language import PAD_ID
 from hri_demo.training.augment import (
     ImageJitter,
@@ -13,16 +14,7 @@ from hri_demo.training.augment import (
     mask_words,
     randomise,
 )
-from hri_demo.training.stages import (
-    IGNORED,
-    SEP_ID,
-    UNK_ID,
-    Cached,
-    collate,
-    ignore_move,
-    segments,
-    weighted_loss,
-)
+from hri_demo.training.stages import IGNORED, Cached, collate, ignore_move, segments, weighted_loss
 
 BOS, EOS = 1, 2
 
@@ -193,8 +185,8 @@ def test_an_ignored_move_is_fed_to_the_decoder_but_left_out_of_the_loss():
 
 
 def test_skipping_unknown_words_leaves_the_known_ones_and_never_an_empty_input():
-    from hri_demo.data.dataset import Vocabulary
-    from hri_demo.training.stages import utterance_ids
+    from hri_demo.model.inputs import utterance_ids
+    from hri_demo.model.vocabulary import Vocabulary
 
     vocab = Vocabulary.build(["get the cup"])
     unk = vocab.ids["<unk>"]

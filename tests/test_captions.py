@@ -1,4 +1,4 @@
-"""Caption scores (hri_demo.evaluation.captions): tokenization, corpus BLEU, intent accuracy."""
+"""Caption scores (hri_demo.scoring.captions): tokenization, corpus BLEU, intent accuracy."""
 
 from __future__ import annotations
 
@@ -7,22 +7,17 @@ import random
 import pytest
 from nltk.translate.bleu_score import SmoothingFunction, corpus_bleu
 
-from hri_demo.evaluation.captions import (
+from hri_demo.scoring.captions import (
     BLEU_WEIGHTS,
     CaptionScores,
     caption_scores,
     corpus_bleu_scores,
     intent_accuracy,
     normalize_intent,
-    tokenize,
 )
-from hri_demo.evaluation.descriptions import (
-    NEUTRAL_INTENT,
-    SceneState,
-    oracle_description,
-    references,
-)
-from hri_demo.sim.catalog import DESTINATIONS, OBJECTS
+from hri_demo.scoring.descriptions import SceneState, oracle_description, references
+from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.text import NEUTRAL_INTENT, tokenize
 
 KEYS = ("bleu1", "bleu2", "bleu3", "bleu4")
 

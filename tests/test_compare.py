@@ -1,4 +1,4 @@
-"""The paired bootstrap of two policies' F1 gap (hri_demo.evaluation.paired, python -m
+"""The paired bootstrap of two policies' F1 gap (hri_demo.harness.paired, python -m
 hri_demo.compare) on hand-made results rows."""
 
 import json
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hri_demo.cli.compare import main as compare
-from hri_demo.evaluation.paired import paired_gap, shared_episodes
+from hri_demo.harness.paired import paired_gap, shared_episodes
 
 
 def _row(policy, seed, correct, interventions, helped, opportunities, split="test", task="t"):

@@ -10,11 +10,12 @@ from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.data.behaviours import draw_behaviour
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
 from hri_demo.data.card import cpu_model, episode_digests, split_digest
-from hri_demo.data.dataset import SimDataset, Vocabulary
+from hri_demo.data.dataset import SimDataset
 from hri_demo.data.generate import DATA_STREAM, record_episode
-from hri_demo.envs.session import Session
-from hri_demo.evaluation.episode import run_episode
-from hri_demo.evaluation.splits import episode_seed
+from hri_demo.envs.state import EpisodeState
+from hri_demo.harness.episode import run_episode
+from hri_demo.model.vocabulary import Vocabulary
+from hri_demo.scoring.splits import episode_seed
 
 
 def _check_tight(mask, body, box):
@@ -23,7 +24,7 @@ def _check_tight(mask, body, box):
 
 
 def test_boxes_are_the_masks_pixel_extent_and_hidden_objects_have_none(tasks):
-    s = Session(tasks["make_tea"], np.random.default_rng(0))
+    s = EpisodeState(tasks["make_tea"], np.random.default_rng(0))
     try:
         w = s.world
         start = w.render(segmentation=True).segmentation
@@ -112,11 +113,11 @@ def test_shifted_frames_differ_but_states_and_targets_match(plain, shift):
 
 
 def test_a_randomised_look_changes_the_frames_not_the_states_and_is_recorded():
-    from hri_demo.envs.session import SessionConfig
+    from hri_demo.envs.state import EpisodeConfig
     from hri_demo.sim.appearance import RANDOMISED_LOOK_SCALE
 
     plain, fp = record_episode("pour_juice", "train", 0)
-    looked, fl = record_episode("pour_juice", "train", 0, config=SessionConfig(randomise_look=1.0))
+    looked, fl = record_episode("pour_juice", "train", 0, config=EpisodeConfig(randomise_look=1.0))
     assert plain["meta"]["look_scale"] == 0 and plain["meta"]["randomise_look"] == 0
     assert looked["meta"]["look_scale"] == RANDOMISED_LOOK_SCALE
     for a, b in zip(plain["records"], looked["records"], strict=True):
@@ -141,7 +142,7 @@ def test_generating_into_data_of_another_look_is_a_clear_error(tmp_path, capsys)
 
 def test_a_learner_drives_the_robot_and_the_oracle_still_labels_every_frame():
     from hri_demo.data.generate import Learner
-    from hri_demo.locations import POLICIES_DIR
+    from hri_demo.vocab.paths import POLICIES_DIR
 
     i = _index_with("oracle")
     learner = Learner(POLICIES_DIR / "vilingmmt.pt", 1.0)
@@ -162,7 +163,7 @@ def test_a_learner_drives_the_robot_and_the_oracle_still_labels_every_frame():
 
 def test_a_bad_learner_flag_is_a_one_line_error(tmp_path, capsys):
     from hri_demo.cli.generate_data import main as generate_data
-    from hri_demo.locations import POLICIES_DIR
+    from hri_demo.vocab.paths import POLICIES_DIR
 
     args = ["--split", "val", "--episodes", "1", "--out", str(tmp_path), "--workers", "1"]
     (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
@@ -187,7 +188,7 @@ def test_a_bad_learner_flag_is_a_one_line_error(tmp_path, capsys):
 def test_learner_only_writes_the_episodes_the_learner_drives_and_nothing_else(tmp_path):
     from hri_demo.cli.generate_data import main as generate_data
     from hri_demo.data.generate import Learner, learner_of
-    from hri_demo.locations import POLICIES_DIR
+    from hri_demo.vocab.paths import POLICIES_DIR
 
     i = _index_with("oracle")  # the first oracle episode: those before it are of other kinds
     shipped = POLICIES_DIR / "vilingmmt.pt"

@@ -1,4 +1,4 @@
-"""Reference scene descriptions (hri_demo.evaluation.descriptions)."""
+"""Reference scene descriptions (hri_demo.scoring.descriptions)."""
 
 from __future__ import annotations
 
@@ -7,16 +7,15 @@ import random
 
 import pytest
 
-from hri_demo.evaluation.captions import tokenize
-from hri_demo.evaluation.descriptions import (
+from hri_demo.scoring.descriptions import (
     ACTIVITIES,
-    NEUTRAL_INTENT,
     SceneState,
     oracle_description,
     readable,
     references,
 )
-from hri_demo.sim.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.text import NEUTRAL_INTENT, tokenize
 
 TEA = SceneState(
     t=12.5,

@@ -6,9 +6,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hri_demo  # noqa: F401  (registers the env)
-from hri_demo.envs.actions import ACTIONS, Move, decode, encode
-from hri_demo.evaluation.episode import run_episode
+from hri_demo.harness.episode import run_episode
 from hri_demo.tasks.loader import task_names
+from hri_demo.vocab.actions import ACTIONS, Move, decode, encode
 
 TASK_NAMES = task_names()
 

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from hri_demo.evaluation.episode import run_episode
+from hri_demo.harness.episode import run_episode
 from hri_demo.tasks.loader import task_names
 
 SEEDS = range(5)

@@ -6,10 +6,10 @@ import math
 import pytest
 
 from hri_demo.cli.evaluate import main as evaluate
-from hri_demo.evaluation import batch
-from hri_demo.evaluation.batch import read_rows
-from hri_demo.evaluation.scoring import Counts, decision_metrics
-from hri_demo.evaluation.summary import summarize
+from hri_demo.harness import batch
+from hri_demo.harness.batch import read_rows
+from hri_demo.harness.summary import summarize
+from hri_demo.scoring.outcomes import Counts, decision_metrics
 
 ARGS = [
     "--tasks",
@@ -129,7 +129,7 @@ def _compact(task, f1_counts, completed=True, bleu=0.5):
 
 
 def test_regression_compare_flags_what_moved_beyond_tolerance():
-    from hri_demo.evaluation.regression import compare
+    from hri_demo.harness.regression import compare
 
     then = {("test", t, "vilingmmt", 0): _compact(t, (3, 0, 0)) for t in ("a", "b")}
     same = [_compact("a", (3, 0, 0)), _compact("b", (3, 0, 0))]
@@ -177,7 +177,7 @@ def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, caps
 
 
 def test_decision_scores_leave_out_the_excluded_pairs_windows_and_moves():
-    from hri_demo.evaluation.breakdown import POOLED, decision_scores
+    from hri_demo.harness.breakdown import POOLED, decision_scores
 
     def row(split, interventions, windows):
         return {
@@ -207,7 +207,7 @@ def test_decision_scores_leave_out_the_excluded_pairs_windows_and_moves():
 
 def test_move_timing_measures_each_matched_moves_lead_after_its_window_opened(tmp_path):
     from hri_demo.cli.breakdown import main as breakdown_main
-    from hri_demo.evaluation.breakdown import move_timing
+    from hri_demo.harness.breakdown import move_timing
 
     keys = ("t", "object", "outcome", "step")
 

@@ -7,8 +7,6 @@ import numpy as np
 import pytest
 import torch
 
-from hri_demo.envs.actions import Move
-from hri_demo.evaluation.descriptions import NEUTRAL_INTENT
 from hri_demo.model.coattention import CoattentionEncoder
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.decoder import Decoder, join_memory
@@ -23,7 +21,9 @@ from hri_demo.model.suggestion import (
     parse_output,
     target_words,
 )
-from hri_demo.sim.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.actions import Move
+from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.text import NEUTRAL_INTENT
 
 torch.set_num_threads(1)
 CFG = ModelConfig.tiny(num_classes=4, vocab_size=50, dropout=0.0)
@@ -272,8 +272,8 @@ def test_greedy_decode_stops_at_eos():
 
 
 def test_specials_match_dataset():
-    from hri_demo.data.dataset import SPECIALS
     from hri_demo.model import suggestion
+    from hri_demo.model.vocabulary import SPECIALS
 
     assert (suggestion.PAD, suggestion.BOS, suggestion.EOS, suggestion.UNK, SEP) == SPECIALS
 

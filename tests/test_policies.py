@@ -2,15 +2,16 @@
 
 import pytest
 
-from hri_demo.envs.actions import Move
-from hri_demo.evaluation.batch import Job, run_job
-from hri_demo.evaluation.episode import run_episode
-from hri_demo.evaluation.scoring import Counts, decision_metrics
-from hri_demo.evaluation.splits import episode_seed
-from hri_demo.policies.registry import POLICIES, UnknownPolicyError, make_policy
+from hri_demo.harness.batch import Job, run_job
+from hri_demo.harness.episode import run_episode
+from hri_demo.policies.options import UnknownPolicyError
+from hri_demo.policies.registry import POLICIES, make_policy
 from hri_demo.policies.requests import parse_request
 from hri_demo.policies.simple import OraclePolicy
+from hri_demo.scoring.outcomes import Counts, decision_metrics
+from hri_demo.scoring.splits import episode_seed
 from hri_demo.tasks.loader import load_tasks, task_names
+from hri_demo.vocab.actions import Move
 
 REQUESTS = [
     (t.name, s, u)

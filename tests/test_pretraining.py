@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hri_demo.data.pretraining import DatasetFormatError, read_coco_instances, read_flickr8k
-from hri_demo.data.records import Box
+from hri_demo.vocab.records import Box
 
 
 def _write_image(path, height, width, seed):

@@ -1,11 +1,11 @@
-"""Tests for hri_demo.evaluation.scoring on hand-made timelines (seconds of simulation time)."""
+"""Tests for hri_demo.scoring.outcomes on hand-made timelines (seconds of simulation time)."""
 
 import json
 import math
 
 import pytest
 
-from hri_demo.evaluation.scoring import (
+from hri_demo.scoring.outcomes import (
     OPPORTUNITY_OUTCOMES,
     OUTCOMES,
     Counts,

@@ -11,15 +11,15 @@ import sys
 import pytest
 import torch
 
-from hri_demo.evaluation.batch import Job, run_job
-from hri_demo.evaluation.regression import RESULTS_JSON, compact_row, compare, recorded_rows
+from hri_demo.harness.batch import Job, run_job
+from hri_demo.harness.regression import RESULTS_JSON, compact_row, compare, recorded_rows
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.registry import DEFAULT_POLICY, policy_names
-from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
+from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
 MB = 1 << 20
-# the name the shipped pair was trained under (session 22); its recipe is --config default's
+# the name the shipped pair was trained under; its recipe is --config default's
 SHIPPED_CONFIG = "shift_detector_long"
 RERUN = (("make_tea", 0), ("set_table", 0))  # (task, test-split index) rerun per checkpoint
 
@@ -104,7 +104,8 @@ def _stop():
 
 
 def test_decision_rules_can_be_switched_by_name():
-    from hri_demo.policies.registry import UnknownPolicyError, make_policy
+    from hri_demo.policies.options import UnknownPolicyError
+    from hri_demo.policies.registry import make_policy
 
     policy = make_policy("vilingmmt:intent_first=0")
     assert not policy.intent_first and policy.once_per_move
@@ -117,12 +118,12 @@ def test_decision_rules_can_be_switched_by_name():
     with pytest.raises(UnknownPolicyError, match="policy option 'bogus=1'"):
         make_policy("vilingmmt:bogus=1")
     assert make_policy("vilingmmt").agree == 2 and make_policy("vilingmmt:agree=3").agree == 3
-    assert make_policy("vilingmmt").busy_agrees  # the defaults chosen on val (session 10)
+    assert make_policy("vilingmmt").busy_agrees  # the defaults chosen on val
     assert not make_policy("vilingmmt:busy_agrees=0").busy_agrees
     with pytest.raises(UnknownPolicyError, match="policy option 'agree=0'"):
         make_policy("vilingmmt:agree=0")
     assert make_policy("vilingmmt:agree=150").agree == 150  # a count: no upper bound
-    assert make_policy("vilingmmt").near_words == 55  # the default chosen on val (session 15)
+    assert make_policy("vilingmmt").near_words == 55  # the default chosen on val
     near = make_policy("vilingmmt:near_words=55")
     assert near.near_words == 55 and near.near.threshold == 0.55
     assert near.vocab.words[near.near("espresso")] == "coffee"  # outside the vocabulary
@@ -136,7 +137,7 @@ def test_decision_rules_can_be_switched_by_name():
 
 
 def test_agree_starts_a_move_only_after_that_many_proposals_in_a_row(tasks):
-    from hri_demo.envs.actions import Move
+    from hri_demo.vocab.actions import Move
 
     cup, mug = Move("cup", "counter_left"), Move("mug", "counter_left")
     proposals = [cup, mug, mug, None, cup, cup, cup]
@@ -165,9 +166,9 @@ def _moves_started(policy_name, tasks, proposals, busy):
 def test_while_busy_the_policy_tells_the_model_the_object_of_its_own_move(tasks):
     import numpy as np
 
-    from hri_demo.envs.actions import Move
     from hri_demo.model.suggestion import ParsedOutput
     from hri_demo.policies.registry import make_policy
+    from hri_demo.vocab.actions import Move
 
     policy = make_policy("vilingmmt:agree=1")
     policy.reset(tasks["make_tea"], np.random.default_rng(0))
@@ -188,7 +189,7 @@ def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing
     """``agree=2``: after a stretch of robot-busy decisions, the first idle proposal starts at
     once with ``busy_agrees`` (the default) and only at the next one without; after an idle
     decision that proposed something else, it must be proposed twice either way."""
-    from hri_demo.envs.actions import Move
+    from hri_demo.vocab.actions import Move
 
     cup, mug = Move("cup", "counter_left"), Move("mug", "counter_left")
     proposals = [None, cup, mug, mug, cup, cup, None, mug, mug]
@@ -203,7 +204,7 @@ def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing
 def test_with_started_agrees_a_repeat_of_a_started_move_counts_as_agreeing(tasks):
     """``agree=2``: the model still proposing the move the robot already made (``once_per_move``
     refuses it) does not hold back the next one with ``started_agrees``, and does without."""
-    from hri_demo.envs.actions import Move
+    from hri_demo.vocab.actions import Move
 
     cup, spoon = Move("cup", "counter_left"), Move("spoon", "tray")
     proposals = [cup, cup, None, cup, spoon, spoon]

@@ -5,18 +5,18 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from hri_demo.envs.actions import Move, encode
 from hri_demo.envs.collab import CollabEnv
-from hri_demo.envs.session import Session
-from hri_demo.sim.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
+from hri_demo.envs.state import EpisodeState
 from hri_demo.sim.person import PersonBody
 from hri_demo.sim.robot import Robot, RobotConfig
 from hri_demo.sim.world import World
+from hri_demo.vocab.actions import Move, encode
+from hri_demo.vocab.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
 
 
 @pytest.fixture
-def session(tasks):
-    s = Session(tasks["make_tea"], np.random.default_rng(0))
+def state(tasks):
+    s = EpisodeState(tasks["make_tea"], np.random.default_rng(0))
     yield s
     s.close()
 
@@ -25,23 +25,23 @@ def visible(world, frame):
     return {world.sim.names[i] for i in np.unique(frame.segmentation) if i >= 0}
 
 
-def test_storage_is_out_of_the_cameras_view(session):
-    w = session.world
+def test_storage_is_out_of_the_cameras_view(state):
+    w = state.world
     assert all(w.location(o) == STORAGE_NAME for o in w.objects)
     seen = visible(w, w.render(segmentation=True))
     assert not seen & set(w.objects)
     assert {"counter", "person"} <= seen
 
 
-def test_person_is_in_the_segmentation_mask_while_reaching(session):
-    w = session.world
-    while "boil_water" not in session.started:
-        session.advance(0.1)
-    session.advance(1.5)  # walking and reaching for the kettle
+def test_person_is_in_the_segmentation_mask_while_reaching(state):
+    w = state.world
+    while "boil_water" not in state.started:
+        state.advance(0.1)
+    state.advance(1.5)  # walking and reaching for the kettle
     mask = w.render(segmentation=True).segmentation
     person = w.sim.bodies["person"]
     assert (mask == person).sum() > 200
-    assert session.person.body.grip_point()[2] < 0.3
+    assert state.person.body.grip_point()[2] < 0.3
 
 
 def test_robot_moves_an_object_by_a_contact_checked_grasp():
@@ -123,49 +123,49 @@ def test_grasp_out_of_reach_fails_cleanly_and_leaves_the_object():
     w.close()
 
 
-def run_until(session, condition, limit=60.0):
-    while not condition() and session.time < limit:
-        session.advance(0.25)
-    assert condition(), f"timed out at {session.time:.1f} s"
+def run_until(state, condition, limit=60.0):
+    while not condition() and state.time < limit:
+        state.advance(0.25)
+    assert condition(), f"timed out at {state.time:.1f} s"
 
 
-def test_person_waits_while_the_robot_has_the_object_then_skips(session):
-    session.start_intervention("kettle", "stove")
-    run_until(session, lambda: session.completed or "get_teabag" in session.started)
-    kinds = [(e.kind, e.step) for e in session.events if e.actor == "person"]
+def test_person_waits_while_the_robot_has_the_object_then_skips(state):
+    state.start_intervention("kettle", "stove")
+    run_until(state, lambda: state.completed or "get_teabag" in state.started)
+    kinds = [(e.kind, e.step) for e in state.events if e.actor == "person"]
     assert ("waiting", "boil_water") in kinds
     assert ("skipped", "boil_water") in kinds
-    assert "boil_water" not in session.started
-    assert session.done_by["boil_water"] == "robot"
+    assert "boil_water" not in state.started
+    assert state.done_by["boil_water"] == "robot"
 
 
-def test_person_fetches_an_object_from_where_the_robot_misplaced_it(session):
-    session.start_intervention("cup", "sink")
-    run_until(session, lambda: session.world.location("cup") == "sink")
-    run_until(session, lambda: session.completed, limit=150)
-    assert session.world.location("cup") == "counter_left"
-    assert session.done_by["get_cup"] == "person"
+def test_person_fetches_an_object_from_where_the_robot_misplaced_it(state):
+    state.start_intervention("cup", "sink")
+    run_until(state, lambda: state.world.location("cup") == "sink")
+    run_until(state, lambda: state.completed, limit=150)
+    assert state.world.location("cup") == "counter_left"
+    assert state.done_by["get_cup"] == "person"
 
 
 def test_culling_leaves_the_physics_alone():
     """Episodes with and without culling see the same frames: deciding what to hide must not
     touch the state the robot's controller reads (it once refreshed the links' kinematics)."""
-    from hri_demo.envs.actions import encode
     from hri_demo.envs.collab import CollabEnv
-    from hri_demo.envs.session import SessionConfig
+    from hri_demo.envs.state import EpisodeConfig
     from hri_demo.policies.simple import OraclePolicy
     from hri_demo.sim.world import WorldConfig
+    from hri_demo.vocab.actions import encode
 
     images = []
     for cull in (True, False):
-        env = CollabEnv("make_toast", config=SessionConfig(world=WorldConfig(cull=cull)))
+        env = CollabEnv("make_toast", config=EpisodeConfig(world=WorldConfig(cull=cull)))
         try:
             obs, _ = env.reset(seed=3)
             oracle, frames = OraclePolicy(), []
             oracle.reset(env.task, np.random.default_rng(0))
             for _ in range(24):
                 frames.append(obs["image"])
-                obs, *_ = env.step(encode(oracle.act(obs, env.session).move))
+                obs, *_ = env.step(encode(oracle.act(obs, env.state).move))
             images.append(np.stack(frames))
         finally:
             env.close()
@@ -175,16 +175,16 @@ def test_culling_leaves_the_physics_alone():
 def test_culled_renders_equal_full_renders_pixel_for_pixel():
     """The robot's unseen links are left out of renders (sim.culling): same RGB, depth and mask
     as the full render, at home and while the arm reaches into view."""
-    from hri_demo.envs.actions import encode
     from hri_demo.envs.collab import CollabEnv
     from hri_demo.policies.simple import OraclePolicy
+    from hri_demo.vocab.actions import encode
 
     env = CollabEnv("make_tea", split="shifted")  # shifted: a moved camera too
     try:
         obs, _ = env.reset(seed=1)
         oracle = OraclePolicy()
         oracle.reset(env.task, np.random.default_rng(0))
-        world, culled_links, in_view = env.session.world, 0, 0
+        world, culled_links, in_view = env.state.world, 0, 0
         for _ in range(60):
             culler = world._cullers["robot"]
             hidden = culler.hidden(world.camera.view_projection)
@@ -195,7 +195,7 @@ def test_culled_renders_equal_full_renders_pixel_for_pixel():
             assert np.array_equal(full.depth, fast.depth)
             assert np.array_equal(full.segmentation, fast.segmentation)
             in_view += int(np.any(full.segmentation == world.sim.bodies["robot"]))
-            obs, _, terminated, truncated, _ = env.step(encode(oracle.act(obs, env.session).move))
+            obs, _, terminated, truncated, _ = env.step(encode(oracle.act(obs, env.state).move))
             if terminated or truncated:
                 break
         assert culled_links > 0 and in_view > 10  # both cases were met
@@ -246,7 +246,7 @@ def test_the_person_reaches_across_the_counter_only_to_the_middle():
     ids=["by-the-robot-base", "between-places", "on-the-person-side"],
 )
 def test_an_object_out_of_everyones_reach_goes_back_to_storage(tasks, xy, returned):
-    s = Session(tasks["pour_juice"], np.random.default_rng(0))
+    s = EpisodeState(tasks["pour_juice"], np.random.default_rng(0))
     w = s.world
     w.sim.set_base_pose("napkin", (*xy, w.heights["napkin"] / 2 + 0.002))
     s.advance(0.5)
@@ -329,7 +329,7 @@ def test_an_object_out_of_the_persons_reach_does_not_stall_the_task(case):
             break
     assert stall.failure in texts
     assert stall.returned in texts
-    assert env.unwrapped.session.completed
+    assert env.unwrapped.state.completed
     env.close()
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hri_demo.envs.session import Session, SessionConfig, draw_layout
-from hri_demo.evaluation.splits import HELD_OUT, SPLITS, episode_seed, is_test_layout
+from hri_demo.envs.state import EpisodeConfig, EpisodeState, draw_layout
+from hri_demo.scoring.splits import HELD_OUT, SPLITS, episode_seed, is_test_layout
 from hri_demo.tasks.cues import cue_step
 
 
@@ -28,7 +28,7 @@ def test_test_layouts_are_never_drawn_for_training(tasks):
 
 
 def _said(tasks, split, seed):
-    s = Session(tasks["make_tea"], np.random.default_rng(seed), SessionConfig(split=split))
+    s = EpisodeState(tasks["make_tea"], np.random.default_rng(seed), EpisodeConfig(split=split))
     try:
         return {text for plan in s.person.plans.values() if (text := plan.utterance)}
     finally:
@@ -59,8 +59,8 @@ def test_cue_steps(tasks):
 
 
 def test_intent_is_unknown_until_the_cue_starts(tasks):
-    config = SessionConfig(cue_step="get_teabag")
-    s = Session(tasks["make_tea"], np.random.default_rng(0), config)
+    config = EpisodeConfig(cue_step="get_teabag")
+    s = EpisodeState(tasks["make_tea"], np.random.default_rng(0), config)
     try:
         while "get_teabag" not in s.started:
             assert s.scene_state().intent is None

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from hri_demo import locations
-from hri_demo.sim import catalog
 from hri_demo.tasks.loader import load_task, load_tasks, task_files, task_names
 from hri_demo.tasks.schema import TaskFileError
+from hri_demo.vocab import catalog
+from hri_demo.vocab import paths as locations
 
 SHIPPED = task_files()
 

@@ -8,11 +8,11 @@ import pytest
 import torch
 
 from hri_demo.cli.generate_data import main as generate_data
+from hri_demo.cli.train import main as train
 from hri_demo.data.card import split_digest
 from hri_demo.model.config import ModelConfig
+from hri_demo.model.inputs import CLASSES
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
-from hri_demo.training.stages import CLASSES
-from hri_demo.training.train import main as train
 
 
 @pytest.fixture(scope="module")
@@ -202,9 +202,9 @@ def test_learned_policy_and_describe_run_on_a_trained_checkpoint(trained, tmp_pa
     import numpy as np
 
     from hri_demo.cli.describe import main as describe
-    from hri_demo.envs.actions import encode
     from hri_demo.envs.collab import CollabEnv
     from hri_demo.policies.registry import make_policy
+    from hri_demo.vocab.actions import encode
 
     out = trained
     policy = make_policy(f"vilingmmt={out}")
@@ -248,8 +248,8 @@ def test_learned_policy_and_describe_run_on_a_trained_checkpoint(trained, tmp_pa
 
 def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, capsys):
     from hri_demo.cli.results import main as results
-    from hri_demo.evaluation.batch import Job, run_job
-    from hri_demo.evaluation.regression import compare, recorded_rows
+    from hri_demo.harness.batch import Job, run_job
+    from hri_demo.harness.regression import compare, recorded_rows
 
     rows = [run_job(Job("make_tea", p, "test", 0)) for p in (f"vilingmmt={trained}", "none")]
     rows[0]["policy"] = "vilingmmt"  # as the shipped checkpoint is named
@@ -275,11 +275,12 @@ def test_stage_two_runs_with_the_augmented_recipes_options(data, trained):
     tiny checkpoint: it trains, logs both losses, and leaves the clean cache's shape alone."""
     import numpy as np
 
-    from hri_demo.data.dataset import SimDataset, Vocabulary
+    from hri_demo.data.dataset import SimDataset
     from hri_demo.model.relation import CooccurrenceCounts
+    from hri_demo.model.vocabulary import Vocabulary
     from hri_demo.training.augment import ImageJitter
+    from hri_demo.training.recipes import CONFIGS
     from hri_demo.training.stages import cache_split, detect_split, train_encoder_decoder
-    from hri_demo.training.train import CONFIGS
 
     aug = CONFIGS["augmented"]
     assert aug.word_dropout > 0 and aug.image_jitter is not None and len(set(aug.loss_weights)) > 1
@@ -308,7 +309,7 @@ def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained, monkeyp
     from hri_demo.data.dataset import SimDataset
     from hri_demo.training import stages
     from hri_demo.training.augment import Randomisation
-    from hri_demo.training.train import CONFIGS
+    from hri_demo.training.recipes import CONFIGS
 
     cfg = CONFIGS["randomised"]
     assert cfg.detector_randomisation is not None and cfg.cache_randomisation is not None
@@ -335,10 +336,11 @@ def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained, monkeyp
 def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, trained):
     """``ignore_busy_moves`` (on in ``--config default``) marks the suggestion tokens of exactly
     the frames recorded while the robot was busy; description and intent stay learned."""
-    from hri_demo.data.dataset import SimDataset, Vocabulary
+    from hri_demo.data.dataset import SimDataset
     from hri_demo.model.relation import CooccurrenceCounts
+    from hri_demo.model.vocabulary import Vocabulary
+    from hri_demo.training.recipes import CONFIGS
     from hri_demo.training.stages import IGNORED, cache_split, detect_split, ignore_move
-    from hri_demo.training.train import CONFIGS
 
     assert CONFIGS["default"].ignore_busy_moves and not CONFIGS["unmasked"].ignore_busy_moves
     model, blob = load_checkpoint(trained)
@@ -375,10 +377,11 @@ def test_settled_moves_hold_each_move_back_until_it_was_chosen_at_the_frames_bef
 def test_the_settled_recipe_changes_only_the_moves_it_holds_back(data, trained):
     """``settle_frames`` rewrites a frame's target only by replacing its move with "none", and
     only where :func:`settled_moves` holds the move back; descriptions and intents are kept."""
-    from hri_demo.data.dataset import SimDataset, Vocabulary
+    from hri_demo.data.dataset import SimDataset
     from hri_demo.model.relation import CooccurrenceCounts
+    from hri_demo.model.vocabulary import Vocabulary
+    from hri_demo.training.recipes import CONFIGS
     from hri_demo.training.stages import cache_split, detect_split, settled_moves
-    from hri_demo.training.train import CONFIGS
 
     assert CONFIGS["settled"].settle_frames == 2 and CONFIGS["default"].settle_frames == 0
     model, blob = load_checkpoint(trained)
@@ -409,7 +412,7 @@ def test_the_settled_recipe_changes_only_the_moves_it_holds_back(data, trained):
 
 
 def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
-    from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
+    from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
     recipe = recipe_of(CONFIGS["default"])
     older = {k: v for k, v in recipe.items() if k != "anchors_per_head"}
@@ -450,8 +453,10 @@ def test_the_carried_object_is_read_only_by_models_built_with_it():
 
 
 def test_stage_two_caches_the_object_the_robot_carries_out_a_move_on(data, trained):
-    from hri_demo.data.dataset import SimDataset, Vocabulary
-    from hri_demo.training.stages import cache_split, class_index, collate, detect_split, prior_from
+    from hri_demo.data.dataset import SimDataset
+    from hri_demo.model.inputs import class_index
+    from hri_demo.model.vocabulary import Vocabulary
+    from hri_demo.training.stages import cache_split, collate, detect_split, prior_from
 
     model, blob = load_checkpoint(trained)
     split = SimDataset(data, "train")
@@ -479,7 +484,7 @@ def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
 
     model, blob = load_checkpoint(trained)
     assert model.config.robot_state  # the tiny recipe, like default, reads it
-    from hri_demo.data.dataset import Vocabulary
+    from hri_demo.model.vocabulary import Vocabulary
 
     train_split = SimDataset(data, "train")
     detected = detect_split(model, train_split)
@@ -493,7 +498,7 @@ def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
 
 
 def test_a_stateless_recipe_stored_without_model_fields_is_not_the_default():
-    from hri_demo.training.train import CONFIGS, recipe_of, same_recipe
+    from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
     older = {k: v for k, v in recipe_of(CONFIGS["stateless"]).items() if k != "model"}
     assert same_recipe(older, recipe_of(CONFIGS["stateless"]))

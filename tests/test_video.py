@@ -1,7 +1,7 @@
 import cv2
 import numpy as np
 
-from hri_demo.evaluation.video import SCALE, VideoWriter
+from hri_demo.harness.video import SCALE, VideoWriter
 
 
 def test_video_is_webm_that_reads_back(tmp_path):

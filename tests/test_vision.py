@@ -8,7 +8,6 @@ import torch
 from torch import nn
 from torchvision.ops import box_iou
 
-from hri_demo.data.records import Box
 from hri_demo.model.backbone import Darknet53, Residual, Stage, feature_channels
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.detector import (
@@ -24,6 +23,7 @@ from hri_demo.model.detector import (
     yolo_loss,
 )
 from hri_demo.model.regions import RegionEncoder
+from hri_demo.vocab.records import Box
 
 CFG = ModelConfig.tiny()
 

@@ -2,8 +2,8 @@
 
 import pytest
 
-from hri_demo.data.dataset import Vocabulary
-from hri_demo.data.word_neighbours import PACKAGE, NearestWords, embed, word_vector
+from hri_demo.model.vocabulary import Vocabulary
+from hri_demo.model.word_neighbours import PACKAGE, NearestWords, embed, word_vector
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +66,8 @@ def test_a_threshold_outside_the_unit_interval_is_refused(vocab, threshold):
 def test_without_the_embedding_package_the_policy_is_a_one_line_error(monkeypatch):
     import importlib.util
 
-    from hri_demo.policies.registry import UnknownPolicyError, make_policy
+    from hri_demo.policies.options import UnknownPolicyError
+    from hri_demo.policies.registry import make_policy
 
     real = importlib.util.find_spec
     monkeypatch.setattr(

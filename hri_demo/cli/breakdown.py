@@ -1,23 +1,22 @@
 """``python -m hri_demo.breakdown --eval DIR``: each policy's bad moves and missed windows per
-split, task and object, from an evaluation folder (``hri_demo.evaluation.breakdown``); printed
+split, task and object, from an evaluation folder (``hri_demo.harness.breakdown``); printed
 as markdown and written to ``DIR/breakdown.md``, after each policy's precision, recall and F1
 per split and pooled (``--exclude TASK:OBJECT``: also without that pair's windows and moves);
 ``--timing`` adds how long after its window opened each matched move started."""
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import fail, results_or_fail
-from hri_demo.evaluation.breakdown import (
+from hri_demo.cli.errors import ArgumentParser, fail, results_or_fail
+from hri_demo.harness.breakdown import (
     breakdown,
     scores_markdown,
     timing_markdown,
     to_markdown,
 )
-from hri_demo.evaluation.summary import latest_rows
+from hri_demo.harness.summary import latest_rows
 
 
 def _pair(text: str) -> tuple[str, str]:
@@ -28,7 +27,7 @@ def _pair(text: str) -> tuple[str, str]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hri_demo.breakdown", description=__doc__)
+    ap = ArgumentParser(prog="python -m hri_demo.breakdown", description=__doc__)
     ap.add_argument("--eval", type=Path, required=True, help="a folder evaluate wrote")
     ap.add_argument("--policy", help="only policies whose name contains this")
     ap.add_argument(

@@ -1,20 +1,19 @@
 """``python -m hri_demo.compare --eval DIR --policies A,B``: how far apart two policies'
 proactive F1 is on the episodes both ran, with the 95 % interval of the gap over paired
-resamplings of those episodes (``hri_demo.evaluation.paired``), per split; printed as markdown.
+resamplings of those episodes (``hri_demo.harness.paired``), per split; printed as markdown.
 ``--eval`` may be given more than once (rows of several evaluation folders, e.g. a new file's
 and the shipped pair's); where an episode's row is in more than one, the last folder's counts."""
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from hri_demo.cli.errors import fail, results_or_fail
-from hri_demo.evaluation.paired import paired_gap, shared_episodes
-from hri_demo.evaluation.summary import latest_rows
+from hri_demo.cli.errors import ArgumentParser, fail, results_or_fail
+from hri_demo.harness.paired import paired_gap, shared_episodes
+from hri_demo.harness.summary import latest_rows
 
 
 def _rows(folders: list[Path]) -> list[dict]:
@@ -27,7 +26,7 @@ def _rows(folders: list[Path]) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hri_demo.compare", description=__doc__)
+    ap = ArgumentParser(prog="python -m hri_demo.compare", description=__doc__)
     ap.add_argument("--eval", type=Path, action="append", required=True, metavar="DIR")
     ap.add_argument("--policies", required=True, help="A,B: the gap is A's F1 minus B's")
     ap.add_argument(

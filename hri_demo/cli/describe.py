@@ -6,7 +6,6 @@ Images of any size are resized to the model's input size.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -14,11 +13,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hri_demo.cli.errors import fail, reason
-from hri_demo.data.word_neighbours import EmbeddingMissingError
-from hri_demo.locations import RUNS_DIR
+from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
+from hri_demo.model.word_neighbours import EmbeddingMissingError
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
+from hri_demo.vocab.errors import reason
+from hri_demo.vocab.paths import RUNS_DIR
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".webp"}
 
@@ -50,7 +50,7 @@ def video_frames(path: Path):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hri_demo.describe", description=__doc__)
+    ap = ArgumentParser(prog="python -m hri_demo.describe", description=__doc__)
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--images", type=Path, help="folder of images, read in name order")
     src.add_argument("--video", type=Path, help="a video file")

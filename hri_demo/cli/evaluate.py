@@ -7,19 +7,19 @@ and ``OUT/outcomes.png``. The ``none`` policy always runs too: it is the speedup
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import fail
-from hri_demo.evaluation.batch import Job, run_jobs
-from hri_demo.evaluation.splits import SEEDS_PER_SPLIT, SPLITS
-from hri_demo.evaluation.summary import plot_outcomes, summarize, to_markdown
-from hri_demo.locations import RUNS_DIR
-from hri_demo.policies.registry import UnknownPolicyError, make_policy, policy_names
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.harness.summary import plot_outcomes, summarize, to_markdown
+from hri_demo.policies.options import UnknownPolicyError
+from hri_demo.policies.registry import make_policy, policy_names
+from hri_demo.scoring.splits import SEEDS_PER_SPLIT, SPLITS
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
+from hri_demo.vocab.paths import RUNS_DIR
 
 
 def parse_list(text: str, known: list[str], flag: str) -> list[str]:
@@ -46,8 +46,8 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(set(seeds))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m hri_demo.evaluate", description=__doc__)
+def build_parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="python -m hri_demo.evaluate", description=__doc__)
     ap.add_argument("--tasks", default="all", help="comma-separated task names, or all")
     ap.add_argument(
         "--policies",

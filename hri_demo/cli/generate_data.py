@@ -6,14 +6,13 @@ episodes already on disk are skipped (resumable); a dataset card is written at t
 
 from __future__ import annotations
 
-import argparse
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from tqdm import tqdm
 
-from hri_demo.cli.errors import checkpoint_or_fail, fail
+from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail
 from hri_demo.data.card import write_card
 from hri_demo.data.generate import (
     GENERATOR_VERSION,
@@ -25,10 +24,10 @@ from hri_demo.data.generate import (
     version_of,
     write_episode,
 )
-from hri_demo.evaluation.splits import SPLITS, episode_seed
-from hri_demo.locations import RUNS_DIR
+from hri_demo.scoring.splits import SPLITS, episode_seed
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
+from hri_demo.vocab.paths import RUNS_DIR
 
 #: default --randomise-look per split (the default training recipe's data); 0 for the others
 DEFAULT_RANDOMISE_LOOK = {"train": 0.5}
@@ -57,7 +56,7 @@ def _drives(learner: Learner, split: str, index: int) -> bool:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hri_demo.generate_data", description=__doc__)
+    ap = ArgumentParser(prog="python -m hri_demo.generate_data", description=__doc__)
     ap.add_argument("--split", required=True, choices=SPLITS)
     ap.add_argument(
         "--episodes",

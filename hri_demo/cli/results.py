@@ -10,17 +10,16 @@ rerun a few episodes and compare.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import checkpoint_or_fail, fail, results_or_fail
+from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail, results_or_fail
 from hri_demo.data.dataset import SimDataset
-from hri_demo.evaluation.detection import detector_map
-from hri_demo.evaluation.regression import compact_row
-from hri_demo.evaluation.summary import latest_rows, summarize, to_markdown
-from hri_demo.locations import POLICIES_DIR, ROOT, RUNS_DIR
+from hri_demo.harness.regression import compact_row
+from hri_demo.harness.summary import latest_rows, summarize, to_markdown
+from hri_demo.training.detection import detector_map
+from hri_demo.vocab.paths import POLICIES_DIR, ROOT, RUNS_DIR
 
 DOCS = ROOT / "docs"
 LEARNED = ("vilingmmt", "vilingmmt_nograph")
@@ -94,8 +93,8 @@ def commands(rows: list[dict], args) -> list[str]:
     ]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m hri_demo.results", description=__doc__)
+def build_parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="python -m hri_demo.results", description=__doc__)
     ap.add_argument("--eval", type=Path, default=RUNS_DIR / "results", help="evaluate's --out")
     ap.add_argument("--checkpoint", type=Path, default=POLICIES_DIR / "vilingmmt.pt")
     ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")

@@ -11,18 +11,19 @@ import os
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import fail
-from hri_demo.evaluation.episode import DEFAULT_VIDEO_FPS, add_speedup, run_episode
-from hri_demo.evaluation.splits import SPLITS
-from hri_demo.evaluation.timeline import format_summary, format_timeline
-from hri_demo.locations import RUNS_DIR
-from hri_demo.policies.registry import DEFAULT_POLICY, UnknownPolicyError, make_policy, policy_names
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, add_speedup, run_episode
+from hri_demo.harness.timeline import format_summary, format_timeline
+from hri_demo.policies.options import UnknownPolicyError
+from hri_demo.policies.registry import DEFAULT_POLICY, make_policy, policy_names
+from hri_demo.scoring.splits import SPLITS
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
+from hri_demo.vocab.paths import RUNS_DIR
 
 
 def parse_args(argv, task_names) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog="python -m hri_demo.run", description=__doc__)
+    ap = ArgumentParser(prog="python -m hri_demo.run", description=__doc__)
     ap.add_argument(
         "--task",
         required=True,

@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hri_demo.envs.actions import Move
-from hri_demo.sim.catalog import DESTINATIONS
+from hri_demo.policies.learned import ViLingPolicy
+from hri_demo.vocab.actions import Move
+from hri_demo.vocab.catalog import DESTINATIONS
 
 BEHAVIOURS = ("oracle", "none", "delayed", "noisy")
 WEIGHTS = (0.5, 0.2, 0.15, 0.15)
@@ -46,8 +47,6 @@ def draw_learner(seed: int, share: float) -> bool:
 def learner_policy(checkpoint: str):
     """The ViLing-MMT policy of ``checkpoint``, loaded once per process (one thread: the
     generator's workers share the cores)."""
-    from hri_demo.policies.learned import ViLingPolicy
-
     torch.set_num_threads(1)
     return ViLingPolicy(Path(checkpoint))
 
@@ -63,23 +62,23 @@ class Behaviour:
         if kind == "learner":
             policy.reset(task, rng)
 
-    def act(self, target: Move | None, session, observation: dict | None = None) -> Move | None:
+    def act(self, target: Move | None, state, observation: dict | None = None) -> Move | None:
         self.step += 1
         if self.kind == "oracle":
             return target
         if self.kind == "learner":
             return self.policy.act(observation).move
         if self.kind == "delayed":
-            return self._delayed(target, session)
-        if self.kind == "noisy" and not session.robot.busy and self.rng.random() < 0.04:
+            return self._delayed(target, state)
+        if self.kind == "noisy" and not state.robot.busy and self.rng.random() < 0.04:
             return Move(str(self.rng.choice(self.task.objects)), str(self.rng.choice(DESTINATIONS)))
         return target if self.kind == "noisy" else None
 
-    def _delayed(self, target: Move | None, session) -> Move | None:
+    def _delayed(self, target: Move | None, state) -> Move | None:
         if target is not None and all(m != target for _, m in self.queue):
             self.queue.append((self.step + int(self.rng.integers(3, 9)), target))
         due = [(s, m) for s, m in self.queue if s <= self.step]
-        if due and not session.robot.busy:
+        if due and not state.robot.busy:
             self.queue.remove(due[0])
             return due[0][1]
         return None

@@ -3,14 +3,14 @@
 A box is the tight pixel extent of a body's *visible* pixels: an object hidden behind another or
 out of view has no pixels and so no box. Bodies with fewer than :data:`MIN_PIXELS` visible
 pixels get no box either (a speck is not a detection target). Coordinates as in
-:class:`hri_demo.data.records.Box` (x0, y0 inclusive; x1, y1 exclusive; pixels).
+:class:`hri_demo.vocab.records.Box` (x0, y0 inclusive; x1, y1 exclusive; pixels).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from hri_demo.data.records import Box
+from hri_demo.vocab.records import Box
 
 MIN_PIXELS = 4
 PERSON = "person"

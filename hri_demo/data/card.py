@@ -17,10 +17,7 @@ SIZES_RATIONALE = (
     "Default sizes: train 240 episodes (40 per task), val 24, test 48, shifted 48, val_shifted "
     "24; about 62 decision frames each at 128x128. Chosen to fit the 90-minute retraining "
     "budget of SPEC §8 on 2 CPU cores: data generation (2 workers) and `train --config "
-    "default` (an ensemble of two encoder-decoders since session 9) take about 44 minutes in "
-    "all on this project's 2026-12-14 machine, generating the training split about 6 of them "
-    "(policies/README.md; a single model took 28 minutes, on slower machines of earlier "
-    "sessions about 15 and 49)."
+    "default` take about 63 minutes in all from a clean checkout on 2 cores (policies/README.md)."
 )
 
 

@@ -1,7 +1,7 @@
 """Reading generated data: a ``torch.utils.data.Dataset`` of :class:`Sample` and the vocabulary.
 
 The vocabulary is built from the training split only (utterances, references, intents and
-suggestions, tokenized with :func:`hri_demo.evaluation.captions.tokenize`), so words that occur
+suggestions, tokenized with :func:`hri_demo.scoring.captions.tokenize`), so words that occur
 only in held-out paraphrases map to ``<unk>``.
 """
 
@@ -9,21 +9,13 @@ from __future__ import annotations
 
 import copy
 import json
-from collections import Counter
-from dataclasses import dataclass
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from nltk.stem.porter import PorterStemmer
 from torch.utils.data import Dataset
 
 from hri_demo.data.generate import decode_frame
-from hri_demo.data.records import Box, Sample
-from hri_demo.evaluation.captions import tokenize
-
-SPECIALS = ("<pad>", "<bos>", "<eos>", "<unk>", "<sep>")
-_stem = PorterStemmer().stem  # one stemmer for every vocabulary (it keeps no state per call)
+from hri_demo.vocab.records import Box, Sample
 
 
 class SimDataset(Dataset):
@@ -101,52 +93,3 @@ class SimDataset(Dataset):
                 yield from rec["references"]
                 yield rec["intent"]
                 yield rec["suggestion"] or "none"
-
-
-@dataclass(frozen=True)
-class Vocabulary:
-    words: tuple[str, ...]  # index -> word; SPECIALS first
-
-    @classmethod
-    def build(cls, texts, min_count: int = 1) -> Vocabulary:
-        counts = Counter(w for t in texts for w in tokenize(t))
-        kept = sorted(w for w, n in counts.items() if n >= min_count and w not in SPECIALS)
-        return cls((*SPECIALS, *kept))
-
-    def __len__(self) -> int:
-        return len(self.words)
-
-    @cached_property
-    def ids(self) -> dict[str, int]:
-        return {w: i for i, w in enumerate(self.words)}
-
-    @cached_property
-    def stem_ids(self) -> dict[str, int]:
-        """Porter stem -> id of the shortest vocabulary word with that stem."""
-        out = {}
-        for w in sorted(self.words[len(SPECIALS) :], key=len):
-            out.setdefault(_stem(w), self.ids[w])
-        return out
-
-    def encode(self, text: str, stems: bool = False, near=None) -> list[int]:
-        """Ids of ``text``'s words, ``<unk>`` for a word outside the vocabulary; with ``stems``
-        such a word first takes the id of a vocabulary word with its Porter stem ("glasses" ->
-        "glass", "toasted" -> "toast"); then ``near`` (word -> id or ``None``, e.g.
-        ``word_neighbours.NearestWords``) may give it the id of a word near it in meaning.
-        Words inside the vocabulary keep their own id."""
-        unk = self.ids["<unk>"]
-        out = []
-        for w in tokenize(text):
-            i = self.ids.get(w)
-            if i is None and stems:
-                i = self.stem_ids.get(_stem(w))
-            if i is None and near is not None:
-                i = near(w)
-            out.append(unk if i is None else i)
-        return out
-
-    def decode(self, ids) -> str:
-        return " ".join(self.words[i] for i in ids if self.words[i] not in SPECIALS)
-
-    def to_json(self) -> list[str]:
-        return list(self.words)

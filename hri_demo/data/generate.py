@@ -23,12 +23,12 @@ import numpy as np
 
 from hri_demo.data.behaviours import Behaviour, draw_behaviour, draw_learner, learner_policy
 from hri_demo.data.boxes import boxes_from_mask, detection_classes
-from hri_demo.envs.actions import encode
 from hri_demo.envs.collab import CollabEnv
-from hri_demo.envs.session import SessionConfig
-from hri_demo.evaluation.descriptions import references
-from hri_demo.evaluation.splits import episode_seed
+from hri_demo.envs.state import EpisodeConfig
 from hri_demo.policies.simple import OraclePolicy
+from hri_demo.scoring.descriptions import references
+from hri_demo.scoring.splits import episode_seed
+from hri_demo.vocab.actions import encode
 
 # 2: the robot re-grasps an object that slipped, and objects fallen off the counter go back to
 # storage (episodes without a slip or a fall are as version 1 wrote them); 3: an object at rest
@@ -72,15 +72,15 @@ def episode_name(task: str, index: int) -> str:
     return f"{task}-{index:06d}"
 
 
-def _record_step(session, obs, target, classes) -> tuple[dict, np.ndarray]:
-    frame = session.world.render(segmentation=True)
+def _record_step(state, obs, target, classes) -> tuple[dict, np.ndarray]:
+    frame = state.world.render(segmentation=True)
     boxes = boxes_from_mask(frame.segmentation, classes)
-    state = session.scene_state()
+    state = state.scene_state()
     record = {
-        "t": session.time,
+        "t": state.time,
         "utterances": obs["utterances"],
         "robot_busy": bool(obs["robot_busy"]),
-        "robot_object": session.current_skill[1] if obs["robot_busy"] else None,
+        "robot_object": state.current_skill[1] if obs["robot_busy"] else None,
         "references": list(references(state)),
         "intent": state.intent or "",
         "suggestion": str(target) if target else None,
@@ -95,13 +95,13 @@ def record_episode(
     split: str,
     index: int,
     seed: int | None = None,
-    config: SessionConfig | None = None,
+    config: EpisodeConfig | None = None,
     learner: Learner | None = None,
 ) -> tuple[dict, list[np.ndarray]]:
     """Run one episode and return its meta+records and its RGB frames.
 
     ``seed`` overrides the split's seed for ``index`` (to compare splits on one seed); ``config``
-    the session's settings (the split is always ``split``); ``learner``: a checkpoint that drives
+    the state's settings (the split is always ``split``); ``learner``: a checkpoint that drives
     a share of the ``oracle`` episodes instead (behaviours.py).
     """
     seed = episode_seed(split, index) if seed is None else seed
@@ -112,10 +112,10 @@ def record_episode(
         policy = learner_policy(str(learner.checkpoint)) if kind == "learner" else None
         behaviour, oracle = Behaviour(kind, env.task, rng, policy), OraclePolicy()
         oracle.reset(env.task, rng)
-        classes = detection_classes(env.session.world)
+        classes = detection_classes(env.state.world)
         records, frames = [], []
         while True:
-            s = env.session
+            s = env.state
             target = oracle.act(obs, s).move
             record, rgb = _record_step(s, obs, target, classes)
             records.append(record)
@@ -129,7 +129,7 @@ def record_episode(
             "index": index,
             "seed": seed,
             "behaviour": kind,
-            "completed": env.session.completed,
+            "completed": env.state.completed,
             "generator_version": GENERATOR_VERSION,
             "image_size": list(frames[0].shape[:2]),
             "randomise_look": env.config.randomise_look,
@@ -168,12 +168,12 @@ def write_episode(
     learner: Learner | None = None,
 ) -> Path:
     """Record and write one episode (atomically: a killed run leaves no half file);
-    ``randomise_look``: the share of episodes whose look is randomised (``SessionConfig``);
+    ``randomise_look``: the share of episodes whose look is randomised (``EpisodeConfig``);
     ``learner``: as for :func:`record_episode`."""
     folder = out / split / "episodes"
     folder.mkdir(parents=True, exist_ok=True)
     name = episode_name(task, index)
-    config = SessionConfig(randomise_look=randomise_look)
+    config = EpisodeConfig(randomise_look=randomise_look)
     episode, frames = record_episode(task, split, index, config=config, learner=learner)
     tmp = folder / f".{name}.tmp.npz"
     np.savez(tmp, **encode_frames(frames))

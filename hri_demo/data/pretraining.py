@@ -2,7 +2,7 @@
 
 The paper pre-trains its language side on Flickr8K and its detector on MS-COCO. Neither can be
 downloaded here, so these readers turn a local copy into the same
-:class:`~hri_demo.data.records.Sample` records the simulator reader yields, and the same training
+:class:`~hri_demo.vocab.records.Sample` records the simulator reader yields, and the same training
 command can use either.
 
 Both readers check the whole annotation file when called, before anything is yielded, and raise
@@ -13,7 +13,7 @@ heights and boxes are measured on the stored pixels.
 
 Coordinates: pixels, x to the right and y down, origin at the top-left corner of the image. COCO's
 ``bbox`` is ``[x, y, width, height]`` (top-left corner, then size); a
-:class:`~hri_demo.data.records.Box` has ``x0, y0`` inclusive and ``x1, y1`` exclusive, so
+:class:`~hri_demo.vocab.records.Box` has ``x0, y0`` inclusive and ``x1, y1`` exclusive, so
 ``x0, y0, x1, y1 = x, y, x + width, y + height``.
 """
 
@@ -28,7 +28,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hri_demo.data.records import Box, Sample
+from hri_demo.vocab.records import Box, Sample
 
 #: Captions per image in Flickr8K, numbered ``#0`` .. ``#4``.
 FLICKR8K_CAPTIONS = 5

@@ -2,8 +2,8 @@
 
 One ``step`` is one decision interval (default 0.5 s of simulation time). The observation holds
 the camera image after the interval and the utterances heard so far; the action is an id of
-:mod:`hri_demo.envs.actions`. ``info`` carries the interval's timeline events. Ground truth
-(``env.unwrapped.session``) is for the harness and the oracle only.
+:mod:`hri_demo.vocab.actions`. ``info`` carries the interval's timeline events. Ground truth
+(``env.unwrapped.state``) is for the harness and the oracle only.
 """
 
 from __future__ import annotations
@@ -15,15 +15,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hri_demo.envs.actions import ACTIONS, decode
-from hri_demo.envs.session import Session, SessionConfig
-from hri_demo.evaluation.scoring import Intervention, StepTimes, score_episode
-from hri_demo.evaluation.splits import SHIFTED
+from hri_demo.envs.state import EpisodeConfig, EpisodeState
+from hri_demo.scoring.outcomes import Intervention, StepTimes, score_episode
+from hri_demo.scoring.splits import SHIFTED
 from hri_demo.sim.appearance import RANDOMISED_LOOK_SCALE, draw_shift
 from hri_demo.sim.appearance import apply as apply_appearance
 from hri_demo.sim.camera import Camera
 from hri_demo.tasks.cues import cue_step
 from hri_demo.tasks.loader import load_tasks
+from hri_demo.vocab.actions import ACTIONS, decode
 
 UTTERANCE_CHARSET = frozenset(string.ascii_letters + string.digits + string.punctuation + " ")
 MAX_UTTERANCE_CHARS = 2000
@@ -46,7 +46,7 @@ class CollabEnv(gym.Env):
         render_mode: str | None = None,
         decision_interval: float = 0.5,
         split: str = "train",
-        config: SessionConfig | None = None,
+        config: EpisodeConfig | None = None,
         video_fps: float = 0.0,
     ) -> None:
         tasks = load_tasks()
@@ -58,7 +58,7 @@ class CollabEnv(gym.Env):
         self.render_mode = render_mode
         self.decision_interval = decision_interval
         cue = cue_step(self.task, tasks)
-        self.config = replace(config or SessionConfig(), split=split, cue_step=cue)
+        self.config = replace(config or EpisodeConfig(), split=split, cue_step=cue)
         self.video_fps = video_fps
         cam = self.config.world.camera
         self.observation_space = spaces.Dict(
@@ -71,16 +71,16 @@ class CollabEnv(gym.Env):
             }
         )
         self.action_space = spaces.Discrete(len(ACTIONS))
-        self.session: Session | None = None
+        self.state: EpisodeState | None = None
         self.frames: list[np.ndarray] = []  # video frames not yet taken by the caller
         self._image: np.ndarray | None = None
 
     # --- gymnasium API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        if self.session is not None:
-            self.session.close()
-        self.session = Session(self.task, self.np_random, self.config)
+        if self.state is not None:
+            self.state.close()
+        self.state = EpisodeState(self.task, self.np_random, self.config)
         self._shift_appearance()
         self.frames = []
         self._event_cursor = 0
@@ -88,7 +88,7 @@ class CollabEnv(gym.Env):
         return obs, self._info([])
 
     def step(self, action):
-        s = self.session
+        s = self.state
         move = decode(action)
         outcome = None
         if move is not None and not s.robot.busy:
@@ -112,16 +112,16 @@ class CollabEnv(gym.Env):
         return None
 
     def close(self) -> None:
-        if self.session is not None:
-            self.session.close()
-            self.session = None
+        if self.state is not None:
+            self.state.close()
+            self.state = None
 
     # --- internals ------------------------------------------------------------------------------
     def _shift_appearance(self) -> None:
         """Re-colour the scene and move the camera: always on the shifted splits, on a share
         ``randomise_look`` of the others' episodes (wider ranges). Physics is untouched, and the
-        visual stream is spawned after the session's, so states match the unshifted run."""
-        world, cfg = self.session.world, self.config
+        visual stream is spawned after the episode state's, so states match the unshifted run."""
+        world, cfg = self.state.world, self.config
         self.look_scale = 0.0  # the ranges this episode's look was drawn in (0: not shifted)
         shifted = cfg.split in SHIFTED
         if not shifted and cfg.randomise_look <= 0:
@@ -137,7 +137,7 @@ class CollabEnv(gym.Env):
         self.look_scale = scale
 
     def _advance(self) -> None:
-        s = self.session
+        s = self.state
         if self.video_fps <= 0:
             s.advance(self.decision_interval)
             return
@@ -148,25 +148,25 @@ class CollabEnv(gym.Env):
                 self.frames.append(s.world.render().rgb)
 
     def _observe(self) -> dict:
-        self._image = self.session.world.render().rgb
+        self._image = self.state.world.render().rgb
         if self.video_fps > 0:
             self.frames.append(self._image)
         return {
             "image": self._image,
-            "utterances": utterance_text(self.session.utterances),
-            "robot_busy": int(self.session.robot.busy),
+            "utterances": utterance_text(self.state.utterances),
+            "robot_busy": int(self.state.robot.busy),
         }
 
     def _outcome_now(self, move) -> str:
         """Outcome of an intervention starting now, from what is known now (SPEC §6)."""
-        s = self.session
+        s = self.state
         times = StepTimes(dict(s.started), dict(s.done), float("inf"))
         new = Intervention(s.time, move.object, move.destination)
         score = score_episode(s.step_specs(), times, [*s.interventions, new])
         return score.interventions[-1].outcome
 
     def _info(self, outcomes: list[str]) -> dict:
-        s = self.session
+        s = self.state
         new = s.events[self._event_cursor :]
         self._event_cursor = len(s.events)
         return {

@@ -1,7 +1,7 @@
 """YOLOv3 detector on Darknet-53 (SPEC §5.1): neck, heads, anchors, targets, loss, decoding, mAP.
 
 Coordinates are image pixels, x right and y down, boxes ``(x0, y0, x1, y1)`` with ``x0, y0``
-inclusive and ``x1, y1`` exclusive (:class:`hri_demo.data.records.Box`), so as continuous
+inclusive and ``x1, y1`` exclusive (:class:`hri_demo.vocab.records.Box`), so as continuous
 coordinates pixel ``k`` spans ``[k, k+1)`` and a box's centre is ``((x0+x1)/2, (y0+y1)/2)``.
 
 Raw head outputs are ordered by stride (8, 16, 32), each ``(B, 3*(5+C), H/s, W/s)``; the channel
@@ -27,9 +27,9 @@ import torch.nn.functional as F
 from torch import nn
 from torchvision.ops import batched_nms, box_convert, box_iou
 
-from hri_demo.data.records import Box
 from hri_demo.model.backbone import ConvBN, Darknet53, channels
 from hri_demo.model.config import ModelConfig
+from hri_demo.vocab.records import Box
 
 STRIDES = (8, 16, 32)
 IGNORE_IOU = 0.5  # unassigned predictions overlapping a ground truth more than this: no loss

@@ -1,6 +1,6 @@
 """Visual tokens from detections (SPEC §5.1): RoIAlign, pooling, projection, box position embedding.
 
-For each detected box (image pixels, x0y0x1y1, :class:`hri_demo.data.records.Box` conventions):
+For each detected box (image pixels, x0y0x1y1, :class:`hri_demo.vocab.records.Box` conventions):
 RoIAlign (``roi_size`` x ``roi_size``, ``aligned=True``) on the stride-8 backbone map ``c3`` (the
 finest map, so that the small objects of a 128 px frame still span a few cells), global average
 pooling, ``Linear`` to ``region_dim`` (512 by default) and ``Linear`` to ``d_model``. Added to it:

@@ -1,12 +1,12 @@
 """The decoder's one output sequence and its parser (SPEC §5.5).
 
-The decoder writes, as word tokens (:func:`hri_demo.evaluation.captions.tokenize`)::
+The decoder writes, as word tokens (:func:`hri_demo.scoring.captions.tokenize`)::
 
     <description words> <sep> <intent words> <sep> <suggestion words>
 
 * description: the scene description, e.g. "the cup is on the left counter ...";
 * intent: "the person is making tea" once it can be known, else the words of
-  :data:`~hri_demo.evaluation.descriptions.NEUTRAL_INTENT` ("it is not yet clear what the person
+  :data:`~hri_demo.scoring.descriptions.NEUTRAL_INTENT` ("it is not yet clear what the person
   is doing"), whose words the references already use;
 * suggestion: ``move <object words> to <destination words>`` with the catalogue's names in words
   (``coffee_jar`` -> "coffee jar", ``counter_left`` -> "counter left"), e.g.
@@ -31,10 +31,9 @@ import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from hri_demo.envs.actions import Move
-from hri_demo.evaluation.captions import tokenize
-from hri_demo.evaluation.descriptions import NEUTRAL_INTENT
-from hri_demo.sim.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.actions import Move
+from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.text import NEUTRAL_INTENT, tokenize
 
 # The special tokens of hri_demo.data.dataset.SPECIALS (not imported: that module loads the
 # simulator); tests check that they agree.

@@ -1,6 +1,6 @@
 """What a robot policy is: at each decision it sees the observation and may propose a move.
 
-A policy is *privileged* when it reads the ground truth (the episode's :class:`Session`); the
+A policy is *privileged* when it reads the ground truth (the episode's :class:`EpisodeState`); the
 harness passes the truth only to those. Learned and rule-based policies get ``truth=None``.
 """
 
@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_demo.envs.actions import Move
 from hri_demo.tasks.schema import Task
+from hri_demo.vocab.actions import Move
 
 
 @dataclass
@@ -25,7 +25,7 @@ class Decision:
 
 class Policy:
     name = "base"
-    privileged = False  # reads the ground truth (the Session)
+    privileged = False  # reads the ground truth (the EpisodeState)
     needs_detections = False  # gets observation["visible"]: object names in the segmentation mask
 
     def reset(self, task: Task, rng: np.random.Generator) -> None:

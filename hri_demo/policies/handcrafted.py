@@ -16,10 +16,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hri_demo.envs.actions import Move
-from hri_demo.evaluation.captions import tokenize
 from hri_demo.policies.base import Decision, Policy
 from hri_demo.policies.requests import parse_request, sentences
+from hri_demo.vocab.actions import Move
+from hri_demo.vocab.text import tokenize
 
 
 @dataclass(frozen=True)

@@ -11,17 +11,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hri_demo.data.dataset import Vocabulary
-from hri_demo.data.word_neighbours import NearestWords
-from hri_demo.locations import POLICIES_DIR
 from hri_demo.model.backbone import fuse_batchnorm
 from hri_demo.model.decoder import greedy_decode
+from hri_demo.model.inputs import CLASSES, class_index, detections, utterance_ids
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
+from hri_demo.model.vocabulary import Vocabulary
+from hri_demo.model.word_neighbours import NearestWords
 from hri_demo.policies.base import Decision, Policy
-from hri_demo.policies.registry import count_range, in_count_range
-from hri_demo.training.stages import CLASSES, class_index, detections, utterance_ids
+from hri_demo.policies.options import count_range, in_count_range
+from hri_demo.vocab.paths import POLICIES_DIR
 
 #: Learned policies and the checkpoints they ship with (registered when the file exists).
 CHECKPOINTS = {
@@ -48,16 +48,15 @@ class ViLingPolicy(Policy):
       ``ignore_busy_moves``), so a move that waited for the robot starts as soon as it is idle;
       with ``started_agrees`` a proposal of a move already started (which ``once_per_move``
       refuses) counts as agreeing too.
-      ``agree=2`` with ``busy_agrees`` was chosen on the val splits in session 10
-      (policies/README.md); before that the policy started moves at once (``agree=1``).
+      ``agree=2`` with ``busy_agrees`` was chosen on the val splits (``docs/decisions.md``).
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
     ``<unk>`` (on by default: chosen on the val split's held-out paraphrases, policies/README.md);
     ``near_words=P`` then gives a word still outside it the id of the vocabulary word nearest it
     in a pretrained word embedding, when their cosine similarity is at least P / 100
-    (``hri_demo.data.word_neighbours``; default 55, chosen on the val splits in session 15 from
-    50, 55 and 60; 0: off, as every row measured before session 15); ``near_margin=M`` refuses
+    (``hri_demo.model.word_neighbours``; default 55, chosen on the val splits from
+    50, 55 and 60; 0: off); ``near_margin=M`` refuses
     a nearest word less than M / 100 nearer than the runner-up (default 0: no such condition).
     """
 

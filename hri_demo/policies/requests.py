@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import re
 
-from hri_demo.envs.actions import Move
-from hri_demo.evaluation.captions import tokenize
-from hri_demo.sim.catalog import OBJECTS
+from hri_demo.vocab.actions import Move
+from hri_demo.vocab.catalog import OBJECTS
+from hri_demo.vocab.text import tokenize
 
 REQUEST_MARKERS = ("could you", "can you", "would you", "please")
 PLACE_PHRASES = {

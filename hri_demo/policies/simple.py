@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from hri_demo.envs.actions import ACTIONS, Move
-from hri_demo.evaluation.descriptions import oracle_description
-from hri_demo.evaluation.scoring import t_open
 from hri_demo.policies.base import Decision, Policy
+from hri_demo.scoring.descriptions import oracle_description
+from hri_demo.scoring.outcomes import t_open
+from hri_demo.vocab.actions import ACTIONS, Move
 
 
 class NonePolicy(Policy):
@@ -39,16 +39,16 @@ class OraclePolicy(Policy):
     person has not begun, it takes the *first* in task order: the one the person would reach
     soonest, whose window closes first. The person waits while the robot handles an object it
     needs, so starting the soonest step first never blocks a later one, and a robot that answers
-    late still starts each step before the person does. Until session 11 it took the *last*: with
+    late still starts each step before the person does. An earlier teacher took the *last*: with
     no lag both score F1 1.0, but a learner that imitated it a few seconds late missed the first
     of two windows that open together, which closed while the robot did the second
-    (``benchmarks/teacher_priority.py``; policies/README.md).
+    (``docs/decisions.md``).
 
     ``priority`` ("first" or "last") and ``lag_s`` exist to measure teachers: with ``lag_s`` > 0
     it takes a step only once its window has been open that long, as a late imitator would.
     With ``wait_for_intent`` it takes no step of its own while the person's intent is not yet
     clear from what they did (the scene's intent is empty: tasks share their openings), only
-    explicit requests: the teacher tried in session 12 (not adopted, policies/README.md), so
+    explicit requests: a teacher tried and not adopted (``docs/decisions.md``), so
     that it teaches no guess the learned policy's ``intent_first`` rule would refuse anyway.
     """
 

@@ -14,7 +14,7 @@ episode's own visual stream so states and targets stay those of the unshifted ep
 randomisation), so the shifted splits' looks lie inside what training saw. ``factors`` keeps
 only some of the three (``colour``, ``light``, ``camera``): every draw is
 still made, so a factor looks the same with or without the others
-(``benchmarks/shift_factors.py``).
+(measured per factor on val_shifted, ``docs/decisions.md``).
 """
 
 from __future__ import annotations

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_demo.locations import URDF_DIR
 from hri_demo.sim.world import World
+from hri_demo.vocab.paths import URDF_DIR
 
 WALK, YAW, PITCH, ELBOW, WRIST = range(5)  # joint (and child link) indices in person.urdf
 HAND = WRIST

@@ -11,11 +11,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hri_demo.locations import OBJECT_URDF_DIR
 from hri_demo.sim.bullet import Sim
 from hri_demo.sim.camera import Camera, CameraConfig, Frame
-from hri_demo.sim.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
 from hri_demo.sim.culling import BodyCuller
+from hri_demo.vocab.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
+from hri_demo.vocab.paths import OBJECT_URDF_DIR
 
 COUNTER_HALF = (0.62, 0.25, 0.375)  # half extents of the counter block, m
 COUNTER_CENTRE = (0.12, 0.0, -0.375)

@@ -15,9 +15,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from hri_demo import locations
-from hri_demo.sim import catalog
 from hri_demo.tasks.schema import Step, Task, TaskFileError
+from hri_demo.vocab import catalog
+from hri_demo.vocab import paths as locations
 
 TASK_REQUIRED = ("name", "intent", "objects", "time_limit_s", "steps")
 TASK_FIELDS = (*TASK_REQUIRED, "distractors")

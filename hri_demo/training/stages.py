@@ -15,13 +15,23 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from hri_demo.data.dataset import SPECIALS, SimDataset, Vocabulary
+from hri_demo.data.dataset import SimDataset
 from hri_demo.model.detector import target_tensor, yolo_loss
+from hri_demo.model.inputs import (
+    CLASS_INDEX,
+    CLASSES,
+    SEP_ID,
+    UNK_ID,
+    class_index,
+    detections,
+    images_tensor,
+    utterance_ids,
+)
 from hri_demo.model.language import PAD_ID
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import encode_words, target_words
 from hri_demo.model.vilingmmt import ViLingMMT
-from hri_demo.sim.catalog import OBJECTS
+from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.training.augment import (
     ImageJitter,
     Randomisation,
@@ -30,21 +40,9 @@ from hri_demo.training.augment import (
     randomise,
 )
 
-CLASSES: tuple[str, ...] = (*OBJECTS, "person")  # detector class ids
-CLASS_INDEX = {name: i for i, name in enumerate(CLASSES)}
-UNK_ID = SPECIALS.index("<unk>")  # every Vocabulary starts with SPECIALS
-SEP_ID = SPECIALS.index("<sep>")
 #: segments of the output tokens: description 0, intent 1, MOVE; IGNORED marks a move's tokens
 #: that the loss leaves out (frames taken while the robot was busy)
 MOVE, IGNORED = 2, 3
-
-
-def images_tensor(images: list[np.ndarray], size: int) -> torch.Tensor:
-    """RGB uint8 (H, W, 3) images -> (B, 3, size, size) float in [0, 1] (resized if needed)."""
-    batch = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).float() / 255  # (B, 3, H, W)
-    if batch.shape[-1] != size or batch.shape[-2] != size:
-        batch = F.interpolate(batch, size=(size, size), mode="bilinear", align_corners=False)
-    return batch
 
 
 def cosine_schedule(
@@ -134,34 +132,6 @@ def segments(target: list[int]) -> torch.Tensor:
 def ignore_move(segment: torch.Tensor) -> torch.Tensor:
     """``segment`` with its suggestion tokens (``<eos>`` included) marked :data:`IGNORED`."""
     return torch.where(segment == MOVE, IGNORED, segment)
-
-
-@torch.no_grad()
-def detections(model: ViLingMMT, images: list[np.ndarray]):
-    """Per image (boxes, classes, pooled features) from the frozen detector."""
-    x = images_tensor(images, model.config.image_size)
-    decoded, features = model.detector.detect(x)
-    boxes = [b for b, _, _ in decoded]
-    pooled = model.regions.pool(features, boxes)
-    return [(b, c, p) for (b, _, c), p in zip(decoded, pooled, strict=True)]
-
-
-def utterance_ids(
-    vocab: Vocabulary,
-    text: str,
-    limit: int,
-    stems: bool = False,
-    skip_unknown: bool = False,
-    near=None,
-) -> torch.Tensor:
-    """(L,) ids of the last ``limit`` words of ``text`` (``Vocabulary.encode``, with ``stems``
-    and ``near``), at least one (``<unk>`` alone when nothing was said); ``skip_unknown``
-    leaves out the words that encode to ``<unk>``."""
-    unk = vocab.ids["<unk>"]
-    ids = vocab.encode(text, stems, near)
-    if skip_unknown:
-        ids = [i for i in ids if i != unk]
-    return torch.tensor(ids[-limit:] or [unk], dtype=torch.long)
 
 
 def detect_split(
@@ -259,11 +229,6 @@ def cache_split(
         carrying = class_index(s.meta.get("robot_object"))
         out.append(Cached(pooled, boxes, classes, rel, words_in, target, segment, busy, carrying))
     return out
-
-
-def class_index(obj: str | None) -> int:
-    """The detector class id of ``obj`` (:data:`CLASSES`), -1 for None."""
-    return -1 if obj is None else CLASSES.index(obj)
 
 
 def collate(items: list[Cached]):

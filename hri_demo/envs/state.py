@@ -1,6 +1,6 @@
 """One episode of a task in the kitchen: world, robot and person advanced together.
 
-The session is the ground truth the env, the policies' oracle and the scoring read. It records
+The state is the ground truth the env, the policies' oracle and the scoring read. It records
 when each step was begun by the person and when it was completed, and every intervention.
 Times are simulation seconds since the episode started.
 """
@@ -11,21 +11,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hri_demo.evaluation.descriptions import SceneState
-from hri_demo.evaluation.scoring import Intervention, StepSpec, StepTimes
-from hri_demo.evaluation.splits import HELD_OUT, VALIDATION, layout_allowed
+from hri_demo.scoring.descriptions import SceneState
+from hri_demo.scoring.outcomes import Intervention, StepSpec, StepTimes
+from hri_demo.scoring.splits import HELD_OUT, VALIDATION, layout_allowed
 from hri_demo.sim.appearance import FACTORS as SHIFT_FACTORS
-from hri_demo.sim.catalog import DESTINATIONS, STORAGE_SLOTS
 from hri_demo.sim.person import Person, PersonBody, PersonConfig, PersonPace, draw_plans
 from hri_demo.sim.robot import Robot, RobotConfig
 from hri_demo.sim.world import World, WorldConfig
 from hri_demo.tasks.schema import Step, Task
+from hri_demo.vocab.catalog import DESTINATIONS, STORAGE_SLOTS
 
 DONE_CHECK_EVERY = 6  # physics ticks between checks of the task's end conditions
 
 
 @dataclass(frozen=True)
-class SessionConfig:
+class EpisodeConfig:
     world: WorldConfig = field(default_factory=WorldConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     person: PersonConfig = field(default_factory=PersonConfig)
@@ -52,7 +52,7 @@ class Event:
 
 def draw_layout(task: Task, rng: np.random.Generator, split: str) -> dict[str, int]:
     """Storage slot of each task object and distractor: a permutation drawn from the seed,
-    redrawn until it lies in the split's layout family (:mod:`hri_demo.evaluation.splits`)."""
+    redrawn until it lies in the split's layout family (:mod:`hri_demo.scoring.splits`)."""
     names = list(task.objects) + list(task.distractors)
     while True:
         slots = [int(x) for x in rng.permutation(len(STORAGE_SLOTS))[: len(names)]]
@@ -60,9 +60,9 @@ def draw_layout(task: Task, rng: np.random.Generator, split: str) -> dict[str, i
             return dict(zip(names, slots, strict=True))
 
 
-class Session:
+class EpisodeState:
     def __init__(
-        self, task: Task, rng: np.random.Generator, config: SessionConfig = SessionConfig()
+        self, task: Task, rng: np.random.Generator, config: EpisodeConfig = EpisodeConfig()
     ):
         self.task, self.config = task, config
         layout_rng, person_rng = rng.spawn(2)

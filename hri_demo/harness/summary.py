@@ -11,8 +11,8 @@ from __future__ import annotations
 import statistics
 from collections import defaultdict
 
-from hri_demo.evaluation.captions import corpus_bleu_scores, intent_accuracy
-from hri_demo.evaluation.scoring import OUTCOMES, Counts, decision_metrics, speedup
+from hri_demo.scoring.captions import corpus_bleu_scores, intent_accuracy
+from hri_demo.scoring.outcomes import OUTCOMES, Counts, decision_metrics, speedup
 
 PAPER = {"ViLing-MMT (paper, sim)": (0.838, 0.498), "ViLing-MMT (paper, real)": (0.857, 0.566)}
 

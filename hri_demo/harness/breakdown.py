@@ -8,7 +8,7 @@ leaving out the windows and moves of some (task, object) pairs: a judge that set
 run-to-run error apart (the val cue's cup-or-mug guess, policies/README.md). :func:`move_timing`
 gives how long after its window opened each move that matched a window started: a move that
 lands just after the opening on val may land before it where the person moves differently
-(session 20's napkin, policies/README.md).
+(the napkin of ``docs/decisions.md``).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
-from hri_demo.evaluation.scoring import Counts, DecisionMetrics, decision_metrics
+from hri_demo.scoring.outcomes import Counts, DecisionMetrics, decision_metrics
 
 POOLED = "pooled"  # decision_scores' split name for the sum over the splits
 

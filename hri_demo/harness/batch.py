@@ -15,8 +15,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from hri_demo.evaluation.episode import run_episode
-from hri_demo.evaluation.splits import episode_seed
+from hri_demo.harness.episode import run_episode
+from hri_demo.scoring.splits import episode_seed
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 A paired bootstrap: the episodes (task, seed) that both policies ran in a split are resampled
 with replacement, the same draw for both, and each resample's micro F1 (outcome counts summed
-over its episodes, as :mod:`hri_demo.evaluation.summary` computes it) is taken for each policy.
+over its episodes, as :mod:`hri_demo.harness.summary` computes it) is taken for each policy.
 The spread of the difference tells a gap that the choice of episodes alone could make from one
 that it could not. Training noise (another seed of the same recipe) comes on top of this.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_demo.evaluation.scoring import Counts, decision_metrics
+from hri_demo.scoring.outcomes import Counts, decision_metrics
 
 #: the outcome tallies that precision and recall are made of (scoring.decision_metrics)
 TALLIES = ("correct", "interventions", "helped", "opportunities")

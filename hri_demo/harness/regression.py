@@ -12,9 +12,9 @@ import json
 import statistics
 from pathlib import Path
 
-from hri_demo.evaluation.captions import corpus_bleu_scores
-from hri_demo.evaluation.scoring import Counts, decision_metrics
-from hri_demo.locations import ROOT
+from hri_demo.scoring.captions import corpus_bleu_scores
+from hri_demo.scoring.outcomes import Counts, decision_metrics
+from hri_demo.vocab.paths import ROOT
 
 RESULTS_JSON = ROOT / "docs" / "results.json"
 KEY = ("split", "task", "policy", "index")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hri_demo.sim.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
 
 
 @dataclass(frozen=True)

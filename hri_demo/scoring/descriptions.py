@@ -30,10 +30,10 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from hri_demo.sim.catalog import DESTINATIONS
+from hri_demo.vocab.catalog import DESTINATIONS
+from hri_demo.vocab.text import NEUTRAL_INTENT
 
 #: The intent clause used while the person's intent cannot be known yet.
-NEUTRAL_INTENT = "it is not yet clear what the person is doing"
 
 #: What the simulated person can be doing at a decision step.
 ACTIVITIES: tuple[str, ...] = ("idle", "reaching", "carrying", "waiting")

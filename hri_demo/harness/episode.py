@@ -8,16 +8,16 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.envs.actions import encode
 from hri_demo.envs.collab import CollabEnv
-from hri_demo.envs.session import SessionConfig
-from hri_demo.evaluation.captions import corpus_bleu_scores, intent_accuracy
-from hri_demo.evaluation.descriptions import references
-from hri_demo.evaluation.scoring import decision_metrics, score_episode, speedup
-from hri_demo.evaluation.video import VideoWriter
+from hri_demo.envs.state import EpisodeConfig
+from hri_demo.harness.video import VideoWriter
 from hri_demo.policies.base import Policy
 from hri_demo.policies.registry import make_policy
+from hri_demo.scoring.captions import corpus_bleu_scores, intent_accuracy
+from hri_demo.scoring.descriptions import references
+from hri_demo.scoring.outcomes import decision_metrics, score_episode, speedup
 from hri_demo.sim.world import WorldConfig
+from hri_demo.vocab.actions import encode
 
 POLICY_STREAM = 1  # spawn key of the policy's random stream under the episode seed
 # the decision rate: the video is the frames the policy sees, with no extra rendering (the
@@ -54,7 +54,7 @@ def run_episode(
 ) -> EpisodeResult:
     """Run ``policy`` (a registry name, or a policy object) on ``task`` with ``seed`` until
     completion or the time limit."""
-    config = SessionConfig(world=WorldConfig(gui=gui))
+    config = EpisodeConfig(world=WorldConfig(gui=gui))
     env = CollabEnv(task=task, split=split, video_fps=video_fps if video else 0.0, config=config)
     agent = make_policy(policy) if isinstance(policy, str) else policy
     policy = policy if isinstance(policy, str) else agent.name
@@ -67,7 +67,7 @@ def run_episode(
             writer = VideoWriter(video, video_fps, (cam.width, cam.height))
         events, decisions, captions = list(info["events"]), [], []
         while True:
-            s = env.session
+            s = env.state
             if agent.needs_detections:
                 obs = {**obs, "visible": visible_objects(s.world)}
             decision = agent.act(obs, s if agent.privileged else None)
@@ -134,7 +134,7 @@ def caption_metrics(captions: list[dict]) -> dict:
 
 
 def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions, captions) -> dict:
-    s = env.session
+    s = env.state
     score = score_episode(s.step_specs(), s.step_times(), s.interventions)
     metrics = decision_metrics(score.counts)
     scored = score.to_json()

@@ -12,8 +12,8 @@ from tqdm import tqdm
 
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.detector import mean_average_precision, target_tensor
+from hri_demo.model.inputs import CLASS_INDEX, CLASSES, images_tensor
 from hri_demo.model.vilingmmt import ViLingMMT
-from hri_demo.training.stages import CLASS_INDEX, CLASSES, images_tensor
 
 
 @torch.no_grad()

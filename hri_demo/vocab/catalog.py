@@ -7,7 +7,7 @@ to the robot's side.
 
 from dataclasses import dataclass
 
-from hri_demo.locations import OBJECT_URDF_DIR
+from hri_demo.vocab.paths import OBJECT_URDF_DIR
 
 #: Every object the world can load: the stem of each URDF in ``robots/urdf/objects/``.
 OBJECTS: tuple[str, ...] = tuple(sorted(p.stem for p in OBJECT_URDF_DIR.glob("*.urdf")))

@@ -1,15 +1,9 @@
 """Caption scores (SPEC §6 "Captions"): corpus BLEU-1..4 of descriptions, and intent accuracy.
 
 At every decision step a policy's description is scored against the five references that
-:func:`hri_demo.evaluation.descriptions.references` writes from the true simulator state.
+:func:`hri_demo.scoring.descriptions.references` writes from the true simulator state.
 
-**Tokenization** (:func:`tokenize`, the one rule used everywhere: references, candidates, training
-targets): lower case; ``_`` and ``-`` become spaces; the typographic apostrophe ``’`` becomes
-``'``; every other character that is not a letter, digit, apostrophe or whitespace becomes a space;
-split on whitespace; apostrophes are kept inside a word ("person's") and stripped at its edges
-("'tea'" -> "tea"); a token that was only apostrophes is dropped. So ``"The person's coffee_jar,
-please!"`` -> ``["the", "person's", "coffee", "jar", "please"]``. NLTK's ``word_tokenize`` is not
-used: it needs the punkt data, which cannot be downloaded here.
+Tokenization is :func:`hri_demo.vocab.text.tokenize`, the project's one rule.
 
 **BLEU** (:func:`corpus_bleu_scores`): NLTK's ``corpus_bleu`` over all decision steps at once (one
 corpus, not an average of sentence scores), 0-1 scale, weights ``(1, 0, 0, 0)``, ``(.5, .5, 0, 0)``,
@@ -25,7 +19,7 @@ text is an error: a policy either describes or it does not.
 
 * an intent phrase, e.g. ``"making tea"`` (the task's phrase that completes "the person is ...";
   a leading "the person is" is accepted and ignored), or
-* ``""`` for "not yet known" (the neutral phrase :data:`~hri_demo.evaluation.descriptions.
+* ``""`` for "not yet known" (the neutral phrase :data:`~hri_demo.scoring.descriptions.
   NEUTRAL_INTENT` is read the same way), or
 * ``None``: "this policy does not infer intent". Such a policy passes ``predicted=None`` (or
   ``None`` at every step); its accuracy is ``None``, never 0.
@@ -42,7 +36,7 @@ from dataclasses import dataclass
 
 from nltk.translate.bleu_score import SmoothingFunction, corpus_bleu
 
-from hri_demo.evaluation.descriptions import NEUTRAL_INTENT
+from hri_demo.vocab.text import NEUTRAL_INTENT, tokenize
 
 #: BLEU-n weights, n = 1..4.
 BLEU_WEIGHTS: dict[str, tuple[float, ...]] = {
@@ -56,21 +50,6 @@ BLEU_WEIGHTS: dict[str, tuple[float, ...]] = {
 SMOOTHING = SmoothingFunction().method1
 
 _NONE_SCORES: dict[str, float | None] = dict.fromkeys(BLEU_WEIGHTS)
-
-
-def tokenize(text: str) -> list[str]:
-    """The project's one tokenization (see the module docstring)."""
-    text = text.lower().replace("\u2019", "'")
-    chars = []
-    for c in text:
-        if c in "_-":
-            chars.append(" ")
-        elif c.isalpha() or c.isdigit() or c == "'" or c.isspace():
-            chars.append(c)
-        else:
-            chars.append(" ")
-    tokens = (w.strip("'") for w in "".join(chars).split())
-    return [w for w in tokens if w]
 
 
 @dataclass(frozen=True)

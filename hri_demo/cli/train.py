@@ -1,0 +1,100 @@
+"""``python -m hri_demo.train``: generated data -> a ViLing-MMT checkpoint, in two stages.
+
+``--config default`` is the shipped model's recipe; ``--config tiny`` trains in about a minute
+(tests). ``--no-graph`` trains the ViLing-MMT-G ablation (no relation embedding). A checkpoint
+is written after every stage-two epoch; running again with the same ``--out`` resumes from it.
+``--dagger FOLDER`` adds the ``learner`` episodes of ``generate_data --learner``'s folder to stage
+two's data (DAgger's aggregated data set; stage one still trains on ``--data`` alone).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.training.recipes import CONFIGS
+from hri_demo.training.train import Options, ship, train
+from hri_demo.vocab.errors import HriError
+from hri_demo.vocab.paths import POLICIES_DIR, RUNS_DIR
+
+
+def parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="python -m hri_demo.train", description=__doc__)
+    ap.add_argument("--config", choices=list(CONFIGS), default="default")
+    ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")
+    ap.add_argument("--out", type=Path, help="checkpoint file (default runs/train/NAME.pt)")
+    ap.add_argument("--no-graph", action="store_true", help="train ViLing-MMT-G (no R_emb)")
+    ap.add_argument(
+        "--threads", type=int, default=2, help="torch threads (default 2: the 2-core budget)"
+    )
+    ap.add_argument(
+        "--ship",
+        nargs="?",
+        const="",
+        metavar="FILE",
+        help="also write the compact (float16) copy, by default to policies/NAME.pt (the shipped"
+        " checkpoint)",
+    )
+    ap.add_argument(
+        "--detector",
+        type=Path,
+        help="take stage one (detector and its anchors) from this checkpoint instead of training it"
+        " (same data and seed give the same detector, so the ablation can share it)",
+    )
+    ap.add_argument(
+        "--detector-only",
+        action="store_true",
+        help="train stage one only and write its checkpoint (no stage-two epoch, an empty"
+        " relation prior): a later run takes it as --detector, or resumes it with the same --out",
+    )
+    ap.add_argument(
+        "--dagger",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FOLDER",
+        help="also train stage two on the learner episodes of this generate_data --learner --out"
+        " folder (DAgger: the oracle's labels of the states the learned robot reached); repeat"
+        " for more rounds",
+    )
+    ap.add_argument(
+        "--members-in-turn",
+        action="store_true",
+        help="train an ensemble's members' stage two one after another with all --threads (by"
+        " default they train side by side, one process each, when --threads covers them: faster"
+        " on 2 cores, where one stage-two process gains only about 1.4 times from a second thread)",
+    )
+    ap.add_argument(
+        "--seed",
+        type=int,
+        help="the recipe's seed (default: the config's, 0): anchors, detector, stage two and init"
+        " all draw from it",
+    )
+    return ap
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    if args.detector_only and (args.detector or args.ship is not None):
+        flag = "--detector" if args.detector else "--ship"
+        fail(f"--detector-only: {flag} does not go with it (stage one alone is trained and kept)")
+    name = "vilingmmt_nograph" if args.no_graph else "vilingmmt"
+    out = args.out or RUNS_DIR / "train" / f"{name}-{args.config}.pt"
+    options = Options(
+        config=args.config,
+        no_graph=args.no_graph,
+        threads=args.threads,
+        detector=args.detector,
+        detector_only=args.detector_only,
+        members_in_turn=args.members_in_turn,
+        seed=args.seed,
+    )
+    try:
+        train(args.data, out, options, tuple(args.dagger))
+        if args.ship is not None and not args.detector_only:
+            shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
+            print(json.dumps({"shipped": str(shipped), "bytes": ship(out, shipped)}))
+    except HriError as err:
+        fail(str(err))
+    return 0
