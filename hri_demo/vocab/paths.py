@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]  # hri_demo/vocab/paths.py -> the repository
 URDF_DIR = ROOT / "robots" / "urdf"
 OBJECT_URDF_DIR = URDF_DIR / "objects"
 TASKS_DIR = ROOT / "tasks"
