@@ -75,14 +75,14 @@ def episode_name(task: str, index: int) -> str:
 def _record_step(state, obs, target, classes) -> tuple[dict, np.ndarray]:
     frame = state.world.render(segmentation=True)
     boxes = boxes_from_mask(frame.segmentation, classes)
-    state = state.scene_state()
+    scene = state.scene_state()
     record = {
         "t": state.time,
         "utterances": obs["utterances"],
         "robot_busy": bool(obs["robot_busy"]),
         "robot_object": state.current_skill[1] if obs["robot_busy"] else None,
-        "references": list(references(state)),
-        "intent": state.intent or "",
+        "references": list(references(scene)),
+        "intent": scene.intent or "",
         "suggestion": str(target) if target else None,
         "boxes": [asdict(b) for b in boxes],
         "classes": sorted({b.cls for b in boxes}),
