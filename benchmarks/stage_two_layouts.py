@@ -79,7 +79,7 @@ def main() -> None:
     model.eval()
     sub = Subset(full, min(len(full), members[0].batch * args.batches))
     detected = detect_split(model, sub)
-    cached = cache_split(model, sub, vocab, prior_from(detected), detected, True)
+    cached = cache_split(model, sub, vocab, prior_from(detected), detected)
     times = {"in turn": [], "side by side": []}
     for _ in range(args.repeats):
         times["in turn"].append(in_turn(model, cached, members))

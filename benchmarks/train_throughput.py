@@ -63,7 +63,7 @@ def main() -> None:
     n_enc = cfg.batch * args.batches
     sub = Subset(full, n_enc)
     t0 = time.perf_counter()
-    detected = detect_split(model, sub, jitter=cfg.image_jitter, rng=rng)
+    detected = detect_split(model, sub)
     cached = cache_split(model, sub, vocab, prior_from(detected), detected)
     cache_rate = n_enc / (time.perf_counter() - t0)
     t0 = time.perf_counter()
@@ -75,7 +75,6 @@ def main() -> None:
         cfg.lr,
         rng,
         lambda row: None,
-        loss_weights=cfg.loss_weights,
         word_dropout=cfg.word_dropout,
     )
     enc_rate = n_enc / (time.perf_counter() - t0)

@@ -1,20 +1,14 @@
-"""Training augmentations and token weighting (hri_demo.training.augment, stages)."""
+"""Training augmentations and the tokens stage two's loss reads (hri_demo.training.augment,
+stages)."""
 
 import numpy as np
 import pytest
 import torch
-import torch.nn.functional as F
 
 from hri_demo.model.inputs import SEP_ID, UNK_ID
 from hri_demo.model.language import PAD_ID
-from hri_demo.training.augment import (
-    ImageJitter,
-    Randomisation,
-    jitter_image,
-    mask_words,
-    randomise,
-)
-from hri_demo.training.stages import IGNORED, Cached, collate, ignore_move, segments, weighted_loss
+from hri_demo.training.augment import Randomisation, mask_words, randomise
+from hri_demo.training.stages import IGNORED, Cached, collate, ignore_move, segments, token_loss
 
 BOS, EOS = 1, 2
 
@@ -47,32 +41,6 @@ def test_mask_words_is_reproducible_from_the_generator():
     a = mask_words(words, np.random.default_rng(3), UNK_ID, 0.8, PAD_ID)
     b = mask_words(words, np.random.default_rng(3), UNK_ID, 0.8, PAD_ID)
     assert torch.equal(a, b)
-
-
-def _image():
-    rng = np.random.default_rng(0)
-    return rng.integers(40, 200, (32, 32, 3), dtype=np.uint8)
-
-
-def test_jitter_image_keeps_shape_and_changes_pixels_when_drawn():
-    image = _image()
-    out = jitter_image(image, np.random.default_rng(1), ImageJitter(probability=1.0))
-    assert out.shape == image.shape and out.dtype == np.uint8
-    assert np.abs(out.astype(int) - image).mean() > 1
-
-
-def test_jitter_image_probability_zero_returns_the_image():
-    image = _image()
-    assert jitter_image(image, np.random.default_rng(1), ImageJitter(probability=0.0)) is image
-
-
-def test_jitter_image_is_reproducible_and_jitters_about_its_share():
-    image, jitter = _image(), ImageJitter(probability=0.5)
-    a = [jitter_image(image, np.random.default_rng(s), jitter) for s in range(40)]
-    b = [jitter_image(image, np.random.default_rng(s), jitter) for s in range(40)]
-    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
-    jittered = sum(x is not image for x in a)
-    assert 10 < jittered < 30
 
 
 def _square(x0=20, y0=24, side=12):
@@ -128,32 +96,6 @@ def test_segments_mark_description_intent_and_suggestion():
     assert segments(target).tolist() == [0, 0, 1, 1, 1, 2, 2, 2]
 
 
-def test_weighted_loss_with_equal_weights_is_the_plain_cross_entropy():
-    g = torch.Generator().manual_seed(0)
-    logits = torch.randn(2, 5, 20, generator=g)  # (B, T, V)
-    t_out = torch.tensor([[5, 6, 7, 8, 9], [5, 6, 7, PAD_ID, PAD_ID]])
-    segment = torch.tensor([[0, 0, 1, 2, 2], [0, 1, 2, 0, 0]])
-    loss, plain = weighted_loss(logits, t_out, segment, (1.0, 1.0, 1.0))
-    expected = F.cross_entropy(logits.flatten(0, 1), t_out.flatten(), ignore_index=PAD_ID)
-    assert loss.item() == pytest.approx(expected.item(), rel=1e-6)
-    assert plain.item() == pytest.approx(expected.item(), rel=1e-6)
-
-
-def test_weighted_loss_with_only_the_suggestion_weighted_reads_only_its_tokens():
-    g = torch.Generator().manual_seed(0)
-    logits = torch.randn(1, 4, 20, generator=g)
-    t_out = torch.tensor([[5, 6, 7, 8]])
-    segment = torch.tensor([[0, 1, 2, 2]])
-    loss, _ = weighted_loss(logits, t_out, segment, (0.0, 0.0, 1.0))
-    expected = F.cross_entropy(logits[0, 2:], t_out[0, 2:])
-    assert loss.item() == pytest.approx(expected.item(), rel=1e-6)
-    changed = logits.clone()
-    changed[0, :2] += 5.0  # description and intent logits only
-    assert weighted_loss(changed, t_out, segment, (0.0, 0.0, 1.0))[0].item() == pytest.approx(
-        loss.item(), rel=1e-6
-    )
-
-
 def _cached(target, segment):
     return Cached(
         torch.zeros(1, 4), torch.zeros(1, 4), torch.zeros(1, dtype=torch.long),
@@ -165,9 +107,7 @@ def test_an_ignored_move_is_fed_to_the_decoder_but_left_out_of_the_loss():
     target = [BOS, 10, 11, SEP_ID, 12, SEP_ID, 14, EOS]
     ignored = ignore_move(segments(target))
     assert ignored.tolist() == [0, 0, 1, 1, IGNORED, IGNORED, IGNORED]
-    *_, t_in, t_out, segment = collate(
-        [_cached(target, segments(target)), _cached(target, ignored)]
-    )
+    *_, t_in, t_out, _ = collate([_cached(target, segments(target)), _cached(target, ignored)])
     assert t_in[0].tolist() == t_in[1].tolist() == target[:-1]  # teacher forcing unchanged
     assert t_out[0].tolist() == target[1:]
     assert t_out[1].tolist() == [10, 11, SEP_ID, 12, PAD_ID, PAD_ID, PAD_ID]
@@ -175,13 +115,10 @@ def test_an_ignored_move_is_fed_to_the_decoder_but_left_out_of_the_loss():
     logits = torch.randn(2, 7, 20, generator=g)  # (B, T, V)
     changed = logits.clone()
     changed[1, 4:] += torch.randn(3, 20, generator=g) * 5  # the ignored move's logits only
-    for weights in ((1.0, 1.0, 1.0), (1.0, 2.0, 4.0)):
-        loss = weighted_loss(logits, t_out, segment, weights)[0].item()
-        assert weighted_loss(changed, t_out, segment, weights)[0].item() == pytest.approx(loss)
+    loss = token_loss(logits, t_out).item()
+    assert token_loss(changed, t_out).item() == pytest.approx(loss)
     changed[0, 4:] += torch.randn(3, 20, generator=g) * 5  # the same, where the move is learned
-    assert weighted_loss(changed, t_out, segment, (1.0, 1.0, 1.0))[0].item() != pytest.approx(
-        weighted_loss(logits, t_out, segment, (1.0, 1.0, 1.0))[0].item()
-    )
+    assert token_loss(changed, t_out).item() != pytest.approx(loss)
 
 
 def test_skipping_unknown_words_leaves_the_known_ones_and_never_an_empty_input():

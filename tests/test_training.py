@@ -91,15 +91,23 @@ def test_stage_two_from_a_shared_detector_equals_the_full_run(data, trained, tmp
 
 
 def test_a_recipe_refuses_data_generated_with_another_look(data, tmp_path, capsys):
-    """The fixture's training split has generate_data's default look (0.5 randomised, as the
-    default recipe needs); the plain recipe needs --randomise-look 0."""
-    with pytest.raises(SystemExit):
-        train(["--config", "plain", "--data", str(data), "--out", str(tmp_path / "v.pt")])
-    err = capsys.readouterr().err.strip()
-    assert "--randomise-look 0.5" in err and "--config plain needs 0.0" in err
+    """The fixture's training split has generate_data's default look (0.5 randomised, as every
+    recipe needs); a copy whose episodes say --randomise-look 0 does not train."""
+    import shutil
+
     from hri_demo.data.generate import look_of
 
     assert look_of(data / "train" / "episodes") == 0.5 and look_of(data / "test" / "episodes") == 0
+    plain = tmp_path / "plain"
+    shutil.copytree(data / "train", plain / "train")
+    for path in (plain / "train" / "episodes").glob("*.json"):
+        episode = json.loads(path.read_text())
+        episode["meta"]["randomise_look"] = 0.0
+        path.write_text(json.dumps(episode))
+    with pytest.raises(SystemExit):
+        train(["--config", "tiny", "--data", str(plain), "--out", str(tmp_path / "v.pt")])
+    err = capsys.readouterr().err.strip()
+    assert "--randomise-look 0.0" in err and "--config tiny needs 0.5" in err
     assert len(err.splitlines()) == 1 and not (tmp_path / "v.pt").exists()
 
 
@@ -270,40 +278,8 @@ def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, ca
     assert exit_.value.code == 2 and "--eval" in capsys.readouterr().err
 
 
-def test_stage_two_runs_with_the_augmented_recipes_options(data, trained):
-    """``--config augmented``'s stage two (jittered cache, masked words, weighted tokens) on the
-    tiny checkpoint: it trains, logs both losses, and leaves the clean cache's shape alone."""
-    import numpy as np
-
-    from hri_demo.data.dataset import SimDataset
-    from hri_demo.model.relation import CooccurrenceCounts
-    from hri_demo.model.vocabulary import Vocabulary
-    from hri_demo.training.augment import ImageJitter
-    from hri_demo.training.recipes import CONFIGS
-    from hri_demo.training.stages import cache_split, detect_split, train_encoder_decoder
-
-    aug = CONFIGS["augmented"]
-    assert aug.word_dropout > 0 and aug.image_jitter is not None and len(set(aug.loss_weights)) > 1
-    model, blob = load_checkpoint(trained)
-    train_split = SimDataset(data, "train")
-    sub = torch.utils.data.Subset(train_split, range(24))  # the first 24 frames
-    vocab = Vocabulary(tuple(blob["vocab"]))
-    prior = CooccurrenceCounts.from_dict(blob["prior"])
-    rng = np.random.default_rng(0)
-    detected = detect_split(model, sub, jitter=ImageJitter(probability=1.0), rng=rng)
-    assert len(detected) == 24
-    cached = cache_split(model, train_split, vocab, prior, detected)  # caches what was detected
-    rows = []
-    losses = train_encoder_decoder(
-        model, cached, 1, 8, 1e-3, rng, rows.append, loss_weights=(1.0, 2.0, 4.0), word_dropout=0.8
-    )
-    assert len(losses) == 1 and np.isfinite(losses[0])
-    assert rows[0]["weighted_loss"] > 0 and rows[0]["loss"] == losses[0]
-
-
-def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained, monkeypatch):
-    """``--config randomised``: the detector trains on randomised frames and boxes, the cache
-    detects on randomised frames; both draw only from the generator they are given."""
+def test_stage_one_runs_on_randomised_frames(data, trained):
+    """``--config default``'s detector trains on randomised frames and boxes."""
     import numpy as np
 
     from hri_demo.data.dataset import SimDataset
@@ -311,8 +287,7 @@ def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained, monkeyp
     from hri_demo.training.augment import Randomisation
     from hri_demo.training.recipes import CONFIGS
 
-    cfg = CONFIGS["randomised"]
-    assert cfg.detector_randomisation is not None and cfg.cache_randomisation is not None
+    assert CONFIGS["default"].detector_randomisation is not None
     model, _ = load_checkpoint(trained)
     sub = torch.utils.data.Subset(SimDataset(data, "train"), range(16))
     before = [p.detach().clone() for p in model.detector.parameters()]
@@ -322,103 +297,50 @@ def test_stage_one_and_the_cache_run_on_randomised_frames(data, trained, monkeyp
     assert any(
         not torch.equal(a, b) for a, b in zip(before, model.detector.parameters(), strict=True)
     )
-    seen, detect = [], stages.detections
-    monkeypatch.setattr(stages, "detections", lambda m, ims: seen.append(ims) or detect(m, ims))
-    for rng in (np.random.default_rng(2), np.random.default_rng(2), None):
-        out = stages.detect_split(model, sub, rng=rng, randomisation=r if rng else None)
-        assert len(out) == 16
-    first, again, clean = (np.stack(ims) for ims in seen)  # the frames the detector was given
-    assert np.array_equal(first, again)  # the same generator, the same randomised frames
-    assert np.array_equal(clean, np.stack([sub[i].image for i in range(16)]))
-    assert np.abs(first.astype(int) - clean).mean() > 3  # randomised
 
 
-def test_the_recipe_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, trained):
-    """``ignore_busy_moves`` (on in ``--config default``) marks the suggestion tokens of exactly
-    the frames recorded while the robot was busy; description and intent stay learned."""
+def test_stage_two_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, trained):
+    """The cache marks the suggestion tokens of exactly the frames recorded while the robot was
+    busy; description and intent stay learned."""
     from hri_demo.data.dataset import SimDataset
     from hri_demo.model.relation import CooccurrenceCounts
     from hri_demo.model.vocabulary import Vocabulary
-    from hri_demo.training.recipes import CONFIGS
-    from hri_demo.training.stages import IGNORED, cache_split, detect_split, ignore_move
+    from hri_demo.training.stages import IGNORED, cache_split, detect_split, segments
 
-    assert CONFIGS["default"].ignore_busy_moves and not CONFIGS["unmasked"].ignore_busy_moves
     model, blob = load_checkpoint(trained)
     train_split = SimDataset(data, "train")
     vocab, prior = Vocabulary(tuple(blob["vocab"])), CooccurrenceCounts.from_dict(blob["prior"])
-    detected = detect_split(model, train_split)
-    plain = cache_split(model, train_split, vocab, prior, detected)
-    masked = cache_split(model, train_split, vocab, prior, detected, ignore_busy_moves=True)
+    cached = cache_split(model, train_split, vocab, prior, detect_split(model, train_split))
     busy = [train_split[j].meta["robot_busy"] for j in range(len(train_split))]
     assert 0 < sum(busy) < len(busy)  # the tiny data has both kinds of frame
-    for b, p, m in zip(busy, plain, masked, strict=True):
-        assert IGNORED not in p.segment.tolist()
-        expected = ignore_move(p.segment) if b else p.segment
-        assert m.segment.tolist() == expected.tolist()
-        assert (m.segment < 2).sum() == (p.segment < 2).sum()  # description and intent kept
-
-
-def test_settled_moves_hold_each_move_back_until_it_was_chosen_at_the_frames_before():
-    """A move is a target only where the oracle also chose it at each of the ``frames`` frames
-    before; robot-busy frames (the oracle records no move there) count as agreeing, so a move
-    that waited for the robot is not held back again; the episode's start does not agree."""
-    from hri_demo.training.stages import settled_moves
-
-    a, b = "move(cup, tray)", "move(spoon, tray)"
-    moves = [None, a, a, a, a, None, None, b, b, a, a, a]
-    busy = [False] * 5 + [True, True] + [False] * 5
-    assert settled_moves(moves, busy, 0) == moves
-    assert settled_moves(moves, busy, 1) == [None, None, a, a, a, None, None, b, b, None, a, a]
-    two = [None, None, None, a, a, None, None, b, b, None, None, a]
-    assert settled_moves(moves, busy, 2) == two
-    assert settled_moves([a, a, a], [False] * 3, 2) == [None, None, a]  # nothing before frame 0
-
-
-def test_the_settled_recipe_changes_only_the_moves_it_holds_back(data, trained):
-    """``settle_frames`` rewrites a frame's target only by replacing its move with "none", and
-    only where :func:`settled_moves` holds the move back; descriptions and intents are kept."""
-    from hri_demo.data.dataset import SimDataset
-    from hri_demo.model.relation import CooccurrenceCounts
-    from hri_demo.model.vocabulary import Vocabulary
-    from hri_demo.training.recipes import CONFIGS
-    from hri_demo.training.stages import cache_split, detect_split, settled_moves
-
-    assert CONFIGS["settled"].settle_frames == 2 and CONFIGS["default"].settle_frames == 0
-    model, blob = load_checkpoint(trained)
-    split = SimDataset(data, "train")
-    vocab, prior = Vocabulary(tuple(blob["vocab"])), CooccurrenceCounts.from_dict(blob["prior"])
-    detected = detect_split(model, split)
-    plain = cache_split(model, split, vocab, prior, detected)
-    settled = cache_split(model, split, vocab, prior, detected, settle_frames=2)
-    expected = [
-        move
-        for ep in split.episodes
-        for move in settled_moves(
-            [r["suggestion"] for r in ep["records"]], [r["robot_busy"] for r in ep["records"]], 2
-        )
-    ]
-    none = vocab.ids["none"]
-    held = 0
-    for j, (p, s) in enumerate(zip(plain, settled, strict=True)):
-        reached = 2 in p.segment.tolist()  # the move's tokens fit in max_output_tokens
-        if expected[j] is None and split[j].suggestion is not None and reached:
-            held += 1
-            cut = p.segment.tolist().index(2) + 2  # <bos>, description, intent, <sep>
-            assert s.target[:cut].tolist() == p.target[:cut].tolist()
-            assert s.target[cut:].tolist() == [none, vocab.ids["<eos>"]]
-        else:
-            assert s.target.tolist() == p.target.tolist()
-    assert held > 0  # the tiny data has moves to hold back
+    for b, c in zip(busy, cached, strict=True):
+        plain = segments(c.target.tolist())
+        # a busy frame's move (segment 2) ignored; description (0) and intent (1) kept
+        assert c.segment.tolist() == [IGNORED if b and s == 2 else s for s in plain.tolist()]
 
 
 def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
+    from dataclasses import replace
+
     from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
     recipe = recipe_of(CONFIGS["default"])
-    older = {k: v for k, v in recipe.items() if k != "anchors_per_head"}
+    older = {k: v for k, v in recipe.items() if k != "word_dropout"}
     assert same_recipe(older, recipe)
-    assert not same_recipe(older, recipe_of(CONFIGS["head_anchors"]))
+    assert not same_recipe(older, recipe_of(replace(CONFIGS["default"], word_dropout=0.5)))
     assert not same_recipe(None, recipe) and same_recipe(None, None)
+    stateless = replace(CONFIGS["default"], model=ModelConfig())  # no robot-state token
+    no_model = {k: v for k, v in recipe_of(stateless).items() if k != "model"}
+    assert same_recipe(no_model, recipe_of(stateless)) and not same_recipe(no_model, recipe)
+
+
+def test_a_stored_recipe_with_a_retired_field_is_the_same_only_at_its_kept_value():
+    from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
+
+    recipe = recipe_of(CONFIGS["default"])
+    assert same_recipe({**recipe, "settle_frames": 0, "loss_weights": (1.0, 1.0, 1.0)}, recipe)
+    assert not same_recipe({**recipe, "settle_frames": 2}, recipe)
+    assert not same_recipe({**recipe, "loss_weights": [1.0, 2.0, 4.0]}, recipe)
 
 
 def test_the_robot_state_token_is_read_only_by_models_built_with_it():
@@ -470,14 +392,6 @@ def test_stage_two_caches_the_object_the_robot_carries_out_a_move_on(data, train
     assert collate(cached[:8])[6].tolist() == truth[:8]
 
 
-def test_the_carried_recipe_trains(data, tmp_path):
-    out = tmp_path / "c.pt"
-    args = ["--config", "tiny_carried", "--data", str(data), "--out", str(out)]
-    assert train(args) == 0
-    model, _ = load_checkpoint(out)
-    assert model.robot_object is not None and model.config.robot_object
-
-
 def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
     from hri_demo.data.dataset import SimDataset
     from hri_demo.training.stages import cache_split, collate, detect_split, prior_from
@@ -495,14 +409,6 @@ def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
     assert [c.busy for c in cached] == truth and any(truth) and not all(truth)
     busy = collate(cached[:8])[5]
     assert busy.dtype == torch.bool and busy.tolist() == truth[:8]
-
-
-def test_a_stateless_recipe_stored_without_model_fields_is_not_the_default():
-    from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
-
-    older = {k: v for k, v in recipe_of(CONFIGS["stateless"]).items() if k != "model"}
-    assert same_recipe(older, recipe_of(CONFIGS["stateless"]))
-    assert not same_recipe(older, recipe_of(CONFIGS["default"]))
 
 
 def test_an_ensemble_recipe_trains_its_members_on_one_detector_and_ships_them(

@@ -17,7 +17,6 @@ from hri_demo.model.detector import (
     build_targets,
     decode,
     fit_anchors,
-    fit_anchors_per_head,
     mean_average_precision,
     target_tensor,
     yolo_loss,
@@ -113,28 +112,6 @@ def test_fit_anchors_recovers_clusters_deterministically():
         rel = np.abs(found - [w, h]) / [w, h]
         assert rel.max(1).min() < 0.05, (w, h, anchors)
     ModelConfig(anchors=anchors)  # usable as they are
-
-
-def test_anchors_per_head_keep_small_objects_on_the_finest_grid():
-    # like our frames: many objects of 6-12 px, a few tall ones, one large person
-    sizes = [(6, 6), (9, 10), (11, 12), (12, 35), (30, 40), (40, 55), (60, 70), (80, 75), (90, 85)]
-    boxes = _synthetic_boxes(np.random.default_rng(1), sizes)
-    boxes += _synthetic_boxes(np.random.default_rng(2), [(8, 9), (10, 11), (7, 8)], per=200)
-    anchors = fit_anchors_per_head(boxes, rng=np.random.default_rng(0))
-    assert anchors == fit_anchors_per_head(boxes, rng=np.random.default_rng(0))
-    size = np.sqrt(np.prod(anchors, axis=1))  # (9,)
-    assert (size[:3] < 22.6).all() and ((22.6 <= size[3:6]) & (size[3:6] < 45.3)).all()
-    assert (size[6:] >= 45.3).all()
-    # nine anchors fitted to all boxes and split by rank put small anchors on stride 16 too
-    by_rank = np.sqrt(np.prod(fit_anchors(boxes, 9, np.random.default_rng(0)), axis=1))
-    assert (by_rank[:6] < 22.6).sum() > 3
-    ModelConfig(anchors=anchors)
-
-
-def test_anchors_per_head_name_the_head_without_enough_boxes():
-    boxes = _synthetic_boxes(np.random.default_rng(1), [(6, 6), (9, 10), (11, 12), (80, 75)])
-    with pytest.raises(ValueError, match="stride 16"):
-        fit_anchors_per_head(boxes, rng=np.random.default_rng(0))
 
 
 def test_fit_anchors_needs_enough_distinct_sizes():

@@ -36,6 +36,12 @@ def parser() -> ArgumentParser:
         help="also write the compact (float16) copy, by default to policies/NAME.pt (the shipped"
         " checkpoint)",
     )
+    _stage_flags(ap)
+    return ap
+
+
+def _stage_flags(ap: ArgumentParser) -> None:
+    """The flags that choose what each stage starts from and trains on."""
     ap.add_argument(
         "--detector",
         type=Path,
@@ -71,7 +77,6 @@ def parser() -> ArgumentParser:
         help="the recipe's seed (default: the config's, 0): anchors, detector, stage two and init"
         " all draw from it",
     )
-    return ap
 
 
 def main(argv=None) -> int:

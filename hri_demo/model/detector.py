@@ -175,28 +175,6 @@ def fit_anchors(
     return tuple((float(w), float(h)) for w, h in best)
 
 
-def fit_anchors_per_head(
-    boxes: list[Box], rng: np.random.Generator | None = None, n_init: int = 5
-) -> tuple[tuple[float, float], ...]:
-    """Three anchors per head, each fitted (:func:`fit_anchors`) to the boxes of that head's
-    size range: a box of size sqrt(w h) goes to the head whose stride is nearest half its size
-    (boundaries at twice the geometric mean of neighbouring strides, 22.6 and 45.3 px). So a
-    small object stays on the finest grid however the boxes' sizes spread."""
-    rng = rng if rng is not None else np.random.default_rng(0)
-    cuts = [2 * math.sqrt(a * b) for a, b in zip(STRIDES, STRIDES[1:], strict=False)]
-    groups: list[list[Box]] = [[] for _ in STRIDES]
-    for b in boxes:
-        size = math.sqrt(max(b.x1 - b.x0, 0.0) * max(b.y1 - b.y0, 0.0))
-        groups[sum(size >= c for c in cuts)].append(b)
-    anchors = []
-    for head, group in enumerate(groups):
-        try:
-            anchors += fit_anchors(group, 3, rng, n_init)
-        except ValueError as err:
-            raise ValueError(f"head at stride {STRIDES[head]}: {err}") from None
-    return tuple(anchors)
-
-
 # --- targets and loss ----------------------------------------------------------------------------
 
 

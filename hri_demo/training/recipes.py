@@ -24,8 +24,6 @@ class TrainConfig:
     batch: int = 64
     lr: float = 1e-3
     word_dropout: float = 0.0  # largest per-sample rate of utterance tokens masked to <unk>
-    # leave the suggestion of robot-busy frames out of stage two's loss (stages.cache_split)
-    ignore_busy_moves: bool = False
     # domain randomisation (augment.Randomisation) of stage one's frames and boxes
     detector_randomisation: Randomisation | None = None
     # the training data's share of randomised looks (generate_data --randomise-look) the recipe
@@ -39,14 +37,13 @@ class TrainConfig:
     model: ModelConfig = ModelConfig()
 
 
-# robot-busy frames' moves out of the loss, the robot's own state (idle / carrying out a move)
-# as a visual token, training data with randomised looks (generate_data's default for the train
-# split: half the episodes re-coloured, lit and seen from a moved camera), stage one 8 epochs
-# with half its frames randomised in image space as well, and an ensemble of two
-# encoder-decoders on its detector: this one and one with utterance words masked to <unk>
-# (rate per sample from U(0, 0.6))
+# the robot's own state (idle / carrying out a move) as a visual token, training data with
+# randomised looks (generate_data's default for the train split: half the episodes re-coloured,
+# lit and seen from a moved camera), stage one 8 epochs with half its frames randomised in image
+# space as well, and an ensemble of two encoder-decoders on its detector: this one and one with
+# utterance words masked to <unk> (rate per sample from U(0, 0.6)). Every recipe leaves the
+# moves of robot-busy frames out of stage two's loss (stages.cache_split).
 DEFAULT = TrainConfig(
-    ignore_busy_moves=True,
     detector_epochs=8,
     detector_randomisation=Randomisation(probability=0.5),
     randomise_look=0.5,
@@ -61,7 +58,6 @@ TINY = TrainConfig(
     epochs=8,
     batch=16,
     lr=3e-3,
-    ignore_busy_moves=True,
     randomise_look=0.5,
     model=ModelConfig.tiny(robot_state=True),
 )
@@ -82,6 +78,7 @@ RETIRED_FIELDS = {
     "settle_frames": 0,
     "anchors_per_head": False,
     "cache_randomisation": None,
+    "ignore_busy_moves": True,
 }
 
 

@@ -9,6 +9,7 @@ tokens, target tokens), then trains encoder and decoder with teacher forcing.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import torch
@@ -32,13 +33,7 @@ from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import encode_words, target_words
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.model.vocabulary import Vocabulary
-from hri_demo.training.augment import (
-    ImageJitter,
-    Randomisation,
-    jitter_image,
-    mask_words,
-    randomise,
-)
+from hri_demo.training.augment import Randomisation, mask_words, randomise
 
 #: segments of the output tokens: description 0, intent 1, MOVE; IGNORED marks a move's tokens
 #: that the loss leaves out (frames taken while the robot was busy)
@@ -134,25 +129,11 @@ def ignore_move(segment: torch.Tensor) -> torch.Tensor:
     return torch.where(segment == MOVE, IGNORED, segment)
 
 
-def detect_split(
-    model: ViLingMMT,
-    data: SimDataset,
-    batch: int = 32,
-    jitter: ImageJitter | None = None,
-    rng: np.random.Generator | None = None,
-    randomisation: Randomisation | None = None,
-) -> list[tuple]:
-    """The frozen detector's (boxes, classes, pooled features) for every frame of ``data``,
-    each frame jittered (:func:`jitter_image`) and randomised (:func:`randomise`) first when
-    ``jitter`` or ``randomisation`` is given, drawing from ``rng``."""
+def detect_split(model: ViLingMMT, data: SimDataset, batch: int = 32) -> list[tuple]:
+    """The frozen detector's (boxes, classes, pooled features) for every frame of ``data``."""
     out = []
     for i in tqdm(range(0, len(data), batch), desc="detecting"):
-        images = [data[j].image for j in range(i, min(i + batch, len(data)))]
-        if jitter is not None:
-            images = [jitter_image(im, rng, jitter) for im in images]
-        if randomisation is not None:
-            images = [randomise(im, None, rng, randomisation)[0] for im in images]
-        out += detections(model, images)
+        out += detections(model, [data[j].image for j in range(i, min(i + batch, len(data)))])
     return out
 
 
@@ -164,66 +145,35 @@ def prior_from(detected: list[tuple]) -> CooccurrenceCounts:
     return counts
 
 
-def settled_moves(suggestions: list, busy: list[bool], frames: int) -> list:
-    """One episode's target suggestions (frame order) with every move held back until it is
-    settled: a move stays the target only where it was also the oracle's choice at each of the
-    ``frames`` frames before (those taken while the robot was busy, when the oracle cannot choose
-    and records no move, count as agreeing); elsewhere the target becomes no move (``None``).
-
-    The oracle's choice switches at the very frame a window opens (the person has just finished
-    the step it waits for); the model, seeing the person still finishing it, then proposed moves
-    a frame or two early. Teaching it to propose ``frames`` decisions (0.5 s each) after the
-    opening puts that uncertainty inside the window, which stays open for seconds."""
-    out = []
-    for j, move in enumerate(suggestions):
-        before = range(j - frames, j)
-        agree = (k >= 0 and (busy[k] or suggestions[k] == move) for k in before)
-        settled = move is None or all(agree)
-        out.append(move if settled else None)
-    return out
-
-
-def _episode_moves(records: list[dict], settle_frames: int) -> list:
-    """One episode's target suggestion per frame: as recorded, or :func:`settled_moves`."""
-    moves = [r["suggestion"] for r in records]
-    if not settle_frames:
-        return moves
-    return settled_moves(moves, [r["robot_busy"] for r in records], settle_frames)
-
-
 def cache_split(
     model: ViLingMMT,
     data: SimDataset,
     vocab: Vocabulary,
     prior: CooccurrenceCounts,
     detected: list[tuple],
-    ignore_busy_moves: bool = False,
-    settle_frames: int = 0,
 ) -> list[Cached]:
     """Stage two's inputs for every frame of ``data`` (episode order) from its detections.
 
-    ``ignore_busy_moves`` leaves the suggestion of frames taken while the robot was busy out of
-    the loss: the recorded target there is "no move" only because the robot cannot take one
-    (the policy's move is ignored then too), while the scene often looks like an idle frame whose
-    target is a move; description and intent are still learned from those frames.
-    ``settle_frames`` > 0 holds each move's target back that many frames (:func:`settled_moves`)."""
+    The suggestion of frames taken while the robot was busy is left out of the loss
+    (:func:`ignore_move`): the recorded target there is "no move" only because the robot cannot
+    take one (the policy's move is ignored then too), while the scene often looks like an idle
+    frame whose target is a move; description and intent are still learned from those frames."""
     cfg, out = model.config, []
-    episode_counts, last_episode, moves = None, None, None
+    episode_counts, last_episode = None, None
     bos, eos = vocab.ids["<bos>"], vocab.ids["<eos>"]
     for j, (boxes, classes, pooled) in enumerate(detected):
         s = data[j]
-        episode, record = data.index[j]
+        episode, _ = data.index[j]
         if episode != last_episode:
             episode_counts, last_episode = CooccurrenceCounts.zeros(len(CLASSES)), episode
-            moves = _episode_moves(data.episodes[episode]["records"], settle_frames)
         episode_counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(prior + episode_counts))
-        words = target_words(s.references[0], s.intent, moves[record])
+        words = target_words(s.references[0], s.intent, s.suggestion)
         target = [bos, *encode_words(words, vocab), eos][: cfg.max_output_tokens + 1]
         words_in = utterance_ids(vocab, s.utterances, cfg.max_utterance_tokens)
         segment = segments(target)
         busy = bool(s.meta.get("robot_busy"))
-        if ignore_busy_moves and busy:
+        if busy:
             segment = ignore_move(segment)
         target = torch.tensor(target)
         carrying = class_index(s.meta.get("robot_object"))
@@ -250,18 +200,10 @@ def collate(items: list[Cached]):
     )
 
 
-def weighted_loss(logits, t_out, segment, weights) -> tuple[torch.Tensor, torch.Tensor]:
-    """(optimised loss, plain mean cross-entropy): per-token cross-entropy of ``logits``
-    (B, T, V) against ``t_out`` (B, T), weighted by ``weights[segment]`` (description, intent,
-    suggestion), averaged over the non-pad tokens' weights. Equal weights give exactly the plain
-    mean (the same float operations as before weights existed, so the recipe reproduces)."""
-    if len(set(weights)) == 1:
-        plain = F.cross_entropy(logits.flatten(0, 1), t_out.flatten(), ignore_index=PAD_ID)
-        return plain, plain
-    ce = F.cross_entropy(logits.transpose(1, 2), t_out, ignore_index=PAD_ID, reduction="none")
-    real = (t_out != PAD_ID).float()  # (B, T)
-    w = torch.tensor((*weights, 0.0), dtype=ce.dtype)[segment] * real  # (B, T); IGNORED: 0
-    return (ce * w).sum() / w.sum(), (ce * real).sum() / real.sum()
+def token_loss(logits: torch.Tensor, t_out: torch.Tensor) -> torch.Tensor:
+    """Mean cross-entropy of ``logits`` (B, T, V) against ``t_out`` (B, T) over its non-pad
+    tokens (ignored moves are pad there: :func:`collate`)."""
+    return F.cross_entropy(logits.flatten(0, 1), t_out.flatten(), ignore_index=PAD_ID)
 
 
 def train_encoder_decoder(
@@ -274,17 +216,15 @@ def train_encoder_decoder(
     log,
     on_epoch=None,
     done_epochs: int = 0,
-    loss_weights: tuple[float, float, float] = (1.0, 1.0, 1.0),
     word_dropout: float = 0.0,
     bar: tuple[str, int | None] = ("encoder-decoder", None),
 ) -> list[float]:
     """Stage two: teacher-forced cross-entropy of the output sequence; detector frozen.
 
     Trains ``epochs`` more epochs; ``done_epochs`` were taken by an earlier run (resume), so the
-    learning-rate curve spans ``done_epochs + epochs``. ``loss_weights`` weight the tokens of the
-    description, intent and suggestion (:func:`weighted_loss`); ``word_dropout`` is
-    :func:`mask_words`' largest rate. ``bar``: the progress bar's label and line (members trained
-    side by side each take a line of their own). Returns the plain cross-entropy per epoch.
+    learning-rate curve spans ``done_epochs + epochs``. ``word_dropout`` is :func:`mask_words`'
+    largest rate. ``bar``: the progress bar's label and line (members trained side by side each
+    take a line of their own). Returns the mean cross-entropy per epoch.
     """
     for p in model.detector.parameters():
         p.requires_grad_(False)
@@ -298,33 +238,31 @@ def train_encoder_decoder(
     for epoch in range(epochs):
         model.train()
         model.detector.eval()
-        order, total, total_w = rng.permutation(len(cached)), 0.0, 0.0
-        label, line = bar
-        bars = tqdm(range(0, len(order), batch), f"{label} {epoch + 1}/{epochs}", position=line)
-        for i in bars:
-            pooled, boxes, classes, rel, words, busy, carrying, t_in, t_out, segment = collate(
-                [cached[int(j)] for j in order[i : i + batch]]
-            )
-            words = mask_words(words, rng, UNK_ID, word_dropout, PAD_ID)  # (B, L)
-            logits = model(pooled, boxes, classes, rel, words, t_in, busy, carrying)  # (B, T, V)
-            loss, plain = weighted_loss(logits, t_out, segment, loss_weights)
-            opt.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(params, 1.0)
-            opt.step()
-            schedule.step()
-            total += plain.item() * len(t_in)
-            total_w += loss.item() * len(t_in)
-        losses.append(total / len(cached))
-        log(
-            {
-                "stage": "encoder_decoder",
-                "epoch": epoch + 1,
-                "loss": losses[-1],
-                "weighted_loss": total_w / len(cached),
-            }
+        order = rng.permutation(len(cached))
+        batches = tqdm(
+            [order[i : i + batch] for i in range(0, len(order), batch)],
+            f"{bar[0]} {epoch + 1}/{epochs}",
+            position=bar[1],
         )
+        step = partial(_step, model, params, opt, schedule, rng, word_dropout)
+        total = sum(step([cached[int(j)] for j in rows]) for rows in batches)
+        losses.append(total / len(cached))
+        log({"stage": "encoder_decoder", "epoch": epoch + 1, "loss": losses[-1]})
         if on_epoch:
             on_epoch(epoch + 1)
     model.eval()
     return losses
+
+
+def _step(model, params, opt, schedule, rng, word_dropout: float, items: list[Cached]) -> float:
+    """One optimiser step of stage two on ``items``; their summed loss (mean times count)."""
+    pooled, boxes, classes, rel, words, busy, carrying, t_in, t_out, _ = collate(items)
+    words = mask_words(words, rng, UNK_ID, word_dropout, PAD_ID)  # (B, L)
+    logits = model(pooled, boxes, classes, rel, words, t_in, busy, carrying)  # (B, T, V)
+    loss = token_loss(logits, t_out)
+    opt.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(params, 1.0)
+    opt.step()
+    schedule.step()
+    return loss.item() * len(t_in)

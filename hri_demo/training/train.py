@@ -200,18 +200,18 @@ def cache_key(cfg: TrainConfig) -> TrainConfig:
     return replace(cfg, word_dropout=0.0, ensemble_word_dropout=())
 
 
-def stage_two_inputs(model, cfg: TrainConfig, data: Data, vocab, prior, rng, inputs: dict):
+def stage_two_inputs(model, cfg: TrainConfig, data: Data, vocab, prior, inputs: dict):
     """(prior, cached frames) of stage two: the detector's pass over ``data.stage_two`` (the
     relation prior counted from it when ``prior`` is None) and :func:`cache_split`. ``inputs``
-    keeps them for the next member on the same detector under :func:`cache_key`: the pass
-    draws only from ``rng``, which each member seeds alike, so a member gets the very tensors
-    its own pass would give, and the ensemble's second pass (about 2 min) is saved."""
+    keeps them for the next member on the same detector under :func:`cache_key`: the pass draws
+    nothing at random, so a member gets the very tensors its own pass would give, and the
+    ensemble's second pass (about 2 min) is saved."""
     key = cache_key(cfg)
     if key not in inputs:
-        detected = detect_split(model, data.stage_two, rng=rng)
+        detected = detect_split(model, data.stage_two)
         if prior is None:
             prior = prior_from(detected)
-        cached = cache_split(model, data.stage_two, vocab, prior, detected, cfg.ignore_busy_moves)
+        cached = cache_split(model, data.stage_two, vocab, prior, detected)
         inputs[key] = (prior, cached)
     return inputs[key]
 
@@ -385,7 +385,7 @@ def train_member(
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(options.threads)
     # one stream per use: stage two draws the same with or without a detector given
-    anchor_rng, detector_rng, stage2_rng, jitter_rng = np.random.default_rng(cfg.seed).spawn(4)
+    anchor_rng, detector_rng, stage2_rng = np.random.default_rng(cfg.seed).spawn(3)
     log = _Log(out)
     vocab = build_vocabulary(data.stage_two)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -393,42 +393,57 @@ def train_member(
         run = _resume(out, cfg, options, data, log)
     else:
         run = _stage_one(cfg, options, data, vocab, detector, (anchor_rng, detector_rng), log)
-    extra = {"train_config": recipe_of(cfg), "config_name": options.config}
-    extra["data_digests"] = data.digests
-    if data.dagger:
-        extra["dagger"] = data.dagger
-    checkpoint = partial(_save, out, run, vocab, extra, log)
+    checkpoint = partial(_save, out, run, vocab, _extra(cfg, options, data), log)
     if options.detector_only:
-        if not out.exists():
-            run.prior = CooccurrenceCounts.zeros(len(CLASSES))
-            checkpoint(0)
-        log({"checkpoint": str(out), "stage": "detector_only"})
+        _keep_stage_one(out, run, checkpoint, log)
         return
     remaining = max(0, cfg.epochs - run.start_epoch)
     if remaining:
         # one detector pass serves prior and cache; a fresh model counts its prior there
-        run.prior, cached = stage_two_inputs(
-            run.model, cfg, data, vocab, run.prior, jitter_rng, inputs
-        )
+        run.prior, cached = stage_two_inputs(run.model, cfg, data, vocab, run.prior, inputs)
         if not stage_two:
             if not out.exists():
                 checkpoint(0)
             return
         log({"stage_two_threads": options.threads, "pid": os.getpid()})
-        train_encoder_decoder(
-            run.model,
-            cached,
-            remaining,
-            cfg.batch,
-            cfg.lr,
-            stage2_rng,
-            log,
-            checkpoint,
-            done_epochs=run.start_epoch,
-            word_dropout=cfg.word_dropout,
-            bar=(out.stem if line is not None else "encoder-decoder", line),
-        )
+        bar = (out.stem if line is not None else "encoder-decoder", line)
+        _stage_two(run, cfg, cached, remaining, stage2_rng, log, checkpoint, bar)
     log({"checkpoint": str(out)})
+
+
+def _stage_two(run: _Run, cfg: TrainConfig, cached, epochs: int, rng, log, checkpoint, bar):
+    """``epochs`` more stage-two epochs of ``run`` on ``cached``, checkpointed after each."""
+    train_encoder_decoder(
+        run.model,
+        cached,
+        epochs,
+        cfg.batch,
+        cfg.lr,
+        rng,
+        log,
+        checkpoint,
+        done_epochs=run.start_epoch,
+        word_dropout=cfg.word_dropout,
+        bar=bar,
+    )
+
+
+def _extra(cfg: TrainConfig, options: Options, data: Data) -> dict:
+    """What a checkpoint records of its training beside the weights (``extra``)."""
+    extra = {"train_config": recipe_of(cfg), "config_name": options.config}
+    extra["data_digests"] = data.digests
+    if data.dagger:
+        extra["dagger"] = data.dagger
+    return extra
+
+
+def _keep_stage_one(out: Path, run: _Run, checkpoint, log) -> None:
+    """``detector_only``: stage one written as an epoch-0 checkpoint with an empty prior (a
+    checkpoint already there is left as it is)."""
+    if not out.exists():
+        run.prior = CooccurrenceCounts.zeros(len(CLASSES))
+        checkpoint(0)
+    log({"checkpoint": str(out), "stage": "detector_only"})
 
 
 def _save(out: Path, run: _Run, vocab, extra: dict, log: _Log, epoch: int) -> None:
