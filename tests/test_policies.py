@@ -108,36 +108,13 @@ def _first_helped(record) -> dict[float, str]:
     }
 
 
-@pytest.mark.parametrize(("priority", "pick"), [("first", 0), ("last", -1)])
-def test_oracle_takes_the_first_or_last_open_step_in_task_order(priority, pick):
+def test_oracle_takes_the_first_open_step_in_task_order():
     """make_toast opens the knife's and the juice's windows together, after the bread."""
     order = [s.id for s in load_tasks()["make_toast"].helpable_steps]
     seed = episode_seed("test", 0)
-    record = run_episode("make_toast", OraclePolicy(priority), seed, "test").record
+    record = run_episode("make_toast", OraclePolicy(), seed, "test").record
     firsts = _first_helped(record)
     assert firsts, record["opportunities"]
     for t, step in firsts.items():
         together = [o["step"] for o in record["opportunities"] if o["t_open"] == t]
-        assert step == sorted(together, key=order.index)[pick], (t, together)
-    assert make_policy("oracle").priority == "first"  # the registry's, and the data's teacher
-    assert not make_policy("oracle").wait_for_intent  # the baseline helps as soon as it can
-
-
-def test_a_lagged_oracle_waits_its_lag_after_each_window_opens():
-    seed = episode_seed("test", 0)
-    record = run_episode("make_toast", OraclePolicy(lag_s=2.0), seed, "test").record
-    opened = {o["step"]: o["t_open"] for o in record["opportunities"]}
-    starts = [(i["step"], i["t"]) for i in record["interventions"]]
-    assert starts and all(t >= opened[s] + 2.0 for s, t in starts), (starts, opened)
-    with pytest.raises(ValueError, match="priority"):
-        OraclePolicy("middle")
-
-
-def test_an_oracle_waiting_for_the_intent_moves_only_once_it_is_clear():
-    """make_tea and make_coffee share their opening: the cup's window opens before the tea cue."""
-    seed = episode_seed("test", 0)
-    eager = run_episode("make_tea", OraclePolicy(), seed, "test").record
-    waiting = run_episode("make_tea", OraclePolicy(wait_for_intent=True), seed, "test").record
-    clear = min(c["t"] for c in waiting["captions"] if c["intent"])
-    assert eager["interventions"][0]["t"] < clear <= waiting["interventions"][0]["t"]
-    assert waiting["metrics"]["f1"] == 1.0 and waiting["completed"]
+        assert step == sorted(together, key=order.index)[0], (t, together)

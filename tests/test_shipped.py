@@ -113,8 +113,6 @@ def test_decision_rules_can_be_switched_by_name():
     policy = make_policy("vilingmmt:once_per_move=0+stem_words=0")  # + joins options
     assert policy.intent_first and not policy.once_per_move and not policy.stem_words
     assert make_policy("vilingmmt_nograph").model.relation is None
-    assert make_policy("vilingmmt:skip_unknown=1").skip_unknown
-    assert not make_policy("vilingmmt").skip_unknown  # off by default
     with pytest.raises(UnknownPolicyError, match="policy option 'bogus=1'"):
         make_policy("vilingmmt:bogus=1")
     assert make_policy("vilingmmt").agree == 2 and make_policy("vilingmmt:agree=3").agree == 3
@@ -128,10 +126,8 @@ def test_decision_rules_can_be_switched_by_name():
     assert near.near_words == 55 and near.near.threshold == 0.55
     assert near.vocab.words[near.near("espresso")] == "coffee"  # outside the vocabulary
     assert make_policy("vilingmmt:near_words=0").near is None  # 0: off
-    margin = make_policy("vilingmmt:near_margin=10")
-    assert margin.near_margin == 10 and margin.near.margin == 0.10
-    assert make_policy("vilingmmt").near.margin == 0.0  # off unless asked for
-    for bad in ("near_words=101", "near_words=-1", "near_words=0.5", "near_margin=100"):
+    assert make_policy("vilingmmt").near.margin == 0.0  # no margin to the runner-up
+    for bad in ("near_words=101", "near_words=-1", "near_words=0.5", "started_agrees=1"):
         with pytest.raises(UnknownPolicyError, match=f"policy option '{bad}'"):
             make_policy(f"vilingmmt:{bad}")
 
@@ -197,19 +193,5 @@ def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing
     idle = [None] * 5
     for option, expected in (("busy_agrees=1", [*idle, cup, None, None, mug]),
                              ("busy_agrees=0", [*idle, None, None, None, mug])):  # fmt: skip
-        moves = _moves_started(f"vilingmmt:agree=2+{option}", tasks, proposals, busy)
-        assert moves == expected, option
-
-
-def test_with_started_agrees_a_repeat_of_a_started_move_counts_as_agreeing(tasks):
-    """``agree=2``: the model still proposing the move the robot already made (``once_per_move``
-    refuses it) does not hold back the next one with ``started_agrees``, and does without."""
-    from hri_demo.vocab.actions import Move
-
-    cup, spoon = Move("cup", "counter_left"), Move("spoon", "tray")
-    proposals = [cup, cup, None, cup, spoon, spoon]
-    busy = [False, False, True, False, False, False]
-    on, off = [None, cup, None, None, spoon, None], [None, cup, None, None, None, spoon]
-    for option, expected in (("started_agrees=1", on), ("started_agrees=0", off)):
         moves = _moves_started(f"vilingmmt:agree=2+{option}", tasks, proposals, busy)
         assert moves == expected, option

@@ -44,10 +44,8 @@ class ViLingPolicy(Policy):
     * ``agree``: a move is started only once the model has proposed it at the last ``agree``
       decisions in a row (default 2; 1: at once), against moves proposed a decision before their
       window opens; with ``busy_agrees`` (default on) decisions taken while the robot was busy
-      count as agreeing (the model's move there is never acted on, and never learned:
-      ``ignore_busy_moves``), so a move that waited for the robot starts as soon as it is idle;
-      with ``started_agrees`` a proposal of a move already started (which ``once_per_move``
-      refuses) counts as agreeing too.
+      count as agreeing (the model's move there is never acted on, and training leaves it out of
+      the loss), so a move that waited for the robot starts as soon as it is idle.
       ``agree=2`` with ``busy_agrees`` was chosen on the val splits (``docs/decisions.md``).
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
@@ -56,8 +54,7 @@ class ViLingPolicy(Policy):
     ``near_words=P`` then gives a word still outside it the id of the vocabulary word nearest it
     in a pretrained word embedding, when their cosine similarity is at least P / 100
     (``hri_demo.model.word_neighbours``; default 55, chosen on the val splits from
-    50, 55 and 60; 0: off); ``near_margin=M`` refuses
-    a nearest word less than M / 100 nearer than the runner-up (default 0: no such condition).
+    50, 55 and 60; 0: off).
     """
 
     name = "vilingmmt"
@@ -68,29 +65,23 @@ class ViLingPolicy(Policy):
         once_per_move: bool = True,
         intent_first: bool = True,
         stem_words: bool = True,
-        skip_unknown: bool = False,
         agree: int = 2,
         busy_agrees: bool = True,
-        started_agrees: bool = False,
         near_words: int = 55,
-        near_margin: int = 0,
     ) -> None:
-        counts = {"agree": agree, "near_words": near_words, "near_margin": near_margin}
+        counts = {"agree": agree, "near_words": near_words}
         for key, value in counts.items():  # the ranges the registry's option parser allows
             if not in_count_range(key, value):
                 raise ValueError(f"{key} must be {count_range(key)}, got {value}")
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
-        self.busy_agrees, self.started_agrees = busy_agrees, started_agrees
-        self.stem_words, self.skip_unknown = stem_words, skip_unknown
+        self.busy_agrees, self.stem_words = busy_agrees, stem_words
         self.model, blob = load_checkpoint(checkpoint)
         self.members = load_members(self.model, blob)  # [model] or an ensemble on its detector
         fuse_batchnorm(self.model.detector)  # inference only from here on (shared by members)
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
-        self.near_words, self.near_margin = near_words, near_margin
-        self.near = (
-            NearestWords(self.vocab, near_words / 100, near_margin / 100) if near_words else None
-        )
+        self.near_words = near_words
+        self.near = NearestWords(self.vocab, near_words / 100) if near_words else None
         self.checkpoint = Path(checkpoint)
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
 
@@ -114,9 +105,7 @@ class ViLingPolicy(Policy):
         self.counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
         limit = cfg.max_utterance_tokens
-        ids = utterance_ids(
-            self.vocab, utterances, limit, self.stem_words, self.skip_unknown, self.near
-        )
+        ids = utterance_ids(self.vocab, utterances, limit, self.stem_words, near=self.near)
         words = ids[None]  # (1, L)
         state = torch.tensor([busy]), torch.tensor([class_index(carrying)])  # (1,), (1,)
         memories = self.memories(pooled, boxes, classes, rel, words, *state)
@@ -153,8 +142,7 @@ class ViLingPolicy(Policy):
         move = None if busy else out.move
         if self.intent_first and not out.intent:
             move = None
-        stale = self.started_agrees and move in self.started  # a move it already started
-        entry = BUSY if (busy and self.busy_agrees) or stale else move
+        entry = BUSY if busy and self.busy_agrees else move
         self.proposed = [*self.proposed, entry][-self.agree :]
         if len(self.proposed) < self.agree or {p for p in self.proposed if p is not BUSY} != {move}:
             move = None

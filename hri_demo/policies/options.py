@@ -15,16 +15,12 @@ LEARNED_OPTIONS = (
     "intent_first",
     "once_per_move",
     "stem_words",
-    "skip_unknown",
     "busy_agrees",
-    "started_agrees",
 )
-#: name -> (smallest, largest or None): agree is a count of decisions, near_words and near_margin
-#: percentages
+#: name -> (smallest, largest or None): agree is a count of decisions, near_words a percentage
 LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {
     "agree": (1, None),
     "near_words": (0, 100),
-    "near_margin": (0, 99),
 }
 
 

@@ -43,22 +43,10 @@ class OraclePolicy(Policy):
     no lag both score F1 1.0, but a learner that imitated it a few seconds late missed the first
     of two windows that open together, which closed while the robot did the second
     (``docs/decisions.md``).
-
-    ``priority`` ("first" or "last") and ``lag_s`` exist to measure teachers: with ``lag_s`` > 0
-    it takes a step only once its window has been open that long, as a late imitator would.
-    With ``wait_for_intent`` it takes no step of its own while the person's intent is not yet
-    clear from what they did (the scene's intent is empty: tasks share their openings), only
-    explicit requests: a teacher tried and not adopted (``docs/decisions.md``), so
-    that it teaches no guess the learned policy's ``intent_first`` rule would refuse anyway.
     """
 
     name = "oracle"
     privileged = True
-
-    def __init__(self, priority: str = "first", lag_s: float = 0.0, wait_for_intent: bool = False):
-        if priority not in ("first", "last"):
-            raise ValueError(f"priority must be 'first' or 'last', got {priority!r}")
-        self.priority, self.lag_s, self.wait_for_intent = priority, lag_s, wait_for_intent
 
     def act(self, observation, truth=None) -> Decision:
         s = truth
@@ -69,19 +57,18 @@ class OraclePolicy(Policy):
         for st in self.task.steps:
             if st.id in s.requested and st.id not in s.done and st.object not in s.world.holder:
                 return Decision(Move(st.object, st.destination), **described)
-        open_steps = [] if self.wait_for_intent and not state.intent else self.open_steps(s)
+        open_steps = self.open_steps(s)
         if not open_steps:
             return Decision(**described)
-        step = open_steps[0] if self.priority == "first" else open_steps[-1]
-        return Decision(Move(step.object, step.destination), **described)
+        return Decision(Move(open_steps[0].object, open_steps[0].destination), **described)
 
     def open_steps(self, s) -> list:
-        """The helpable steps that are ready, not done, not begun and not held, in task order,
-        whose window opened (``scoring.t_open``) at least ``lag_s`` simulated seconds ago."""
+        """The helpable steps that are ready (their window opened: ``scoring.t_open``), not done,
+        not begun and not held, in task order."""
         return [
             st
             for st in self.task.helpable_steps
-            if s.time - t_open(st, s.done) >= self.lag_s
+            if s.time >= t_open(st, s.done)
             and st.id not in s.started
             and st.id not in s.done
             and st.object not in s.world.holder
