@@ -127,10 +127,13 @@ def test_a_randomised_look_changes_the_frames_not_the_states_and_is_recorded():
 
 
 def test_generating_into_data_of_another_look_is_a_clear_error(tmp_path, capsys):
-    from hri_demo.cli.generate_data import main as generate_data
+    from hri_demo.data.split import generate
+    from hri_demo.vocab.errors import DataError
 
     args = ["--split", "val", "--episodes", "1", "--out", str(tmp_path), "--workers", "1"]
     assert generate_data(args) == 0
+    with pytest.raises(DataError, match=r"^--randomise-look 0.5: .* generated with 0.0 "):
+        generate("val", 2, tmp_path, workers=1, randomise_look=0.5)  # the library raises
     with pytest.raises(SystemExit):
         generate_data([*args, "--episodes", "2", "--randomise-look", "0.5"])
     err = capsys.readouterr().err
@@ -162,7 +165,6 @@ def test_a_learner_drives_the_robot_and_the_oracle_still_labels_every_frame():
 
 
 def test_a_bad_learner_flag_is_a_one_line_error(tmp_path, capsys):
-    from hri_demo.cli.generate_data import main as generate_data
     from hri_demo.vocab.paths import POLICIES_DIR
 
     args = ["--split", "val", "--episodes", "1", "--out", str(tmp_path), "--workers", "1"]
@@ -186,7 +188,6 @@ def test_a_bad_learner_flag_is_a_one_line_error(tmp_path, capsys):
 
 
 def test_learner_only_writes_the_episodes_the_learner_drives_and_nothing_else(tmp_path):
-    from hri_demo.cli.generate_data import main as generate_data
     from hri_demo.data.generate import Learner, learner_of
     from hri_demo.vocab.paths import POLICIES_DIR
 

@@ -1,61 +1,23 @@
 """``python -m hri_demo.generate_data``: record simulator episodes as training data.
 
 Episode ``i`` of a split runs task ``i mod (number of tasks)`` with the split's seed for ``i``;
-episodes already on disk are skipped (resumable); a dataset card is written at the end.
+episodes already on disk are skipped (resumable); a dataset card is written at the end
+(:func:`hri_demo.data.split.generate`).
 """
 
 from __future__ import annotations
 
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from tqdm import tqdm
-
-from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail
-from hri_demo.data.card import write_card
-from hri_demo.data.generate import (
-    GENERATOR_VERSION,
-    Learner,
-    draw_episode_behaviour,
-    episode_name,
-    learner_of,
-    look_of,
-    version_of,
-    write_episode,
-)
-from hri_demo.scoring.splits import SPLITS, episode_seed
-from hri_demo.tasks.loader import load_tasks
-from hri_demo.tasks.schema import TaskFileError
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.data.split import DEFAULT_EPISODES, generate, learner_from
+from hri_demo.scoring.splits import SPLITS
+from hri_demo.vocab.errors import HriError
 from hri_demo.vocab.paths import RUNS_DIR
 
-#: default --randomise-look per split (the default training recipe's data); 0 for the others
-DEFAULT_RANDOMISE_LOOK = {"train": 0.5}
-DEFAULT_EPISODES = {"train": 240, "val": 24, "test": 48, "shifted": 48, "val_shifted": 24}
 
-
-def _write(args) -> Path:
-    return write_episode(*args)
-
-
-def _learner(args) -> Learner | None:
-    """--learner/--learner-share as a :class:`Learner`, or a one-line error naming the flag."""
-    if args.learner is None:
-        if args.learner_only:
-            fail("--learner-only needs --learner")
-        return None
-    if not 0 < args.learner_share <= 1:
-        fail("--learner-share must be above 0 and at most 1")
-    checkpoint_or_fail(args.learner, "--learner")
-    return Learner(args.learner, args.learner_share, args.learner_only)
-
-
-def _drives(learner: Learner, split: str, index: int) -> bool:
-    """Whether ``learner`` drives episode ``index`` of ``split``."""
-    return draw_episode_behaviour(episode_seed(split, index), learner)[0] == "learner"
-
-
-def main(argv=None) -> int:
+def parser() -> ArgumentParser:
     ap = ArgumentParser(prog="python -m hri_demo.generate_data", description=__doc__)
     ap.add_argument("--split", required=True, choices=SPLITS)
     ap.add_argument(
@@ -75,6 +37,11 @@ def main(argv=None) -> int:
         " randomisation of training data, the shift family at wider ranges (sim/appearance.py;"
         " default 0.5 for the train split, 0 for the others)",
     )
+    _learner_flags(ap)
+    return ap
+
+
+def _learner_flags(ap: ArgumentParser) -> None:
     ap.add_argument(
         "--learner",
         type=Path,
@@ -95,54 +62,22 @@ def main(argv=None) -> int:
         help="write only the episodes the --learner drives (a DAgger round's new data, for"
         " train --dagger; the others are as without a learner)",
     )
+
+
+def main(argv=None) -> int:
+    ap = parser()
     args = ap.parse_args(argv)
-    learner = _learner(args)
-    if args.randomise_look is None:
-        args.randomise_look = DEFAULT_RANDOMISE_LOOK.get(args.split, 0.0)
-    episodes = args.episodes if args.episodes is not None else DEFAULT_EPISODES[args.split]
-    if episodes < 1 or args.workers < 1:
-        fail("--episodes and --workers must be >= 1")
-    if not 0 <= args.randomise_look <= 1:
-        fail("--randomise-look must be between 0 and 1")
+    if args.learner_only and args.learner is None:
+        ap.error("--learner-only needs --learner")
     try:
-        tasks = list(load_tasks())
-    except TaskFileError as err:
+        learner = None
+        if args.learner is not None:
+            learner = learner_from(args.learner, args.learner_share, args.learner_only)
+        card = generate(
+            args.split, args.episodes, args.out, args.workers, args.randomise_look, learner
+        )
+    except HriError as err:
         fail(str(err))
-    folder = args.out / args.split / "episodes"
-    earlier = look_of(folder)
-    if earlier is not None and earlier != args.randomise_look:
-        fail(
-            f"--randomise-look {args.randomise_look}: {folder} holds episodes generated with"
-            f" {earlier} (use another --out)"
-        )
-    version = version_of(folder)
-    if version not in (None, GENERATOR_VERSION):
-        fail(
-            f"--out {args.out}: {folder} holds episodes of generator version {version}, this"
-            f" checkout writes {GENERATOR_VERSION} (use another --out)"
-        )
-    earlier_learner = learner_of(folder)
-    if version is not None and earlier_learner != learner:  # version None: no episodes yet
-        fail(
-            f"--learner {args.learner}: {folder} holds episodes generated with"
-            f" {earlier_learner or 'no learner'} (use another --out)"
-        )
-    jobs = [
-        (args.out, tasks[i % len(tasks)], args.split, i, args.randomise_look, learner)
-        for i in range(episodes)
-        if not (learner and learner.only) or _drives(learner, args.split, i)
-    ]
-    todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
-    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=args.split, unit="ep") as bar:
-        if args.workers == 1:
-            for job in todo:
-                _write(job)
-                bar.update()
-        else:
-            with ProcessPoolExecutor(args.workers) as pool:
-                for _ in pool.map(_write, todo):
-                    bar.update()
-    card = write_card(args.out / args.split)
     print(
         f"{args.split}: {card['episodes']} episodes, {card['frames']} frames -> "
         f"{args.out / args.split}"

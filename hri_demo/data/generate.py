@@ -112,17 +112,7 @@ def record_episode(
         policy = learner_policy(str(learner.checkpoint)) if kind == "learner" else None
         behaviour, oracle = Behaviour(kind, env.task, rng, policy), OraclePolicy()
         oracle.reset(env.task, rng)
-        classes = detection_classes(env.state.world)
-        records, frames = [], []
-        while True:
-            s = env.state
-            target = oracle.act(obs, s).move
-            record, rgb = _record_step(s, obs, target, classes)
-            records.append(record)
-            frames.append(rgb)
-            obs, _, terminated, truncated, _ = env.step(encode(behaviour.act(target, s, obs)))
-            if terminated or truncated:
-                break
+        records, frames = _run(env, obs, behaviour, oracle)
         meta = {
             "task": task,
             "split": split,
@@ -140,6 +130,22 @@ def record_episode(
         return {"meta": meta, "records": records}, frames
     finally:
         env.close()
+
+
+def _run(env: CollabEnv, obs: dict, behaviour: Behaviour, oracle: OraclePolicy):
+    """The rest of ``env``'s episode from ``obs``: a record and a frame per decision step,
+    the oracle's choice the target, ``behaviour``'s the robot's move."""
+    classes = detection_classes(env.state.world)
+    records, frames = [], []
+    while True:
+        s = env.state
+        target = oracle.act(obs, s).move
+        record, rgb = _record_step(s, obs, target, classes)
+        records.append(record)
+        frames.append(rgb)
+        obs, _, terminated, truncated, _ = env.step(encode(behaviour.act(target, s, obs)))
+        if terminated or truncated:
+            return records, frames
 
 
 def encode_frames(frames: list[np.ndarray]) -> dict[str, np.ndarray]:

@@ -20,6 +20,11 @@ class EvaluationError(HriError):
     """An evaluation folder or its arguments cannot be used."""
 
 
+class DataError(HriError):
+    """Training data cannot be generated: a flag, the task files or the output folder's episodes
+    do not fit."""
+
+
 def reason(err: BaseException) -> str:
     """The first non-empty line of an exception's message, after its type (torch's unpickling
     errors run to a dozen lines): for one-line messages that quote a library's error."""

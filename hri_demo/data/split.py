@@ -1,0 +1,142 @@
+"""Generating a split of training data (:func:`generate`, ``python -m hri_demo.generate_data``).
+
+Episode ``i`` of a split runs task ``i mod (number of tasks)`` with the split's seed for ``i``;
+episodes already on disk are skipped (resumable), and a dataset card is written at the end. A
+folder never mixes episodes of two looks, generator versions or learners. Errors are
+:class:`~hri_demo.vocab.errors.DataError` with a one-line message naming the flag at fault.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from tqdm import tqdm
+
+from hri_demo.data.card import write_card
+from hri_demo.data.generate import (
+    GENERATOR_VERSION,
+    Learner,
+    draw_episode_behaviour,
+    episode_name,
+    learner_of,
+    look_of,
+    version_of,
+    write_episode,
+)
+from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
+from hri_demo.scoring.splits import SPLITS, episode_seed
+from hri_demo.tasks.loader import load_tasks
+from hri_demo.tasks.schema import TaskFileError
+from hri_demo.vocab.errors import DataError, reason
+from hri_demo.vocab.paths import RUNS_DIR
+
+#: default randomise_look per split (the default training recipe's data); 0 for the others
+DEFAULT_RANDOMISE_LOOK = {"train": 0.5}
+DEFAULT_EPISODES = {"train": 240, "val": 24, "test": 48, "shifted": 48, "val_shifted": 24}
+
+
+def generate(
+    split: str,
+    episodes: int | None = None,
+    out: Path = RUNS_DIR / "data",
+    workers: int = 2,
+    randomise_look: float | None = None,
+    learner: Learner | None = None,
+) -> dict:
+    """Write the first ``episodes`` episodes of ``split`` (default :data:`DEFAULT_EPISODES`)
+    under ``out/split/episodes`` with ``workers`` processes, those of ``learner.only`` alone;
+    ``randomise_look``: the share of episodes whose look is randomised (default
+    :data:`DEFAULT_RANDOMISE_LOOK`). Returns the split's dataset card."""
+    if split not in SPLITS:
+        raise DataError(f"--split {split!r}: use one of {', '.join(SPLITS)}")
+    look = DEFAULT_RANDOMISE_LOOK.get(split, 0.0) if randomise_look is None else randomise_look
+    episodes = DEFAULT_EPISODES[split] if episodes is None else episodes
+    check_sizes(episodes, workers, look)
+    tasks = task_names()
+    folder = out / split / "episodes"
+    check_folder(folder, out, look, learner)
+    jobs = [
+        (out, tasks[i % len(tasks)], split, i, look, learner)
+        for i in range(episodes)
+        if not (learner and learner.only) or drives(learner, split, i)
+    ]
+    run_jobs(jobs, folder, split, workers)
+    return write_card(out / split)
+
+
+def learner_from(checkpoint: Path, share: float = 0.5, only: bool = False) -> Learner:
+    """A :class:`Learner` of ``checkpoint`` (``--learner``) driving ``share`` of the oracle
+    episodes, or a :class:`DataError` when the share is out of range or the file not a
+    readable checkpoint."""
+    if not 0 < share <= 1:
+        raise DataError("--learner-share must be above 0 and at most 1")
+    try:
+        load_checkpoint(Path(checkpoint))
+    except CHECKPOINT_ERRORS as err:
+        raise DataError(
+            f"--learner {checkpoint}: not a readable ViLing-MMT checkpoint ({reason(err)})"
+        ) from None
+    return Learner(checkpoint, share, only)
+
+
+def check_sizes(episodes: int, workers: int, look: float) -> None:
+    if episodes < 1 or workers < 1:
+        raise DataError("--episodes and --workers must be >= 1")
+    if not 0 <= look <= 1:
+        raise DataError("--randomise-look must be between 0 and 1")
+
+
+def task_names() -> list[str]:
+    """The tasks' names, in the order episodes cycle through them."""
+    try:
+        return list(load_tasks())
+    except TaskFileError as err:
+        raise DataError(str(err)) from None
+
+
+def check_folder(folder: Path, out: Path, look: float, learner: Learner | None) -> None:
+    """A :class:`DataError` when the episodes already in ``folder`` were generated with another
+    look, generator version or learner than these."""
+    earlier = look_of(folder)
+    if earlier is not None and earlier != look:
+        raise DataError(
+            f"--randomise-look {look}: {folder} holds episodes generated with {earlier}"
+            " (use another --out)"
+        )
+    version = version_of(folder)
+    if version not in (None, GENERATOR_VERSION):
+        raise DataError(
+            f"--out {out}: {folder} holds episodes of generator version {version}, this"
+            f" checkout writes {GENERATOR_VERSION} (use another --out)"
+        )
+    earlier_learner = learner_of(folder)
+    if version is not None and earlier_learner != learner:  # version None: no episodes yet
+        named = learner.checkpoint if learner else None
+        raise DataError(
+            f"--learner {named}: {folder} holds episodes generated with"
+            f" {earlier_learner or 'no learner'} (use another --out)"
+        )
+
+
+def drives(learner: Learner, split: str, index: int) -> bool:
+    """Whether ``learner`` drives episode ``index`` of ``split``."""
+    return draw_episode_behaviour(episode_seed(split, index), learner)[0] == "learner"
+
+
+def _write(job: tuple) -> Path:
+    return write_episode(*job)
+
+
+def run_jobs(jobs: list[tuple], folder: Path, split: str, workers: int) -> None:
+    """Write the episodes of ``jobs`` not yet in ``folder``, with a progress bar over all."""
+    todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
+    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=split, unit="ep") as bar:
+        if workers == 1:
+            for job in todo:
+                _write(job)
+                bar.update()
+        else:
+            with ProcessPoolExecutor(workers) as pool:
+                for _ in pool.map(_write, todo):
+                    bar.update()
