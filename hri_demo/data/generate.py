@@ -72,17 +72,17 @@ def episode_name(task: str, index: int) -> str:
     return f"{task}-{index:06d}"
 
 
-def _record_step(episode, obs, target, classes) -> tuple[dict, np.ndarray]:
-    frame = episode.world.render(segmentation=True)
+def _record_step(state, obs, target, classes) -> tuple[dict, np.ndarray]:
+    frame = state.world.render(segmentation=True)
     boxes = boxes_from_mask(frame.segmentation, classes)
-    state = episode.scene_state()
+    scene = state.scene_state()
     record = {
-        "t": episode.time,
+        "t": state.time,
         "utterances": obs["utterances"],
         "robot_busy": bool(obs["robot_busy"]),
-        "robot_object": episode.current_skill[1] if obs["robot_busy"] else None,
-        "references": list(references(state)),
-        "intent": state.intent or "",
+        "robot_object": state.current_skill[1] if obs["robot_busy"] else None,
+        "references": list(references(scene)),
+        "intent": scene.intent or "",
         "suggestion": str(target) if target else None,
         "boxes": [asdict(b) for b in boxes],
         "classes": sorted({b.cls for b in boxes}),
@@ -112,17 +112,7 @@ def record_episode(
         policy = learner_policy(str(learner.checkpoint)) if kind == "learner" else None
         behaviour, oracle = Behaviour(kind, env.task, rng, policy), OraclePolicy()
         oracle.reset(env.task, rng)
-        classes = detection_classes(env.state.world)
-        records, frames = [], []
-        while True:
-            s = env.state
-            target = oracle.act(obs, s).move
-            record, rgb = _record_step(s, obs, target, classes)
-            records.append(record)
-            frames.append(rgb)
-            obs, _, terminated, truncated, _ = env.step(encode(behaviour.act(target, s, obs)))
-            if terminated or truncated:
-                break
+        records, frames = _run(env, obs, behaviour, oracle)
         meta = {
             "task": task,
             "split": split,
@@ -140,6 +130,22 @@ def record_episode(
         return {"meta": meta, "records": records}, frames
     finally:
         env.close()
+
+
+def _run(env: CollabEnv, obs: dict, behaviour: Behaviour, oracle: OraclePolicy):
+    """The rest of ``env``'s episode from ``obs``: a record and a frame per decision step,
+    the oracle's choice the target, ``behaviour``'s the robot's move."""
+    classes = detection_classes(env.state.world)
+    records, frames = [], []
+    while True:
+        s = env.state
+        target = oracle.act(obs, s).move
+        record, rgb = _record_step(s, obs, target, classes)
+        records.append(record)
+        frames.append(rgb)
+        obs, _, terminated, truncated, _ = env.step(encode(behaviour.act(target, s, obs)))
+        if terminated or truncated:
+            return records, frames
 
 
 def encode_frames(frames: list[np.ndarray]) -> dict[str, np.ndarray]:
