@@ -4,6 +4,7 @@ tasks/generated/ and its split by task (hri_demo.scoring.splits)."""
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +14,12 @@ from hri_demo.envs import collab
 from hri_demo.envs.state import EpisodeConfig, EpisodeState
 from hri_demo.harness.episode import run_episode
 from hri_demo.scoring import splits
+from hri_demo.sim.robot import Robot
+from hri_demo.sim.world import World
 from hri_demo.tasks import generator
 from hri_demo.tasks.loader import load_task, load_tasks, task_files
+from hri_demo.tasks.schema import Step, Task
+from hri_demo.vocab.catalog import STORAGE_SLOTS
 from hri_demo.vocab.paths import TASKS_DIR
 
 LIBRARY = load_tasks(generator.LIBRARY_DIR)
@@ -243,6 +248,40 @@ def test_unseen_splits_say_held_out_wording(split, field):
 
 # ---------------------------------------------------------------------------------- episodes
 
+MOVES = sorted(generator.grammar_moves())
+FAR_SLOTS = (0, len(STORAGE_SLOTS) - 1)  # the storage slots nearest and farthest from the places
+
+
+def test_the_library_makes_only_moves_of_the_grammar():
+    made = {(s.object, s.destination) for t in LIBRARY.values() for s in t.steps}
+    assert made <= set(MOVES)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("obj", "place"), MOVES, ids=[f"{o}-{p}" for o, p in MOVES])
+def test_every_move_of_the_grammar_works_for_the_robot_and_the_person(obj, place):
+    for slot in FAR_SLOTS:
+        world = World({obj: slot})
+        robot = Robot(world)
+        robot.start_move(obj, place)
+        result = None
+        for _ in range(round(30 / world.sim.time_step)):
+            if (result := robot.tick()) is not None:
+                break
+            world.sim.step()
+        assert result is not None and result.ok, (slot, result)
+        for _ in range(round(1.0 / world.sim.time_step)):  # it comes to rest
+            world.sim.step()
+        assert world.location(obj) == place, slot
+        world.close()
+        step = Step("s", obj, place, (), (), False, ())
+        alone = Task("one_move", "moving", (obj,), (), 60.0, (step,), Path("one_move.toml"))
+        state = EpisodeState(alone, np.random.default_rng(slot))
+        while not state.completed and state.time < 30:
+            state.advance(0.5)
+        state.close()
+        assert state.completed, slot
+
 
 @pytest.fixture
 def library_registry(monkeypatch):
@@ -270,4 +309,4 @@ def test_a_sample_of_generated_tasks_is_done_alone_and_with_the_oracle(name, lib
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(LIBRARY))
 def test_every_generated_task_is_done_alone_and_with_the_oracle(name, library_registry):
-    _alone_and_helped(name, seed=1)
+    _alone_and_helped(name, seed=0)

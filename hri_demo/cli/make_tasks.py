@@ -27,6 +27,7 @@ from hri_demo.tasks.generator import (
 )
 from hri_demo.tasks.loader import load_task, load_tasks
 from hri_demo.tasks.schema import TaskFileError
+from hri_demo.vocab.errors import HriError
 
 
 def parse_args(argv):
@@ -50,7 +51,10 @@ def main(argv=None) -> int:
         avoid = shipped_signatures(load_tasks())
     except TaskFileError as err:
         fail(str(err))
-    tasks = generate_tasks(args.count, np.random.default_rng(args.seed), avoid)
+    try:
+        tasks = generate_tasks(args.count, np.random.default_rng(args.seed), avoid)
+    except HriError as err:
+        fail(str(err))
     stale = stale_files([t["name"] for t in tasks], args.out)
     if stale:
         fail(

@@ -13,11 +13,13 @@ phrase pools that are split once, here, into training, val and test wording: a t
 one task is never a training sentence of another. Distractors are catalogue objects the task
 does not use, sibling activities' first.
 
-Every move the grammar makes was tried in the simulator (``hri_demo.sim``): the robot and the
-person can carry each catalogue object from any storage slot to each place; the grammar puts at
-most ``PLACE_CAP`` objects on a place, as the shipped tasks do. The time limit comes from the
-steps: ``TIME_MARGIN`` times the time the person alone needs at the slowest
-(``STEP_ALONE_S`` a step, plus the request wait on a request step), rounded up to 10 s.
+Every move the grammar can make (:func:`grammar_moves`) was tried in the simulator: the robot
+carries the object there from the nearest and the farthest storage slot, and the person alone
+does it as a one-step task (a slow test in ``tests/test_make_tasks.py``). Only the kettle goes on
+the stove, by choice, and the grammar puts at most ``PLACE_CAP`` objects on a place, as the
+shipped tasks do. The time limit comes from the steps: ``TIME_MARGIN`` times the time the
+person alone needs at the slowest (``STEP_ALONE_S`` a step, plus the request wait on a request
+step), rounded up to 10 s.
 
 Everything random comes from the one generator handed to :func:`generate_tasks`; task ``i`` is
 drawn from the ``i``-th child of it, so the first tasks do not change with ``count``.
@@ -34,6 +36,7 @@ import numpy as np
 
 from hri_demo.tasks.schema import Task
 from hri_demo.vocab import catalog
+from hri_demo.vocab.errors import HriError
 from hri_demo.vocab.paths import TASKS_DIR
 
 LIBRARY_DIR = TASKS_DIR / "generated"  # the committed library (tasks/generated/README.md)
@@ -499,6 +502,14 @@ ACTIVITIES: tuple[Activity, ...] = tuple(
     Activity(a.name, a.intent, a.cue, a.roles, fam.name) for fam in FAMILIES for a in fam.activities
 )
 
+
+def grammar_moves() -> set[tuple[str, str]]:
+    """Every (object, place) a generated step can have."""
+    roles = [fam.opening for fam in FAMILIES]
+    roles += [role for a in ACTIVITIES for role in (a.cue, *a.roles)]
+    return {(o, p) for role in roles for o in role.objects for p in role.places}
+
+
 # -------------------------------------------------------------------------------------- words
 
 #: how the person names an object in speech
@@ -741,7 +752,7 @@ def draw_task(rng: np.random.Generator, activity: Activity, name: str) -> dict |
         return None
     steps = _steps(rng, *ordered)
     objects = [s["object"] for s in steps]
-    distractors = _distractors(rng, activity, set(objects), catalog_room(len(objects)))
+    distractors = _distractors(rng, activity, set(objects), storage_room(len(objects)))
     return {
         "name": name,
         "intent": activity.intent,
@@ -752,7 +763,7 @@ def draw_task(rng: np.random.Generator, activity: Activity, name: str) -> dict |
     }
 
 
-def catalog_room(n_objects: int) -> int:
+def storage_room(n_objects: int) -> int:
     """Storage slots left for distractors beside ``n_objects`` task objects."""
     return len(catalog.STORAGE_SLOTS) - n_objects
 
@@ -767,7 +778,7 @@ def generate_tasks(count: int, rng: np.random.Generator, avoid=()) -> list[dict]
     ``rng``. ``avoid``: step signatures (:func:`signature`) of tasks not to repeat (the shipped
     ones); no two generated tasks share one either."""
     if count < 0:
-        raise ValueError(f"count must be >= 0, got {count}")
+        raise HriError(f"count must be >= 0, got {count}")
     seen = set(avoid)
     width = max(3, len(str(count - 1)))
     tasks = []
@@ -784,7 +795,7 @@ def _distinct(rng, activity: Activity, name: str, seen: set) -> dict:
         task = draw_task(rng, activity, name)
         if task is not None and signature(task["steps"]) not in seen:
             return task
-    raise RuntimeError(f"no new {activity.name!r} task in {MAX_DRAWS} draws")
+    raise HriError(f"the grammar made no new {activity.name!r} task in {MAX_DRAWS} draws")
 
 
 def shipped_signatures(tasks: dict[str, Task]) -> set[tuple]:
