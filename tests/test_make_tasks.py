@@ -117,6 +117,17 @@ def test_a_generated_task_follows_the_design_rules(name):
     assert task.time_limit_s == generator.time_limit(steps)
 
 
+def test_the_cue_step_tells_the_intent_apart_and_the_opening_does_not():
+    """The second step of a generated task is its cue: no task of another intent (generated or
+    shipped) opens with the same two moves, while some task of another intent shares the first."""
+    every = {**SHIPPED, **LIBRARY}
+    pairs = {n: [(s.object, s.destination) for s in t.steps] for n, t in every.items()}
+    for name, task in LIBRARY.items():
+        others = [pairs[n] for n, t in every.items() if t.intent != task.intent]
+        assert pairs[name][:2] not in [p[:2] for p in others], name
+        assert pairs[name][:1] in [p[:1] for p in others], name
+
+
 def test_requests_name_the_object_and_the_place():
     requests = [s for t in LIBRARY.values() for s in t.steps if s.request]
     assert len(requests) >= len(LIBRARY) // 3
