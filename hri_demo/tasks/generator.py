@@ -45,7 +45,7 @@ LIBRARY_COUNT = 200
 NAME_PREFIX = "gen"  # generated names: gen_007_tea; no shipped task starts with it
 
 PLACE_CAP = 3  # objects a task puts on one place (it has 4 slots; shipped tasks use 3 at most)
-STEP_ALONE_S = 9.0  # the person alone, slowest step: 7.0 s to carry + 1.2 s pause, rounded up
+STEP_ALONE_S = 9.0  # s; the slowest one-step task the person did alone: 7.0 s (pause included)
 REQUEST_WAIT_S = 8.0  # the person waits this long for the robot after asking (sim.person)
 TIME_MARGIN = 2.0  # room for a robot's moves, waits and mistakes
 MIN_EXTRAS, MAX_EXTRAS = 3, 5  # roles after the opening and the cue: 5 to 7 steps
