@@ -8,8 +8,13 @@
    number of ``stepSimulation`` calls and one camera render, measured in the same world.
 3. In the same episode, one camera render with the robot's unseen links culled
    (``World.render``) against the full render (``Camera.render``), alternated: medians, ratio.
+4. Env steps per second as an RL library steps it (no-op actions, ``text="tokens"``), with the
+   image and without (``image=False, state=True``: no render), one env and ``--vec`` envs
+   vectorized (``gym.make_vec``, sync: one process; async: a worker process each), side by side:
+   the median of ``--repeats`` runs of ``--env-steps`` steps each (after a reset and one step).
 
-    python benchmarks/episode_speed.py [--runs 3] [--policies vilingmmt,oracle]
+    python benchmarks/episode_speed.py [--runs 3] [--policies vilingmmt,oracle] [--env-only]
+        [--env-steps 40] [--repeats 3] [--vec 2]
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 from hri_demo.envs.collab import CollabEnv
@@ -71,11 +77,54 @@ def step_overhead(seed: int, steps: int = 40) -> tuple[float, float, float, floa
     return tuple(medians)
 
 
+ENV_ID = "hri_demo:hri_demo/Collab-v0"  # "module:id": async workers import hri_demo first
+OBSERVATIONS = {"image": {"text": "tokens"}, "no image": {"text": "tokens", "image": False}}
+
+
+def steps_per_second(options: dict, mode: str, envs: int, steps: int) -> float:
+    """Env steps per second (all envs together) over ``steps`` no-op steps of make_tea;
+    ``mode``: "single" (one env, ``gym.make``) or a ``make_vec`` vectorization mode."""
+    if mode == "single":
+        env, envs = gym.make(ENV_ID, task="make_tea", **options), 1
+        action = 0
+    else:
+        env = gym.make_vec(ENV_ID, envs, vectorization_mode=mode, task="make_tea", **options)
+        action = np.zeros(envs, np.int64)
+    try:
+        env.reset(seed=0)
+        env.step(action)  # (an async worker's first step also pays for its start)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(action)  # (an episode is 300 steps: none ends in a short run)
+        return steps * envs / (time.perf_counter() - t0)
+    finally:
+        env.close()
+
+
+def env_rates(steps: int, repeats: int, vec: int) -> None:
+    modes = ["single", "sync", "async"]
+    print(f"env steps/s, make_tea, median of {repeats} x {steps} steps ({vec} envs vectorized):")
+    print(f"{'':>10}" + "".join(f"{m if m == 'single' else f'{m} x{vec}':>12}" for m in modes))
+    for label, options in OBSERVATIONS.items():
+        rates = [
+            statistics.median(steps_per_second(options, m, vec, steps) for _ in range(repeats))
+            for m in modes
+        ]
+        print(f"{label:>10}" + "".join(f"{r:12.1f}" for r in rates))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--policies", default="vilingmmt,oracle")
+    ap.add_argument("--env-only", action="store_true", help="only the env steps/s (part 4)")
+    ap.add_argument("--env-steps", type=int, default=40)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--vec", type=int, default=2, help="envs of the vectorized runs")
     args = ap.parse_args()
+    if args.env_only:
+        env_rates(args.env_steps, args.repeats, args.vec)
+        return
     for policy in args.policies.split(","):
         with tempfile.TemporaryDirectory() as tmp:
             ratios = [episode_ratio(policy, seed, Path(tmp))[0] for seed in range(args.runs)]
@@ -93,6 +142,7 @@ def main() -> None:
         f"camera render {full_s * 1e3:.1f} ms full vs {culled_s * 1e3:.1f} ms with the robot's "
         f"unseen links culled: ratio {culled_s / full_s:.2f}"
     )
+    env_rates(args.env_steps, args.repeats, args.vec)
     print(f"numpy {np.__version__}")
 
 

@@ -22,6 +22,19 @@ def test_check_env_passes(task):
         env.close()
 
 
+@pytest.mark.parametrize(
+    "options",
+    [{"text": "tokens"}, {"text": "tokens", "image": False, "state": True}],
+    ids=["tokens", "state-only"],
+)
+def test_check_env_passes_with_the_rl_observation_options(options):
+    env = gym.make("hri_demo/Collab-v0", task="make_toast", **options)
+    try:
+        check_env(env.unwrapped, skip_render_check=False)
+    finally:
+        env.close()
+
+
 def test_actions_round_trip():
     assert decode(0) is None and encode(None) == 0
     for i, move in enumerate(ACTIONS):
