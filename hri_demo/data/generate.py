@@ -72,15 +72,15 @@ def episode_name(task: str, index: int) -> str:
     return f"{task}-{index:06d}"
 
 
-def _record_step(state, obs, target, classes) -> tuple[dict, np.ndarray]:
-    frame = state.world.render(segmentation=True)
+def _record_step(episode, obs, target, classes) -> tuple[dict, np.ndarray]:
+    frame = episode.world.render(segmentation=True)
     boxes = boxes_from_mask(frame.segmentation, classes)
-    state = state.scene_state()
+    state = episode.scene_state()
     record = {
-        "t": state.time,
+        "t": episode.time,
         "utterances": obs["utterances"],
         "robot_busy": bool(obs["robot_busy"]),
-        "robot_object": state.current_skill[1] if obs["robot_busy"] else None,
+        "robot_object": episode.current_skill[1] if obs["robot_busy"] else None,
         "references": list(references(state)),
         "intent": state.intent or "",
         "suggestion": str(target) if target else None,
