@@ -1,26 +1,31 @@
-"""Evaluation throughput: episodes per minute with 1 and 2 workers, and their ratio.
+"""Evaluation throughput: episodes per minute on the process backend (1 and 2 workers) and on
+Ray (a local Ray of 2 CPUs, started and shut down inside the timing, as ``evaluate --backend
+ray`` does), side by side.
 
-Runs the same small evaluation (``--tasks``, oracle and none, ``--seeds``) into two fresh
-folders, once with one worker and once with two, side by side in this process's run.
+Runs the same small evaluation (``--tasks``, oracle and none, ``--seeds``) into fresh folders,
+once per backend, in this process's run; the machine's load average is printed beside.
 
     python benchmarks/eval_throughput.py [--tasks make_tea,pour_juice] [--seeds 0-1]
+        [--backends process,ray]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
 
 from hri_demo.cli.evaluate import parse_seeds
-from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.harness.batch import Job, process_map, run_jobs
+from hri_demo.harness.ray_backend import ray_map
 
 
-def rate(jobs, workers: int) -> float:
+def rate(jobs, workers: int, map_jobs) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        rows = run_jobs(jobs, Path(tmp) / "results.jsonl", workers)
+        rows = run_jobs(jobs, Path(tmp) / "results.jsonl", workers, map_jobs=map_jobs)
         minutes = (time.perf_counter() - t0) / 60
     assert all(r["status"] == "ok" for r in rows)
     return len(rows) / minutes
@@ -30,6 +35,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", default="make_tea,pour_juice")
     ap.add_argument("--seeds", default="0-1")
+    ap.add_argument("--backends", default="process,ray", help="process, ray or both")
     args = ap.parse_args()
     jobs = [
         Job(t, p, "test", i)
@@ -37,10 +43,20 @@ def main() -> None:
         for i in parse_seeds(args.seeds)
         for p in ("oracle", "none")
     ]
-    one, two = rate(jobs, 1), rate(jobs, 2)
+    runs = {}
+    if "process" in args.backends:
+        runs["process, 1 worker"] = (1, process_map(1))
+        runs["process, 2 workers"] = (2, process_map(2))
+    if "ray" in args.backends:
+        runs["ray, 2 CPUs (start included)"] = (2, ray_map(cpus=2))
+    rates = {}
+    for label, (workers, map_jobs) in runs.items():
+        rates[label] = rate(jobs, workers, map_jobs)
+        print(f"{label}: {rates[label]:.1f} episodes/min (load average {os.getloadavg()[0]:.2f})")
+    first = next(iter(rates.values()))
     print(
-        f"{len(jobs)} episodes: {one:.1f} episodes/min with 1 worker, {two:.1f} with 2 workers,"
-        f" ratio {two / one:.2f}"
+        f"{len(jobs)} episodes, {os.cpu_count()} cores: "
+        + ", ".join(f"{label} {r:.1f}/min (x{r / first:.2f})" for label, r in rates.items())
     )
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import hri_demo  # noqa: F401  (registers the env)
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.tasks.loader import task_names
+from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.paths import RUNS_DIR
 
 ENV_ID = "hri_demo:hri_demo/Collab-v0"  # "module:id": each env worker process imports hri_demo
@@ -30,8 +31,12 @@ OBSERVATIONS = {
 
 
 def parse_args(argv):
+    try:
+        names = task_names()
+    except TaskFileError as err:
+        fail(str(err))
     ap = ArgumentParser(prog="python examples/ppo.py", description=__doc__.splitlines()[0])
-    ap.add_argument("--task", default="make_tea", choices=task_names(), metavar="TASK")
+    ap.add_argument("--task", default="make_tea", choices=names, metavar="TASK")
     ap.add_argument("--steps", type=int, default=4096, help="env steps in all (default 4096)")
     ap.add_argument("--envs", type=int, default=2, help="envs stepped in parallel (default 2)")
     ap.add_argument("--obs", choices=list(OBSERVATIONS), default="image")

@@ -11,6 +11,7 @@ import json
 import sys
 from pathlib import Path
 
+from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.harness.summary import plot_outcomes, summarize, to_markdown
@@ -60,9 +61,10 @@ def build_parser() -> ArgumentParser:
     ap.add_argument(
         "--threads",
         type=int,
-        help="torch threads per worker (default: 2 cores shared by the workers, at least 1)",
+        help="torch threads per worker (default 1: workers never oversubscribe shared cores)",
     )
     ap.add_argument("--out", type=Path, default=RUNS_DIR / "evaluate", help="output folder")
+    add_backend_flags(ap)
     return ap
 
 
@@ -84,16 +86,17 @@ def main(argv=None) -> int:
     seeds = parse_seeds(args.seeds)
     if args.workers < 1:
         fail("--workers: must be >= 1")
-    threads = max(1, 2 // args.workers) if args.threads is None else args.threads
+    threads = 1 if args.threads is None else args.threads
     if threads < 1:
         fail("--threads: must be >= 1")
+    map_jobs = map_jobs_or_fail(args, threads)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         fail(f"--out {args.out}: cannot create the folder ({err.strerror})")
     jobs = [Job(t, p, sp, i) for sp in splits for t in names for i in seeds for p in policies]
     try:
-        rows = run_jobs(jobs, args.out / "results.jsonl", args.workers, threads)
+        rows = run_jobs(jobs, args.out / "results.jsonl", args.workers, threads, map_jobs)
     except ValueError as err:
         fail(str(err))
     wanted = {j.key() for j in jobs}

@@ -7,11 +7,11 @@ episodes already on disk are skipped (resumable); a dataset card is written at t
 from __future__ import annotations
 
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from tqdm import tqdm
 
+from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
 from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail
 from hri_demo.data.card import write_card
 from hri_demo.data.generate import (
@@ -95,6 +95,7 @@ def main(argv=None) -> int:
         help="write only the episodes the --learner drives (a DAgger round's new data, for"
         " train --dagger; the others are as without a learner)",
     )
+    add_backend_flags(ap)
     args = ap.parse_args(argv)
     learner = _learner(args)
     if args.randomise_look is None:
@@ -102,6 +103,7 @@ def main(argv=None) -> int:
     episodes = args.episodes if args.episodes is not None else DEFAULT_EPISODES[args.split]
     if episodes < 1 or args.workers < 1:
         fail("--episodes and --workers must be >= 1")
+    map_jobs = map_jobs_or_fail(args, threads=1)
     if not 0 <= args.randomise_look <= 1:
         fail("--randomise-look must be between 0 and 1")
     try:
@@ -134,14 +136,8 @@ def main(argv=None) -> int:
     ]
     todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=args.split, unit="ep") as bar:
-        if args.workers == 1:
-            for job in todo:
-                _write(job)
-                bar.update()
-        else:
-            with ProcessPoolExecutor(args.workers) as pool:
-                for _ in pool.map(_write, todo):
-                    bar.update()
+        for _ in map_jobs(_write, todo):
+            bar.update()
     card = write_card(args.out / args.split)
     print(
         f"{args.split}: {card['episodes']} episodes, {card['frames']} frames -> "

@@ -3,20 +3,32 @@
 Each finished episode is appended to ``results.jsonl`` at once (one JSON object a line); an
 episode that raises becomes an error row and the rest go on. Running again with the same output
 folder skips episodes that already have an ``ok`` row and retries error rows.
+
+Where the episodes run is a ``map_jobs`` (:data:`MapJobs`): worker processes on this machine
+(:func:`process_map`, the default) or Ray tasks (:mod:`hri_demo.harness.ray_backend`). A learned
+policy is loaded once per worker process and reused across its episodes (:func:`policy_for`).
 """
 
 from __future__ import annotations
 
 import json
 import traceback
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from tqdm import tqdm
 
 from hri_demo.harness.episode import run_episode
+from hri_demo.policies.base import Policy
+from hri_demo.policies.registry import POLICIES, checkpoint_of, make_policy
 from hri_demo.scoring.splits import episode_seed
+
+#: ``map_jobs(fn, jobs)``: ``fn(job)`` for every job, somewhere, each result yielded as it
+#: finishes (in any order). ``fn`` is a module-level function (it may be sent to a worker).
+MapJobs = Callable[[Callable, Iterable], Iterator]
 
 
 @dataclass(frozen=True)
@@ -44,7 +56,7 @@ def run_job(job: Job) -> dict:
         "seed": job.seed,
     }
     try:
-        record = run_episode(job.task, job.policy, job.seed, job.split).record
+        record = run_episode(job.task, policy_for(job.policy), job.seed, job.split).record
     except Exception as err:  # noqa: BLE001 - any failure of one episode becomes its error row
         last = traceback.extract_tb(err.__traceback__)[-1]
         where = f"{Path(last.filename).name}:{last.lineno}"
@@ -52,6 +64,23 @@ def run_job(job: Job) -> dict:
     if all(c["generated"] is None for c in record["captions"]):
         record["captions"] = []
     return {**record, **base, "status": "ok"}
+
+
+def policy_for(name: str) -> str | Policy:
+    """What :func:`run_job` hands ``run_episode``: a rule-based policy's name (built afresh, it
+    costs nothing), or the learned policy of this process's cache, loaded once per worker and
+    reset by every episode. The cache is keyed by the checkpoint's size and modification time
+    too, so a checkpoint rewritten in place is loaded again."""
+    if name in POLICIES:
+        return name
+    path = checkpoint_of(name)
+    stat = path.stat() if path is not None and path.exists() else None
+    return _learned(name, stat and (stat.st_size, stat.st_mtime_ns))
+
+
+@lru_cache(maxsize=4)
+def _learned(name: str, stamp: tuple | None) -> Policy:
+    return make_policy(name)
 
 
 def read_rows(path: Path) -> list[dict]:
@@ -86,30 +115,44 @@ def set_threads(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-def run_jobs(jobs: list[Job], results: Path, workers: int, threads: int = 1) -> list[dict]:
+def process_map(workers: int, threads: int = 1) -> MapJobs:
+    """A :data:`MapJobs` over ``workers`` worker processes (1: in this process), each with
+    ``threads`` torch threads."""
+
+    def map_jobs(fn: Callable, jobs: Iterable) -> Iterator:
+        if workers <= 1:
+            set_threads(threads)
+            yield from map(fn, jobs)
+            return
+        with ProcessPoolExecutor(workers, initializer=set_threads, initargs=(threads,)) as pool:
+            for future in as_completed([pool.submit(fn, j) for j in jobs]):
+                yield future.result()
+
+    return map_jobs
+
+
+def run_jobs(
+    jobs: list[Job],
+    results: Path,
+    workers: int,
+    threads: int = 1,
+    map_jobs: MapJobs | None = None,
+) -> list[dict]:
     """Run what is not done yet, appending each row as it finishes; returns all rows.
 
-    ``threads``: torch threads per worker (more threads than cores makes every worker slower).
+    ``threads``: torch threads per worker (more threads than cores makes every worker slower);
+    ``map_jobs``: where the episodes run (default: ``process_map(workers, threads)``).
     """
     rows = read_rows(results)
     _rewrite_clean(results, rows)
     todo = pending_jobs(jobs, rows)
+    map_jobs = map_jobs or process_map(workers, threads)
     bar = tqdm(total=len(todo), desc="episodes", unit="ep", smoothing=0.1)
     with results.open("a") as out:
-
-        def keep(row: dict) -> None:
+        for row in map_jobs(run_job, todo):
             out.write(json.dumps(row) + "\n")
             out.flush()
             rows.append(row)
             bar.update()
-
-        if workers <= 1:
-            set_threads(threads)
-            for job in todo:
-                keep(run_job(job))
-        else:
-            with ProcessPoolExecutor(workers, initializer=set_threads, initargs=(threads,)) as pool:
-                for future in as_completed([pool.submit(run_job, j) for j in todo]):
-                    keep(future.result())
     bar.close()
     return rows

@@ -29,14 +29,21 @@ def policy_names() -> list[str]:
     return [*POLICIES, *learned_policies()]
 
 
+def checkpoint_of(name: str) -> Path | None:
+    """The checkpoint a learned policy's name loads (``vilingmmt=PATH:options`` -> PATH; a
+    shipped name -> its file in ``policies/``), None for the others."""
+    base, _, path = name.partition(":")[0].partition("=")
+    return Path(path) if path else learned_policies().get(base)
+
+
 def make_policy(name: str) -> Policy:
     """A policy by name. Learned ones also take ``vilingmmt=PATH`` (another checkpoint) and
     ``vilingmmt:intent_first=0`` (decision-rule switches, see :data:`LEARNED_OPTIONS`)."""
     if name in POLICIES:
         return POLICIES[name]()
+    checkpoint = checkpoint_of(name)
     name, _, options = name.partition(":")
-    base, _, path = name.partition("=")
-    checkpoint = Path(path) if path else learned_policies().get(base)
+    base = name.partition("=")[0]
     if base in ("vilingmmt", "vilingmmt_nograph") and checkpoint is not None:
         if not checkpoint.exists():
             raise UnknownPolicyError(f"policy {base!r}: checkpoint {checkpoint} does not exist")

@@ -1,0 +1,40 @@
+"""``--backend`` and ``--address``: where ``evaluate`` and ``generate_data`` run their episodes."""
+
+from __future__ import annotations
+
+import argparse
+
+from hri_demo.cli.errors import fail
+from hri_demo.harness.batch import MapJobs, process_map
+from hri_demo.harness.ray_backend import RAY_EXTRA, RayMissingError, ray_map
+
+BACKENDS = ("process", "ray")
+
+
+def add_backend_flags(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="process",
+        help="process (default): --workers worker processes on this machine; ray: Ray tasks of"
+        " one CPU each, on a local Ray of --workers CPUs or on the cluster at --address"
+        f" ({RAY_EXTRA})",
+    )
+    ap.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="with --backend ray: an existing Ray cluster (auto, HOST:PORT or ray://HOST:10001)"
+        " instead of a local Ray started for the command",
+    )
+
+
+def map_jobs_or_fail(args: argparse.Namespace, threads: int) -> MapJobs:
+    """The :data:`MapJobs` of ``--backend``/``--address``/``--workers``, or a one-line error."""
+    if args.address is not None and args.backend != "ray":
+        fail("--address: only with --backend ray")
+    if args.backend == "process":
+        return process_map(args.workers, threads)
+    try:
+        return ray_map(args.address, args.workers, threads)
+    except RayMissingError as err:
+        fail(str(err))

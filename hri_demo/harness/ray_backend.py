@@ -1,0 +1,75 @@
+"""Episodes as Ray tasks: ``evaluate`` and ``generate_data`` on a cluster (``--backend ray``).
+
+:func:`ray_map` is a :data:`hri_demo.harness.batch.MapJobs`, like the process pool's: each job
+becomes a Ray task of one CPU, and results come back as they finish, so the results file, resume,
+error rows and the progress bar are those of :func:`hri_demo.harness.batch.run_jobs`. Jobs name
+their policy (a learned one by checkpoint path), never carry a model: a Ray worker imports the
+package afresh and loads a learned policy once, into its module-level cache
+(:func:`hri_demo.harness.batch.policy_for`), for all the episodes it runs.
+
+By default the map starts a local Ray with ``cpus`` CPUs (``--workers``) and no dashboard, and
+shuts it down when done; with ``address`` it joins that cluster (``"auto"``, ``"HOST:PORT"`` or
+``"ray://HOST:10001"``), whose nodes must have this package installed and the task and checkpoint
+files at the same paths. Ray is an optional extra: ``pip install -e '.[ray]'``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Iterable, Iterator
+
+from hri_demo.harness.batch import MapJobs, set_threads
+from hri_demo.vocab.errors import HriError
+
+RAY_EXTRA = "pip install -e '.[ray]'"
+
+
+class RayMissingError(HriError):
+    """``--backend ray`` without Ray installed."""
+
+
+def import_ray():
+    """The ``ray`` module, or :class:`RayMissingError` naming the extra to install."""
+    try:
+        import ray
+    except ImportError:
+        raise RayMissingError(f"--backend ray needs Ray: {RAY_EXTRA}") from None
+    return ray
+
+
+def in_worker(fn: Callable, job, threads: int):
+    """One job in a Ray worker, with ``threads`` torch threads (Ray gives the task one CPU)."""
+    set_threads(threads)
+    return fn(job)
+
+
+def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJobs:
+    """A :data:`MapJobs` over Ray tasks of one CPU each, on a local Ray of ``cpus`` CPUs started
+    for the map (``address`` None) or on the cluster at ``address``; Ray already initialised in
+    this process (a test's, a notebook's) is used as it is and left running."""
+    ray = import_ray()
+
+    def map_jobs(fn: Callable, jobs: Iterable) -> Iterator:
+        jobs = list(jobs)
+        if not jobs:
+            return
+        started = not ray.is_initialized()
+        if started:
+            ray.init(
+                address=address,
+                num_cpus=None if address else cpus,
+                include_dashboard=False,
+                log_to_driver=False,  # (every worker would echo pybullet's banner)
+                logging_level=logging.WARNING,
+            )
+        try:
+            task = ray.remote(num_cpus=1)(in_worker)
+            pending = [task.remote(fn, job, threads) for job in jobs]
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                yield ray.get(done[0])
+        finally:
+            if started:
+                ray.shutdown()
+
+    return map_jobs
