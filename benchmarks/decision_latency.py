@@ -9,17 +9,25 @@ achieved FLOP rate (forward FLOPs counted with torch.utils.flop_counter) as a ra
 matrix multiply's rate measured in the same run.
 
     python benchmarks/decision_latency.py --checkpoint policies/vilingmmt.pt [--decisions 40]
-        [--threads 1,2]
+        [--threads 1,2] [--load both]
 
-One pass per torch thread count in ``--threads``, in the same run: ``run`` leaves torch at its
-default (one thread per core, 2 here), ``evaluate`` gives each worker one thread.
+One pass per torch thread count in ``--threads``, in the same run, each without and with a
+competing CPU load (``--load``: off, on or both): a busy-loop process that this script starts
+and stops, holding one core as another engineer's job would. ``run``, ``evaluate``'s workers and
+the Ray workers use one thread each; with more threads than free cores the decision waits on
+the loaded core (oversubscription). The machine's load average is printed beside each pass, and
+a table at the end puts median and p95 of the decision side by side.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
 import time
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -124,33 +132,72 @@ def latency(policy: ViLingPolicy, decisions: int) -> dict[str, list[float]]:
     return parts
 
 
+@contextmanager
+def busy_loop():
+    """A competing CPU load: a Python process spinning on one core, stopped on leaving."""
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(1.0)  # (let it take its core)
+        yield proc
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def print_parts(parts: dict[str, list[float]]) -> None:
+    for key, values in parts.items():
+        ms = np.array(values) * 1e3
+        if key == "detector":  # forward and decoding were timed as two entries per decision
+            ms = ms.reshape(-1, 2).sum(1)
+        print(
+            f"{key:>9}: median {np.median(ms):7.1f} ms  p95 {np.percentile(ms, 95):7.1f} ms"
+            f"  mean {ms.mean():7.1f} ms"
+        )
+
+
+def one_pass(policy: ViLingPolicy, threads: int, loaded: bool, decisions: int) -> tuple:
+    """Median and p95 of the decision (ms) with ``threads`` torch threads, under the busy loop
+    or not, and the load average then; prints the parts."""
+    torch.set_num_threads(threads)
+    with busy_loop() if loaded else nullcontext():
+        load = os.getloadavg()[0]
+        parts = latency(policy, decisions)
+    what = "with a busy-loop process on one core" if loaded else "no competing load"
+    print(f"torch threads {threads}, {what} (load average {load:.2f}):")
+    print_parts(parts)
+    ms = np.array(parts["decision"]) * 1e3
+    return float(np.median(ms)), float(np.percentile(ms, 95)), load
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
     ap.add_argument("--decisions", type=int, default=40)
     ap.add_argument("--threads", default="1,2", help="torch thread counts, one pass each")
+    ap.add_argument("--load", choices=("off", "on", "both"), default="both")
     args = ap.parse_args()
+    loads = {"off": (False,), "on": (True,), "both": (False, True)}[args.load]
     policy = ViLingPolicy(args.checkpoint)
     print(word_reading(policy))
+    table = {}
     for threads in (int(t) for t in args.threads.split(",")):
+        for loaded in loads:
+            table[threads, loaded] = one_pass(policy, threads, loaded, args.decisions)
         torch.set_num_threads(threads)
-        parts = latency(policy, args.decisions)
-        print(f"torch threads {threads}:")
-        for key, values in parts.items():
-            ms = np.array(values) * 1e3
-            if key == "detector":  # forward and decoding were timed as two entries per decision
-                ms = ms.reshape(-1, 2).sum(1)
-            print(
-                f"{key:>9}: median {np.median(ms):7.1f} ms  p95 {np.percentile(ms, 95):7.1f} ms"
-                f"  mean {ms.mean():7.1f} ms"
-            )
         det, mm = detector_rate(policy), matmul_rate()
         print(
             f"detector {det / 1e9:.2f} GFLOP/s vs 1024^2 matmul {mm / 1e9:.2f} GFLOP/s: "
-            f"ratio {det / mm:.2f}; threads {threads}, decisions {args.decisions}; "
-            f"median {statistics.median(parts['decision']) * 1e3:.1f} ms frame to skill call "
-            f"(target <= 100 ms), {statistics.median(parts['total']) * 1e3:.1f} ms with the render"
+            f"ratio {det / mm:.2f}; threads {threads}, no competing load"
         )
+    print(f"decision (frame to skill call), ms, {os.cpu_count()} cores, target <= 100 ms:")
+    for threads in dict.fromkeys(t for t, _ in table):
+        cells = [
+            f"{'with' if loaded else 'without'} busy loop: median {m:7.1f} p95 {p95:7.1f}"
+            f" (load {load:.1f})"
+            for (t, loaded), (m, p95, load) in table.items()
+            if t == threads
+        ]
+        print(f"  threads {threads}:  " + "  |  ".join(cells))
 
 
 if __name__ == "__main__":

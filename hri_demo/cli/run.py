@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.harness.batch import set_threads
 from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, add_speedup, run_episode
 from hri_demo.harness.timeline import format_summary, format_timeline
 from hri_demo.policies.options import UnknownPolicyError
@@ -84,6 +85,7 @@ def main(argv=None) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         fail(f"--out {out}: cannot create the folder ({err.strerror})")
+    set_threads(1)  # more threads oversubscribe a shared machine (benchmarks/decision_latency.py)
     try:
         make_policy(args.policy)
     except UnknownPolicyError as err:
