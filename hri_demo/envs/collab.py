@@ -50,8 +50,8 @@ REWARDS = {"correct": 1.0, "request": 1.0, "too_early": -0.5, "late": -0.5, "wro
 TEXT_MODES = ("raw", "tokens")
 TOKEN_IDS = 2**16  # ids 1 .. TOKEN_IDS - 1 are words, 0 pads
 MAX_TOKENS = 64  # default token count (the learned model also reads the last 64)
-#: ``objects`` codes: 0 not in this episode, 1 moving or held (no resting place), 2 in storage,
-#: then each destination of the catalogue in order
+#: ``objects`` codes: 0 not in this episode, 1 held, moving or resting outside every place
+#: (``World.location`` None), 2 in storage, then each destination of the catalogue in order
 LOCATION_CODES = ("absent", "moving", STORAGE_NAME, *DESTINATIONS)
 
 
