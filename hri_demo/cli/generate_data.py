@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.data.split import DEFAULT_EPISODES, generate, learner_from
 from hri_demo.scoring.splits import SPLITS
@@ -66,6 +67,7 @@ def _learner_flags(ap: ArgumentParser) -> None:
 
 def main(argv=None) -> int:
     ap = parser()
+    add_backend_flags(ap)
     args = ap.parse_args(argv)
     if args.learner_only and args.learner is None:
         ap.error("--learner-only needs --learner")
@@ -74,7 +76,13 @@ def main(argv=None) -> int:
         if args.learner is not None:
             learner = learner_from(args.learner, args.learner_share, args.learner_only)
         card = generate(
-            args.split, args.episodes, args.out, args.workers, args.randomise_look, learner
+            args.split,
+            args.episodes,
+            args.out,
+            args.workers,
+            args.randomise_look,
+            learner,
+            map_jobs_or_fail(args, threads=1),
         )
     except HriError as err:
         fail(str(err))

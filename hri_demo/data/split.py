@@ -8,6 +8,7 @@ folder never mixes episodes of two looks, generator versions or learners. Errors
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -43,11 +44,14 @@ def generate(
     workers: int = 2,
     randomise_look: float | None = None,
     learner: Learner | None = None,
+    map_jobs: Callable[[Callable, Iterable], Iterator] | None = None,
 ) -> dict:
     """Write the first ``episodes`` episodes of ``split`` (default :data:`DEFAULT_EPISODES`)
     under ``out/split/episodes`` with ``workers`` processes, those of ``learner.only`` alone;
     ``randomise_look``: the share of episodes whose look is randomised (default
-    :data:`DEFAULT_RANDOMISE_LOOK`). Returns the split's dataset card."""
+    :data:`DEFAULT_RANDOMISE_LOOK`); ``map_jobs(fn, jobs)``: where the episodes run (by default
+    ``workers`` worker processes here; ``hri_demo.harness`` has a Ray one). Returns the split's
+    dataset card."""
     if split not in SPLITS:
         raise DataError(f"--split {split!r}: use one of {', '.join(SPLITS)}")
     look = DEFAULT_RANDOMISE_LOOK.get(split, 0.0) if randomise_look is None else randomise_look
@@ -61,7 +65,7 @@ def generate(
         for i in range(episodes)
         if not (learner and learner.only) or drives(learner, split, i)
     ]
-    run_jobs(jobs, folder, split, workers)
+    run_jobs(jobs, folder, split, workers, map_jobs)
     return write_card(out / split)
 
 
@@ -128,11 +132,14 @@ def _write(job: tuple) -> Path:
     return write_episode(*job)
 
 
-def run_jobs(jobs: list[tuple], folder: Path, split: str, workers: int) -> None:
+def run_jobs(jobs: list[tuple], folder: Path, split: str, workers: int, map_jobs=None) -> None:
     """Write the episodes of ``jobs`` not yet in ``folder``, with a progress bar over all."""
     todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
     with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=split, unit="ep") as bar:
-        if workers == 1:
+        if map_jobs is not None:
+            for _ in map_jobs(_write, todo):
+                bar.update()
+        elif workers == 1:
             for job in todo:
                 _write(job)
                 bar.update()
