@@ -1,7 +1,22 @@
+import json
+
 import cv2
 import numpy as np
+import pytest
 
-from hri_demo.harness.video import SCALE, VideoWriter
+from hri_demo.envs.collab import CollabEnv
+from hri_demo.harness.episode import run_episode
+from hri_demo.harness.video import (
+    PANEL_WIDTH,
+    SCALE,
+    SUMMARY_FRAMES,
+    OverviewWriter,
+    Panel,
+    VideoWriter,
+)
+from hri_demo.sim.camera import OVERVIEW_CAMERA, Camera, OverviewCamera
+
+WEBM_MAGIC = b"\x1a\x45\xdf\xa3"  # EBML: Matroska/WebM
 
 
 def test_video_is_webm_that_reads_back(tmp_path):
@@ -11,7 +26,72 @@ def test_video_is_webm_that_reads_back(tmp_path):
     for _ in range(8):
         writer.write(rng.integers(0, 255, (24, 32, 3), dtype=np.uint8), ("hello", "robot: -"))
     writer.close()
-    assert path.read_bytes()[:4] == b"\x1a\x45\xdf\xa3"  # EBML magic: Matroska/WebM
+    assert path.read_bytes()[:4] == WEBM_MAGIC
     cap = cv2.VideoCapture(str(path))
     ok, frame = cap.read()
     assert ok and frame.shape[1] == 32 * SCALE
+
+
+def test_overview_video_has_the_panel_beside_the_view_and_reads_back(tmp_path):
+    path = tmp_path / "o.webm"
+    writer = OverviewWriter(path, fps=2, size=(640, 480))
+    panel = Panel(
+        t=3.5,
+        time_limit=60.0,
+        said="I'll have some tea.",
+        person="reaching cup",
+        robot="move(kettle, stove)",
+        description="The kettle is on the stove. " * 6,
+        intent="making tea",
+        suggestion="move(cup, tray)",
+        outcomes=(("  3.0 s  cup -> tray: correct", "correct"),),
+    )
+    view = np.full((480, 640, 3), 200, np.uint8)
+    for _ in range(4):
+        writer.write(view, np.zeros((128, 128, 3), np.uint8), panel)
+    writer.close()
+    assert path.read_bytes()[:4] == WEBM_MAGIC
+    ok, frame = cv2.VideoCapture(str(path)).read()
+    assert ok and frame.shape == (480, 640 + PANEL_WIDTH, 3)
+    side = frame[:, 640:].astype(int)
+    assert (side > 150).any(axis=2).sum() > 500  # text was drawn on the dark panel
+
+
+@pytest.fixture
+def env():
+    env = CollabEnv("make_tea")
+    env.reset(seed=0)
+    for _ in range(4):
+        env.step(0)
+    yield env
+    env.close()
+
+
+def test_rendering_the_overview_leaves_the_policy_view_unchanged(env):
+    world = env.state.world
+    before = world.render().rgb
+    OverviewCamera(world.sim).render()
+    assert np.array_equal(world.render().rgb, before)
+    assert np.array_equal(world.camera.render().rgb, world.camera.render().rgb)
+
+
+def test_overview_is_at_least_640x480_and_matches_a_full_render_with_the_floor(env):
+    sim = env.state.world.sim
+    fast = OverviewCamera(sim).render()
+    full = Camera(sim.client, OVERVIEW_CAMERA).render().rgb
+    assert fast.shape == (480, 640, 3) and OVERVIEW_CAMERA.width >= 640
+    differs = np.abs(fast.astype(int) - full.astype(int)).max(axis=2) > 8  # (H, W)
+    assert differs.mean() < 0.01  # the floor plate stands in for the floor almost pixel for pixel
+
+
+@pytest.mark.slow
+def test_an_episode_with_the_overview_video_scores_exactly_as_one_without(tmp_path):
+    plain = run_episode("make_tea", "oracle", 3, "test").record
+    video = tmp_path / "v.webm"
+    filmed = run_episode("make_tea", "oracle", 3, "test", video=video, view="overview").record
+    assert json.dumps(filmed, sort_keys=True) == json.dumps(plain, sort_keys=True)
+    cap = cv2.VideoCapture(str(video))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)) == 640 + PANEL_WIDTH
+    assert len(plain["captions"]) + SUMMARY_FRAMES == sum(
+        1 for _ in iter(lambda: cap.read()[0], False)
+    )

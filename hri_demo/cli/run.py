@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail
-from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, add_speedup, run_episode
+from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, VIEWS, add_speedup, run_episode
 from hri_demo.harness.timeline import format_summary, format_timeline
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import DEFAULT_POLICY, make_policy, policy_names
@@ -48,6 +48,13 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     ap.add_argument("--out", type=Path, help="output folder (default runs/TASK-POLICY-sSEED)")
     ap.add_argument("--gui", action="store_true", help="open the PyBullet window")
     ap.add_argument("--no-video", action="store_true", help="do not write video.webm")
+    ap.add_argument(
+        "--view",
+        choices=VIEWS,
+        default="overview",
+        help="video: overview (wide camera and a panel of what is said, described and scored; a"
+        " frame a decision) or policy (the policy's own camera; --video-fps) (default overview)",
+    )
     ap.add_argument(
         "--video-fps",
         type=float,
@@ -97,6 +104,7 @@ def main(argv=None) -> int:
         video=video,
         video_fps=args.video_fps,
         gui=args.gui,
+        view=args.view,
     )
     record = result.record
     if not args.no_baseline:

@@ -10,7 +10,7 @@ import numpy as np
 
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.envs.state import EpisodeConfig
-from hri_demo.harness.video import VideoWriter
+from hri_demo.harness.video import OverviewRecorder, VideoWriter
 from hri_demo.policies.base import Policy
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.captions import corpus_bleu_scores, intent_accuracy
@@ -23,6 +23,10 @@ POLICY_STREAM = 1  # spawn key of the policy's random stream under the episode s
 # the decision rate: the video is the frames the policy sees, with no extra rendering (the
 # camera render is most of an episode's time, and the Panda's meshes most of a render's)
 DEFAULT_VIDEO_FPS = 2.0
+VIEWS = (
+    "overview",
+    "policy",
+)  # what the video shows (harness.video); overview: one frame a decision
 
 
 @dataclass
@@ -51,18 +55,26 @@ def run_episode(
     video: Path | None = None,
     video_fps: float = DEFAULT_VIDEO_FPS,
     gui: bool = False,
+    view: str = "overview",
 ) -> EpisodeResult:
     """Run ``policy`` (a registry name, or a policy object) on ``task`` with ``seed`` until
-    completion or the time limit."""
+    completion or the time limit. ``view`` picks the video's camera (:data:`VIEWS`); the overview
+    is rendered once per decision, so ``video_fps`` applies to the ``policy`` view only."""
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, not {view!r}")
+    overview = video is not None and view == "overview"
     config = EpisodeConfig(world=WorldConfig(gui=gui))
-    env = CollabEnv(task=task, split=split, video_fps=video_fps if video else 0.0, config=config)
+    policy_fps = video_fps if video and not overview else 0.0
+    env = CollabEnv(task=task, split=split, video_fps=policy_fps, config=config)
     agent = make_policy(policy) if isinstance(policy, str) else policy
     policy = policy if isinstance(policy, str) else agent.name
     writer = None
     try:
         obs, info = env.reset(seed=seed)
         agent.reset(env.task, policy_rng(seed))
-        if video:
+        if overview:
+            writer = OverviewRecorder(video, env)
+        elif video:
             cam = env.config.world.camera
             writer = VideoWriter(video, video_fps, (cam.width, cam.height))
         events, decisions, captions = list(info["events"]), [], []
@@ -79,11 +91,15 @@ def run_episode(
             if gui:  # pace the window at about real time; the simulation itself never reads clocks
                 time.sleep(max(0.0, env.decision_interval - (time.perf_counter() - started)))
             events += info["events"]
-            if writer:
+            if overview:
+                writer.record(decision, info["intervention_outcomes"], obs["image"])
+            elif writer:
                 _write_frames(writer, env, s)
             if terminated or truncated:
                 break
         record = _record(env, policy, seed, split, decisions, captions)
+        if overview:
+            writer.finish(record)
         return EpisodeResult(record, events)
     finally:
         if writer:

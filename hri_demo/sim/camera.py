@@ -1,7 +1,11 @@
-"""The fixed camera over the work area, rendered headless with PyBullet's CPU (Tiny) renderer.
+"""The fixed camera over the work area, rendered headless with PyBullet's CPU (Tiny) renderer,
+and the demo video's wide overview camera beside it.
 
 Frames: RGB ``(H, W, 3) uint8``, depth ``(H, W) float32`` in metres from the camera, and a
 segmentation mask ``(H, W) int32`` of body ids (-1 for background).
+
+The overview is for people only: no policy sees it, and rendering it leaves the scene exactly as it
+found it (the policy camera's frames are the same with or without it).
 """
 
 from __future__ import annotations
@@ -10,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
+
+from hri_demo.sim.bullet import Sim
 
 
 @dataclass(frozen=True)
@@ -72,3 +78,81 @@ class Camera:
             s = np.asarray(seg, dtype=np.int32).reshape(c.height, c.width)
             s = np.where(s >= 0, s & ((1 << 24) - 1), -1).astype(np.int32)
         return Frame(rgb, d, s)
+
+
+#: The overview: from beyond the storage end of the counter (+x), up and a little to the person's
+#: side (-y), wide enough for the person from head to feet, the whole arm on its stand and every
+#: place on the counter.
+OVERVIEW_CAMERA = CameraConfig(
+    width=640,
+    height=480,
+    fov_deg=52.0,
+    eye=(1.75, -0.45, 1.2),
+    target=(-0.1, 0.0, -0.25),
+    near=0.1,
+    far=8.0,
+)
+BACKGROUND_DEPTH = 1.0 - 1e-6  # z-buffer value at and above which nothing was drawn
+
+
+class OverviewCamera:
+    """The demo video's camera: ``render()`` gives an RGB frame ``(H, W, 3) uint8``.
+
+    Speed: the Tiny renderer's time goes mostly into the pixels it fills, and the floor plane fills
+    half of this view's. The floor never moves and lies behind everything, so it is rendered once,
+    alone, in a client of its own (the plate); each frame is then rendered with the floor hidden and
+    the plate fills the pixels where nothing was drawn. The floor's colour is restored right after,
+    so other cameras never see the change.
+    """
+
+    def __init__(
+        self,
+        sim: Sim,
+        config: CameraConfig = OVERVIEW_CAMERA,
+        floor: str = "floor",
+        floor_urdf: str = "plane.urdf",  # the file the world loaded the floor from
+    ) -> None:
+        self.sim, self.config = sim, config
+        self.camera = Camera(sim.client, config)
+        self._floor = sim.bodies[floor]
+        self._floor_urdf = floor_urdf
+        self._floor_rgba = [(d[1], list(d[7])) for d in sim.client.getVisualShapeData(self._floor)]
+        self._plate: np.ndarray | None = None
+
+    def render(self) -> np.ndarray:
+        if self._plate is None:
+            self._plate = self._render_plate()
+        client = self.sim.client
+        for link, rgba in self._floor_rgba:
+            client.changeVisualShape(self._floor, link, rgbaColor=[*rgba[:3], 0.0])
+        try:
+            rgb, zbuffer = self._render(client)
+        finally:
+            for link, rgba in self._floor_rgba:
+                client.changeVisualShape(self._floor, link, rgbaColor=rgba)
+        background = zbuffer >= BACKGROUND_DEPTH  # (H, W)
+        rgb[background] = self._plate[background]
+        return rgb
+
+    def _render_plate(self) -> np.ndarray:
+        position, orientation = self.sim.client.getBasePositionAndOrientation(self._floor)
+        plate = Sim()
+        try:
+            plate.load_urdf("floor", self._floor_urdf, position, orientation)
+            return self._render(plate.client)[0]
+        finally:
+            plate.close()
+
+    def _render(self, client) -> tuple[np.ndarray, np.ndarray]:
+        c = self.config
+        _, _, rgba, z, _ = client.getCameraImage(
+            c.width,
+            c.height,
+            self.camera.view,
+            self.camera.projection,
+            renderer=p.ER_TINY_RENDERER,
+            flags=p.ER_NO_SEGMENTATION_MASK,
+            lightDirection=list(c.light_direction),
+        )
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(c.height, c.width, 4)[:, :, :3].copy()
+        return rgb, np.asarray(z, dtype=np.float32).reshape(c.height, c.width)
