@@ -8,13 +8,17 @@
    number of ``stepSimulation`` calls and one camera render, measured in the same world.
 3. In the same episode, one camera render with the robot's unseen links culled
    (``World.render``) against the full render (``Camera.render``), alternated: medians, ratio.
+4. The oracle's wall/sim time with no video, with the policy-view video and with the overview
+   video (``run``'s default since the demo video), seeds alternated view by view: medians (target
+   with video <= 0.3); and one overview render against one policy-camera render.
 
-    python benchmarks/episode_speed.py [--runs 3] [--policies vilingmmt,oracle]
+    python benchmarks/episode_speed.py [--runs 3] [--policies vilingmmt,oracle] [--views-only]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -25,12 +29,17 @@ import numpy as np
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.harness.episode import policy_rng, run_episode
 from hri_demo.policies.registry import make_policy
+from hri_demo.sim.camera import OverviewCamera
 from hri_demo.vocab.actions import encode
 
 
-def episode_ratio(policy: str, seed: int, out: Path) -> tuple[float, float]:
+def episode_ratio(
+    policy: str, seed: int, out: Path | None, view: str = "policy"
+) -> tuple[float, float]:
+    """Wall / simulated seconds of one make_tea episode (``out`` None: no video), and the wall."""
+    video = None if out is None else out / f"s{seed}-{view}.webm"
     t0 = time.perf_counter()
-    record = run_episode("make_tea", policy, seed, "test", video=out / f"s{seed}.webm").record
+    record = run_episode("make_tea", policy, seed, "test", video=video, view=view).record
     wall = time.perf_counter() - t0
     return wall / record["episode_time_s"], wall
 
@@ -71,11 +80,53 @@ def step_overhead(seed: int, steps: int = 40) -> tuple[float, float, float, floa
     return tuple(medians)
 
 
+def view_ratios(runs: int) -> None:
+    """Item 4 of the module docstring: the oracle without video, with each view's video."""
+    ratios: dict[str, list[float]] = {"no video": [], "policy": [], "overview": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in range(runs):
+            for view in ratios:
+                out = None if view == "no video" else Path(tmp)
+                ratios[view].append(episode_ratio("oracle", seed, out, view=_view(view))[0])
+    for view, values in ratios.items():
+        print(
+            f"episode wall/sim time, make_tea oracle, {view}"
+            f"{' video' if view != 'no video' else ''}, {runs} runs: median "
+            f"{statistics.median(values):.3f} (runs: {', '.join(f'{r:.3f}' for r in values)})"
+            f"{'  target <= 0.3' if view != 'no video' else ''}"
+        )
+    env = CollabEnv("make_tea")
+    env.reset(seed=0)
+    world, overview = env.state.world, None
+    policy_s, overview_s = [], []
+    for _ in range(10):
+        env.step(0)
+        t0 = time.perf_counter()
+        world.render()
+        t1 = time.perf_counter()
+        overview = overview or OverviewCamera(world.sim)
+        overview.render()
+        policy_s.append(t1 - t0)
+        overview_s.append(time.perf_counter() - t1)
+    env.close()
+    policy_ms, overview_ms = (statistics.median(x[1:]) * 1e3 for x in (policy_s, overview_s))
+    print(f"render: policy camera {policy_ms:.1f} ms, overview {overview_ms:.1f} ms (medians)")
+
+
+def _view(name: str) -> str:
+    return "policy" if name == "no video" else name
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--policies", default="vilingmmt,oracle")
+    ap.add_argument("--views-only", action="store_true", help="only item 4 (the video views)")
     args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    view_ratios(args.runs)
+    if args.views_only:
+        return
     for policy in args.policies.split(","):
         with tempfile.TemporaryDirectory() as tmp:
             ratios = [episode_ratio(policy, seed, Path(tmp))[0] for seed in range(args.runs)]
