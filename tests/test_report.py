@@ -103,6 +103,15 @@ def test_report_names_a_run_folder_whose_episode_json_is_broken(evaluation, tmp_
     assert "\n" not in err and str(broken / "episode.json") in err
 
 
+def test_report_names_an_unreadable_checkpoint_in_one_line(evaluation, tmp_path, capsys):
+    bad = tmp_path / "x.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(SystemExit):
+        report.main(["--eval", str(evaluation), "--checkpoint", str(bad)])
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--checkpoint" in err and str(bad) in err
+
+
 @pytest.fixture(scope="module")
 def browser():
     sync_api = pytest.importorskip(

@@ -95,3 +95,12 @@ def test_an_episode_with_the_overview_video_scores_exactly_as_one_without(tmp_pa
     assert len(plain["captions"]) + SUMMARY_FRAMES == sum(
         1 for _ in iter(lambda: cap.read()[0], False)
     )
+
+
+def test_run_names_an_unknown_view_in_one_line(capsys):
+    from hri_demo.cli import run
+
+    with pytest.raises(SystemExit):
+        run.main(["--task", "make_tea", "--view", "top"])
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--view" in err and "overview" in err

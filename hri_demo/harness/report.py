@@ -113,7 +113,7 @@ def write_report(
     rows = [r for r in latest_rows(rows) if (r["split"], r["policy"]) in wanted]
     parts = [
         "<h1>Evaluation report</h1>",
-        f"<p class=note>{html.escape(str(folder))}: {len(rows)} episodes</p>",
+        f"<p class=note>{html.escape(folder.resolve().name)}: {len(rows)} episodes</p>",
         summary_tables(summary),
         outcome_plots(summary, files),
         relation_section(prior, prior_source, files),

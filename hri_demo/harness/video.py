@@ -165,7 +165,7 @@ def draw_panel(img: np.ndarray, panel: Panel) -> None:
     y += 12
     for title, body in sections:
         y = _section(img, title, body, y)
-    y += 6
+    y += 16
     _text(img, "summary" if panel.summary else "outcomes as scored", (12, y), 0.42, GREY)
     y += 18
     if panel.summary:
