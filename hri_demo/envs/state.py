@@ -224,7 +224,7 @@ class EpisodeState:
                 self.started.setdefault(ev.step, ev.t)
             if ev.kind == "requests":
                 self.requested.setdefault(ev.step, ev.t)
-            if ev.kind in ("started", "requests") and ev.text:
+            if ev.kind in ("started", "requests", "says") and ev.text:  # says: words alone
                 self.utterances.append((ev.t, ev.text))
             self.events.append(Event(ev.t, "person", ev.kind, ev.step, ev.text))
         self._seen_person_events = len(events)
