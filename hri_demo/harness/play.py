@@ -184,10 +184,16 @@ class HumanPerson(Person):
     time even while the body works. A sentence that asks the robot for a step of the task
     (:func:`~hri_demo.policies.requests.parse_request`) is a request, as the scripted person's
     request steps are; any other is said as it is. ``on_start`` is called with each command as
-    the body starts it.
+    the body starts it; ``poll``, if given, at the start of every physics tick (to fill the
+    queues from outside the simulation at once, not only between decision intervals).
     """
 
-    def __init__(self, scripted: Person, on_start: Callable[[Command], None] | None = None):
+    def __init__(
+        self,
+        scripted: Person,
+        on_start: Callable[[Command], None] | None = None,
+        poll: Callable[[], None] | None = None,
+    ):
         plans = {
             st.id: replace(
                 scripted.plans[st.id],
@@ -203,7 +209,7 @@ class HumanPerson(Person):
         self.actions: deque[Command] = deque()
         self.speech: deque[Command] = deque()
         self.current: Command | None = None
-        self.on_start = on_start
+        self.on_start, self.poll = on_start, poll
 
     @property
     def busy(self) -> bool:
@@ -214,6 +220,8 @@ class HumanPerson(Person):
         return bool(commands) and commands[0].at <= self.sim.time
 
     def tick(self) -> None:
+        if self.poll is not None:
+            self.poll()
         while self._due(self.speech):
             self._say(self.speech.popleft().text)
         super().tick()
@@ -383,7 +391,8 @@ class PlaySession:
         o = self.options
         self.obs, info = self.env.reset(seed=o.seed)
         s = self.env.state
-        self.person = s.person = HumanPerson(s.person, self._started)
+        poll = self._poll if self.interactive else None
+        self.person = s.person = HumanPerson(s.person, self._started, poll)
         for command in self.preloaded:
             (self.person.speech if command.kind == "say" else self.person.actions).append(command)
         self.agent.reset(self.task, policy_rng(o.seed))
@@ -463,6 +472,15 @@ class PlaySession:
                 return
             self._apply(command)
             block = block and self._should_pause(decision)
+
+    def _poll(self) -> None:
+        """Carry out the messages that arrived meanwhile (called every physics tick)."""
+        while not self.inbox.empty():
+            try:
+                command = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            self._apply(command)
 
     def _pace(self, began: float) -> None:
         """Hold the view to ``speed`` times real time; a step the human picks starts at once."""
