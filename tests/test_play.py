@@ -33,6 +33,7 @@ from hri_demo.harness.play import (
     read_session,
     replay,
 )
+from hri_demo.policies.registry import learned_policies
 from hri_demo.tasks.loader import load_tasks
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -132,6 +133,16 @@ def test_the_robot_hears_the_humans_sentences_as_it_hears_the_scripted_persons(t
     steps = {s["step"]: s for s in record["steps"]}
     assert steps["boil_water"]["done_by"] == "person"
     assert any(s["done_by"] == "robot" for s in record["steps"])
+
+
+def test_the_learned_policy_helps_a_human_as_it_helps_the_scripted_person(tmp_path):
+    if "vilingmmt" not in learned_policies():
+        pytest.skip("policies/vilingmmt.pt is not there")
+    said = {"boil_water": "I'll boil some water.", "get_teabag": "I feel like a cup of tea."}
+    record = play_tea(Driver(tmp_path / "learned", policy="vilingmmt"), said)
+    assert record["completed"] and record["policy"] == "vilingmmt"
+    assert {iv["outcome"] for iv in record["interventions"]} == {"correct"}
+    assert record["metrics"]["f1"] >= 0.8
 
 
 def test_a_replay_with_the_same_policy_reproduces_the_human_session(tea_session, tmp_path):
@@ -465,6 +476,10 @@ def test_a_human_plays_make_tea_through_the_page_and_the_robot_helps(server, tmp
 
 def _play_through_the_page(page, expect, tmp_path: Path) -> str:
     expect(page.locator("#status")).to_have_text("your move")
+    page.click("#say")  # nothing typed
+    expect(page.locator("#error")).to_contain_text("nothing to say")
+    page.evaluate("send({type: 'move', object: 'unicorn', place: 'tray'})")
+    expect(page.locator("#error")).to_contain_text("object is 'unicorn'")
     for step in TEA.steps:
         button = page.locator(f'button.step[data-step="{step.id}"]')
         if page.locator("#result").is_visible():

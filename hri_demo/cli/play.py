@@ -296,7 +296,11 @@ def serve(args, options: PlayOptions) -> int:
     config = uvicorn.Config(
         make_app(options, args.out), log_level="warning", ws_max_size=MAX_WS_BYTES, lifespan="on"
     )
-    uvicorn.Server(config).run(sockets=[sock])
+    try:
+        uvicorn.Server(config).run(sockets=[sock])  # open episodes are saved as it stops
+    except KeyboardInterrupt:  # uvicorn re-raises the Ctrl-C it has handled
+        pass
+    print("stopped", flush=True)
     return 0
 
 
