@@ -34,6 +34,7 @@ from hri_demo.harness.play import (
     replay,
 )
 from hri_demo.policies.registry import learned_policies
+from hri_demo.scoring.outcomes import Counts
 from hri_demo.tasks.loader import load_tasks
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -198,7 +199,8 @@ def test_saying_no_records_the_robots_move_as_unwanted(tmp_path):
     driver.send(type="end")
     record = driver.finish()
     unwanted = [iv for iv in record["interventions"] if iv["unwanted"]]
-    assert len(unwanted) == 1 and record["counts"]["unwanted"] == 1
+    assert len(unwanted) == 1 and len(record["human"]["unwanted"]) == 1
+    assert Counts(**record["counts"]).interventions >= 1  # evaluate's summaries read it as ever
     assert record["human"]["unwanted"][0]["object"] == unwanted[0]["object"]
     assert record["human"]["ended_by"] == "closed"
 

@@ -234,10 +234,12 @@ class HumanPerson(Person):
     def _requested_step(self, text: str) -> Step | None:
         for sentence in sentences(text):
             move = parse_request(sentence)
-            for st in self.steps if move else ():
-                if (st.object, st.destination) == (move.object, move.destination):
-                    if not self.is_done(st):
-                        return st
+            if move is None:
+                continue
+            for st in self.steps:
+                asked = (st.object, st.destination) == (move.object, move.destination)
+                if asked and not self.is_done(st):
+                    return st
         return None
 
     def _work(self):
@@ -579,7 +581,6 @@ class PlaySession:
         refused = {(u["move_t"], u["object"], u["destination"]) for u in self.unwanted}
         for iv in record["interventions"]:
             iv["unwanted"] = (iv["t"], iv["object"], iv["destination"]) in refused
-        record["counts"]["unwanted"] = len(self.unwanted)
         record["human"] = {
             "commands": self.commands,
             "unwanted": self.unwanted,
