@@ -16,6 +16,7 @@ import subprocess
 import sys
 import threading
 import time
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -291,6 +292,14 @@ def test_the_server_listens_on_this_machine_only_unless_told():
     args = parse_args([], list(load_tasks()))
     assert args.host == "127.0.0.1" and args.port == 8000 and args.task == "make_tea"
     assert parse_args(["--host", "0.0.0.0"], list(load_tasks())).host == "0.0.0.0"
+
+
+def test_the_page_loads_nothing_from_the_network_and_ships_with_the_package():
+    page = (ROOT / "hri_demo" / "cli" / "play.html").read_text()
+    assert not re.search(r"(src|href)\s*=\s*[\"']?(https?:)?//", page)
+    assert "fetch(" not in page and "import " not in page
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert "play.html" in project["tool"]["setuptools"]["package-data"]["hri_demo.cli"]
 
 
 def test_only_the_servers_own_page_may_open_an_episode_socket():
