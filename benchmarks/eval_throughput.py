@@ -1,6 +1,6 @@
 """Evaluation throughput: episodes per minute on the process backend (1 and 2 workers) and on
-Ray (a local Ray of 2 CPUs, started and shut down inside the timing, as ``evaluate --backend
-ray`` does), side by side.
+Ray, side by side: a local Ray of 2 CPUs started and shut down inside the timing (as ``evaluate
+--backend ray`` does), then one started beforehand (its start timed apart), as a cluster is.
 
 Runs the same small evaluation (``--tasks``, oracle and none, ``--seeds``) into fresh folders,
 once per backend, in this process's run; the machine's load average is printed beside.
@@ -12,6 +12,7 @@ once per backend, in this process's run; the machine's load average is printed b
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import tempfile
 import time
@@ -19,7 +20,7 @@ from pathlib import Path
 
 from hri_demo.cli.evaluate import parse_seeds
 from hri_demo.harness.batch import Job, process_map, run_jobs
-from hri_demo.harness.ray_backend import ray_map
+from hri_demo.harness.ray_backend import import_ray, ray_map
 
 
 def rate(jobs, workers: int, map_jobs) -> float:
@@ -29,6 +30,25 @@ def rate(jobs, workers: int, map_jobs) -> float:
         minutes = (time.perf_counter() - t0) / 60
     assert all(r["status"] == "ok" for r in rows)
     return len(rows) / minutes
+
+
+def ray_started(jobs) -> float:
+    """Episodes/min on a local Ray started before the timing (its start printed apart)."""
+    ray = import_ray()
+    t0 = time.perf_counter()
+    ray.init(
+        num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING
+    )
+    start = time.perf_counter() - t0
+    try:
+        per_minute = rate(jobs, 2, ray_map(cpus=2))
+    finally:
+        ray.shutdown()
+    print(
+        f"ray, 2 CPUs (started before, in {start:.1f} s): {per_minute:.1f} episodes/min"
+        f" (load average {os.getloadavg()[0]:.2f})"
+    )
+    return per_minute
 
 
 def main() -> None:
@@ -53,6 +73,8 @@ def main() -> None:
     for label, (workers, map_jobs) in runs.items():
         rates[label] = rate(jobs, workers, map_jobs)
         print(f"{label}: {rates[label]:.1f} episodes/min (load average {os.getloadavg()[0]:.2f})")
+    if "ray" in args.backends:
+        rates["ray, 2 CPUs (started before)"] = ray_started(jobs)
     first = next(iter(rates.values()))
     print(
         f"{len(jobs)} episodes, {os.cpu_count()} cores: "
