@@ -7,12 +7,22 @@ from pathlib import Path
 
 import pytest
 
-from hri_demo.tasks.loader import load_task, load_tasks, task_files, task_names
+from hri_demo.tasks import limits
+from hri_demo.tasks.loader import (
+    TASK_FILES_VAR,
+    add_task_file,
+    load_task,
+    load_tasks,
+    scan_tasks,
+    task_files,
+    task_names,
+)
 from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab import catalog
 from hri_demo.vocab import paths as locations
 
 SHIPPED = task_files()
+SHIPPED_NAMES = [p.stem for p in SHIPPED]
 
 # ------------------------------------------------------------------------------ shipped tasks
 
@@ -382,12 +392,14 @@ def test_not_utf8_is_a_clear_error(tmp_path):
         load_task(path)
 
 
-def test_broken_file_in_folder_is_named_by_load_tasks(tmp_path):
+def test_broken_file_in_folder_takes_out_only_its_own_task(tmp_path):
     shutil.copy(locations.TASKS_DIR / "make_tea.toml", tmp_path)
     broken = base_task() | {"name": "zz_broken", "time_limit_s": "soon"}
     (tmp_path / "zz_broken.toml").write_text(to_toml(broken))
-    with pytest.raises(TaskFileError, match=r"zz_broken\.toml: field 'time_limit_s'"):
-        load_tasks(tmp_path)
+    scan = scan_tasks(tmp_path)
+    assert list(scan.tasks) == ["make_tea"] == list(load_tasks(tmp_path))
+    assert list(scan.broken) == ["zz_broken"]
+    assert re.search(r"zz_broken\.toml: field 'time_limit_s'", scan.broken["zz_broken"])
 
 
 def test_shipped_file_is_named_relative_to_the_repository():
@@ -415,3 +427,151 @@ def test_broken_request_step(tmp_path, extra, field, message):
     text = str(err.value)
     assert "ask.toml" in text and "step 'cup'" in text and f"field '{field}'" in text
     assert message in text and "\n" not in text
+
+
+# ------------------------------------------------- hostile files: bounded before and after parsing
+
+
+def write_text(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "demo.toml"
+    path.write_text(text)
+    return path
+
+
+def refusal(path: Path) -> str:
+    """The loader's one-line message for ``path``, which must be refused."""
+    with pytest.raises(TaskFileError) as info:
+        load_task(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(str(path)), message
+    assert len(message) < 400, message  # nothing huge is quoted back
+    return message
+
+
+def test_time_limit_of_400_digits_is_an_error_not_an_overflow(tmp_path):
+    path = write_task(tmp_path, base_task())
+    path.write_text(path.read_text().replace("time_limit_s = 150", f"time_limit_s = {10**400}"))
+    assert "a number is longer than" in refusal(path)
+
+
+@pytest.mark.parametrize("field", ["time_limit_s", "intent"])
+def test_integer_of_5000_digits_is_refused_before_parsing(tmp_path, field):
+    """tomllib raised ValueError "Exceeds the limit (4300 digits)"; _describe did too."""
+    task = base_task()
+    path = write_task(tmp_path, task)
+    text = re.sub(rf"^{field} = .*$", f"{field} = {'7' * 5000}", path.read_text(), flags=re.M)
+    assert "a number is longer than 20 characters" in refusal(write_text(tmp_path, text))
+
+
+def test_time_limit_out_of_range_is_named(tmp_path):
+    path = write_task(tmp_path, base_task() | {"time_limit_s": 1e30})
+    assert "field 'time_limit_s': 1e+30 s is outside 1..3600 s" in refusal(path)
+
+
+@pytest.mark.parametrize("opener", ["[", "{a = "], ids=["array", "inline-table"])
+def test_value_nested_600_deep_is_refused_before_parsing(tmp_path, opener):
+    """tomllib raised RecursionError."""
+    closer = "]" if opener == "[" else "}"
+    text = f"intent = {opener * 600}1{closer * 600}\n"
+    assert "nested more than 8 deep" in refusal(write_text(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    ("depth", "message"),
+    [(100_000, "larger than 64 KiB"), (10_000, "dotted key or table header has more than 8")],
+)
+def test_dotted_key_100000_deep_is_refused_before_parsing(tmp_path, depth, message):
+    """tomllib took more than 5 s on one 100,000 deep."""
+    text = "a" + ".a" * depth + " = 1\n"
+    assert message in refusal(write_text(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    ("depth", "message"),
+    [(100_000, "larger than 64 KiB"), (10_000, "dotted key or table header has more than 8")],
+)
+def test_table_header_100000_deep_is_refused_before_parsing(tmp_path, depth, message):
+    text = "[" + ".".join(["a"] * depth) + "]\n"
+    assert message in refusal(write_text(tmp_path, text))
+
+
+def test_file_over_the_size_limit_is_refused_unread(tmp_path):
+    text = to_toml(base_task() | {"intent": "x" * 10_000_000})
+    assert "larger than 64 KiB" in refusal(write_text(tmp_path, text))
+
+
+def test_long_intent_is_refused_and_quoted_shortened(tmp_path):
+    message = refusal(write_task(tmp_path, base_task() | {"intent": "tea " * 1000}))
+    assert "field 'intent': 'tea tea tea tea tea tea tea tea tea tea '… has 4000 characters" in (
+        message
+    )
+
+
+@pytest.mark.parametrize(
+    "char", ["\n", "\x00", "\t", "\u2028"], ids=["newline", "nul", "tab", "ls"]
+)
+def test_step_id_holding_a_control_character_is_refused(tmp_path, char):
+    """Written raw into timeline.txt, such an id split its lines."""
+    task = base_task()
+    task["steps"][1]["id"] = f"cup{char}x"
+    task["steps"][1]["ready_after"] = []
+    message = refusal(write_task(tmp_path, task))
+    assert "step #2: field 'id'" in message and "control character" in message
+
+
+def test_utterance_holding_a_newline_is_refused(tmp_path):
+    task = base_task()
+    task["steps"][1]["utterances"] = ["I need\na cup."]
+    assert "field 'utterances'" in refusal(write_task(tmp_path, task))
+
+
+def test_too_many_steps_are_refused_before_the_checks_across_steps(tmp_path):
+    task = base_task()
+    task["steps"] = [dict(task["steps"][0], id=f"s{i}") for i in range(100)]
+    assert "field 'steps': 100 steps, more than 32" in refusal(write_task(tmp_path, task))
+
+
+def test_folder_named_like_a_task_file_is_refused(tmp_path):
+    (tmp_path / "demo.toml").mkdir()
+    assert "cannot read the file: it is a folder" in refusal(tmp_path / "demo.toml")
+
+
+def test_limits_skip_strings_and_comments():
+    deep = "[" * 50 + "]" * 50
+    text = f"a = \"{deep} 1.2.3.4.5.6.7.8.9.10 {'9' * 50}\"\nb = '{deep}'\n# {deep}\n"
+    text += f"c = \"\"\"\n{deep}\n\"\"\"\nd = '''{'9' * 50}'''\n"
+    assert limits.text_problem(text) is None
+    assert limits.text_problem(text + "e = " + "[" * 9 + "]" * 9) is not None
+
+
+def test_shipped_files_are_well_inside_the_limits():
+    for path in SHIPPED:
+        assert path.stat().st_size < limits.MAX_FILE_BYTES / 10
+        assert limits.text_problem(path.read_text()) is None
+
+
+# ------------------------------------------------------------------ task files outside tasks/
+
+
+@pytest.fixture
+def no_added_tasks(monkeypatch):
+    monkeypatch.setenv(TASK_FILES_VAR, "")
+
+
+def test_task_file_anywhere_joins_the_registry(tmp_path, no_added_tasks):
+    text = (locations.TASKS_DIR / "make_tea.toml").read_text()
+    path = tmp_path / "brew_tea.toml"
+    path.write_text(text.replace('"make_tea"', '"brew_tea"'))
+    assert "brew_tea" not in load_tasks()
+    assert add_task_file(path).name == "brew_tea"
+    assert load_tasks()["brew_tea"].path == path.resolve()
+    assert add_task_file(path).name == "brew_tea"  # twice is once
+    assert load_tasks(locations.TASKS_DIR).keys() == set(SHIPPED_NAMES)
+
+
+def test_task_file_anywhere_may_not_take_a_shipped_tasks_name(tmp_path, no_added_tasks):
+    shutil.copy(locations.TASKS_DIR / "make_tea.toml", tmp_path)
+    with pytest.raises(TaskFileError, match="its name 'make_tea' is already the task of tasks/"):
+        add_task_file(tmp_path / "make_tea.toml")
+    assert add_task_file(locations.TASKS_DIR / "make_tea.toml").name == "make_tea"
+    assert load_tasks().keys() == set(SHIPPED_NAMES)
