@@ -2,7 +2,9 @@
 function.
 
 The order is written once, here. A module may import from its own folder or from a lower floor;
-folders on one floor do not import each other.
+folders on one floor do not import each other. The top floor, above ``cli/``, holds the
+``python -m`` shims: the modules directly in ``hri_demo/`` (``run.py`` ...) and a folder's
+``__main__.py`` (``python -m hri_demo.tasks``), which only hand over to their ``cli/`` command.
 """
 
 from __future__ import annotations
@@ -41,6 +43,8 @@ def _folder(path: Path) -> str | None:
 
 
 def _floor(folder: str | None, module: str) -> int:
+    if module == "__main__":
+        return TOP_FLOOR
     if folder is None:
         return 0 if module == "__init__" else TOP_FLOOR
     return FLOORS[folder]
@@ -71,6 +75,14 @@ def _target_floor(name: str) -> tuple[str | None, int]:
     if (PACKAGE / parts[1]).is_dir():
         raise AssertionError(f"folder hri_demo/{parts[1]} has no floor in FLOORS")
     return None, _floor(None, parts[1])
+
+
+def test_a_folders_main_module_is_a_shim_on_the_top_floor():
+    assert _floor("tasks", "__main__") == TOP_FLOOR > FLOORS["cli"]
+    for path in PACKAGE.rglob("__main__.py"):
+        imports = [name for _, name, _ in _imports(ast.parse(path.read_text()))]
+        assert all(name.startswith("hri_demo.cli.") for name in imports), path
+        assert len(path.read_text().splitlines()) <= 9, f"{path} is more than a shim"
 
 
 def test_every_folder_of_the_package_has_a_floor():

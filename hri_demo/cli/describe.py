@@ -13,20 +13,30 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, checkpoint_message, fail, file_or_fail
 from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
 from hri_demo.model.word_neighbours import EmbeddingMissingError
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
-from hri_demo.vocab.errors import reason
 from hri_demo.vocab.paths import RUNS_DIR
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".webp"}
 
 
-def image_frames(folder: Path):
+def image_files(folder: Path) -> list[Path]:
+    """The folder's images in name order, each with a header OpenCV can read (checked before
+    any work, so that no frame is described and then lost)."""
+    if not folder.is_dir():
+        fail(f"--images {folder}: not a folder")
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
     if not files:
         fail(f"--images {folder}: no image files ({', '.join(sorted(IMAGE_SUFFIXES))})")
+    for path in files:
+        if not path.is_file() or not cv2.haveImageReader(str(path)):
+            fail(f"--images: {path}: cannot read this image")
+    return files
+
+
+def image_frames(files: list[Path]):
     for path in files:
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
@@ -58,8 +68,11 @@ def main(argv=None) -> int:
     ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
     ap.add_argument("--out", type=Path, default=RUNS_DIR / "describe.json")
     args = ap.parse_args(argv)
-    if args.images is not None and not args.images.is_dir():
-        fail(f"--images {args.images}: not a folder")
+    # a failure is our one line, not OpenCV's warnings before it
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    files = image_files(args.images) if args.images is not None else None
+    if args.video is not None and not args.video.is_file():
+        fail(f"--video {args.video}: no such file")
     if not args.checkpoint.exists():
         fail(f"--checkpoint {args.checkpoint}: no such file (train with python -m hri_demo.train)")
     try:
@@ -67,10 +80,11 @@ def main(argv=None) -> int:
     except EmbeddingMissingError as err:
         fail(str(err))
     except CHECKPOINT_ERRORS as err:
-        fail(f"--checkpoint {args.checkpoint}: not a ViLing-MMT checkpoint ({reason(err)})")
+        fail(checkpoint_message(err, args.checkpoint, "--checkpoint"))
+    file_or_fail(args.out, "--out")
     policy.reset(None, np.random.default_rng(0))
     size = policy.model.config.image_size
-    frames = image_frames(args.images) if args.images else video_frames(args.video)
+    frames = image_frames(files) if files else video_frames(args.video)
     rows = []
     for name, bgr in frames:
         rgb = cv2.cvtColor(
@@ -88,7 +102,6 @@ def main(argv=None) -> int:
             }
         )
         print(f"{name}: {out.description} | intent: {out.intent or '-'} | {move}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(rows, indent=2) + "\n")
     print(f"wrote {args.out}")
     return 0

@@ -1,19 +1,48 @@
-"""One-line errors for the command-line entry points (no tracebacks, no usage blocks)."""
+"""One-line errors for the command-line entry points (no tracebacks, no usage blocks).
+
+Every entry point imports this module before anything else of the package, so pybullet is
+imported here first, with its build-time banner (printed on stderr by the C library) held back:
+an error must be the only line on stderr.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 from typing import NoReturn
 
-from hri_demo.harness.batch import read_rows
-from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint
-from hri_demo.vocab.errors import reason
+
+@contextmanager
+def _quiet_stderr():
+    """File descriptor 2 sent to /dev/null (C code writes there, past ``sys.stderr``)."""
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr at all: nothing to hold back
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+with _quiet_stderr():
+    import pybullet  # noqa: F401 - imported first for its banner; the package imports it below
+
+from hri_demo.harness.batch import read_rows  # noqa: E402
+from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint  # noqa: E402
+from hri_demo.vocab.errors import CheckpointError, reason  # noqa: E402
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
-    print(f"error: {message}", file=sys.stderr)
+    print(f"error: {' '.join(str(message).split())}", file=sys.stderr)
     raise SystemExit(code)
 
 
@@ -24,13 +53,21 @@ class ArgumentParser(argparse.ArgumentParser):
         fail(message)
 
 
+def checkpoint_message(err: BaseException, path: Path, flag: str) -> str:
+    """The one line for a checkpoint that does not load: the loader's own words where it has
+    them (:class:`CheckpointError` names the file and what is wrong)."""
+    if isinstance(err, CheckpointError):
+        return f"{flag}: {err}"
+    return f"{flag} {path}: not a readable ViLing-MMT checkpoint ({reason(err)})"
+
+
 def checkpoint_or_fail(path: Path, flag: str):
     """``load_checkpoint(path)``'s model and fields, or a one-line error naming ``flag`` and the
     file (never a traceback): for the entry points that take a checkpoint by flag."""
     try:
         return load_checkpoint(Path(path))
     except CHECKPOINT_ERRORS as err:
-        fail(f"{flag} {path}: not a readable ViLing-MMT checkpoint ({reason(err)})")
+        fail(checkpoint_message(err, path, flag))
 
 
 def results_or_fail(folder: Path, flag: str = "--eval") -> list[dict]:
@@ -41,3 +78,31 @@ def results_or_fail(folder: Path, flag: str = "--eval") -> list[dict]:
         return read_rows(Path(folder) / "results.jsonl")
     except ValueError as err:
         fail(f"{flag}: {err}")
+
+
+def folder_or_fail(folder: Path, flag: str) -> Path:
+    """``folder`` created if need be and shown writable (a file is made in it and removed), or a
+    one-line error naming ``flag``: call it after every other argument is checked and before
+    any work, so that nothing is computed and then lost, and a bad argument leaves nothing."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        fail(f"{flag} {folder}: exists and is not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        fail(f"{flag} {folder}: cannot write there ({err.strerror or reason(err)})")
+    return folder
+
+
+def file_or_fail(path: Path, flag: str) -> Path:
+    """``path`` shown to be a file that can be written (its folder via :func:`folder_or_fail`;
+    the file itself is not created), or a one-line error naming ``flag``."""
+    path = Path(path)
+    if path.is_dir():
+        fail(f"{flag} {path}: is a folder; name a file in it, e.g. {path / 'describe.json'}")
+    if path.exists() and not os.access(path, os.W_OK):
+        fail(f"{flag} {path}: the file cannot be written")
+    folder_or_fail(path.parent, flag)
+    return path

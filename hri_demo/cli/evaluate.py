@@ -11,15 +11,17 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail, results_or_fail
+from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.harness.summary import plot_outcomes, summarize, to_markdown
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import make_policy, policy_names
 from hri_demo.scoring.splits import SEEDS_PER_SPLIT, SPLITS
-from hri_demo.tasks.loader import load_tasks
-from hri_demo.tasks.schema import TaskFileError
+from hri_demo.tasks.loader import quote
 from hri_demo.vocab.paths import RUNS_DIR
+
+MAX_PROCESSES = 64  # --workers and --threads: more is a typo, not a machine
 
 
 def parse_list(text: str, known: list[str], flag: str) -> list[str]:
@@ -34,21 +36,26 @@ def parse_list(text: str, known: list[str], flag: str) -> list[str]:
 
 def parse_seeds(text: str) -> list[int]:
     """``"0-9"``, ``"3"`` or ``"0,2,5-7"``: episode indices within the split."""
-    seeds: list[int] = []
-    try:
-        for part in text.split(","):
-            lo, _, hi = part.partition("-")
-            seeds += range(int(lo), int(hi or lo) + 1)
-    except ValueError:
-        fail(f"--seeds: {text!r} is not like 0-9 or 0,2,5-7")
-    if not seeds or min(seeds) < 0 or max(seeds) >= SEEDS_PER_SPLIT:
-        fail(f"--seeds: indices must lie in 0..{SEEDS_PER_SPLIT - 1}")
-    return sorted(set(seeds))
+    seeds: set[int] = set()
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        if not (lo.strip().isdigit() and (hi.strip().isdigit() or not hi)) or len(part) > 20:
+            fail(f"--seeds: {quote(text)} is not like 0-9 or 0,2,5-7")
+        lo, hi = int(lo), int(hi or lo)
+        if not 0 <= lo <= hi < SEEDS_PER_SPLIT:
+            fail(f"--seeds: indices must lie in 0..{SEEDS_PER_SPLIT - 1}, low to high")
+        seeds.update(range(lo, hi + 1))
+    return sorted(seeds)
 
 
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="python -m hri_demo.evaluate", description=__doc__)
-    ap.add_argument("--tasks", default="all", help="comma-separated task names, or all")
+    ap.add_argument(
+        "--tasks",
+        default="all",
+        help="comma-separated task names or task files anywhere (PATH.toml), or all (every"
+        " task of tasks/ that loads; python -m hri_demo.tasks list shows the broken ones)",
+    )
     ap.add_argument(
         "--policies",
         default="oracle,handcrafted,reactive,random,none",
@@ -68,11 +75,7 @@ def build_parser() -> ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        tasks = load_tasks()
-    except TaskFileError as err:
-        fail(str(err))
-    names = parse_list(args.tasks, list(tasks), "--tasks")
+    names = resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
     policies = parse_list(args.policies, policy_names(), "--policies")
     for name in policies:
         try:
@@ -82,15 +85,13 @@ def main(argv=None) -> int:
     policies += [] if "none" in policies else ["none"]
     splits = parse_list(args.split, list(SPLITS), "--split")
     seeds = parse_seeds(args.seeds)
-    if args.workers < 1:
-        fail("--workers: must be >= 1")
+    if not 1 <= args.workers <= MAX_PROCESSES:
+        fail(f"--workers: must be 1..{MAX_PROCESSES}")
     threads = max(1, 2 // args.workers) if args.threads is None else args.threads
-    if threads < 1:
-        fail("--threads: must be >= 1")
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        fail(f"--out {args.out}: cannot create the folder ({err.strerror})")
+    if not 1 <= threads <= MAX_PROCESSES:
+        fail(f"--threads: must be 1..{MAX_PROCESSES}")
+    results_or_fail(args.out, "--out")  # a resumed folder's rows are read before any work
+    folder_or_fail(args.out, "--out")
     jobs = [Job(t, p, sp, i) for sp in splits for t in names for i in seeds for p in policies]
     try:
         rows = run_jobs(jobs, args.out / "results.jsonl", args.workers, threads)

@@ -11,14 +11,13 @@ import os
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail
+from hri_demo.cli.tasks import resolve_task, scan_or_fail
 from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, add_speedup, run_episode
 from hri_demo.harness.timeline import format_summary, format_timeline
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import DEFAULT_POLICY, make_policy, policy_names
 from hri_demo.scoring.splits import SPLITS
-from hri_demo.tasks.loader import load_tasks
-from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.paths import RUNS_DIR
 
 
@@ -27,9 +26,9 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     ap.add_argument(
         "--task",
         required=True,
-        choices=task_names,
         metavar="TASK",
-        help="one of: " + ", ".join(task_names),
+        help="one of: " + ", ".join(task_names) + "; or the path of a task file anywhere"
+        " (python -m hri_demo.tasks list shows every file of tasks/, broken ones too)",
     )
     ap.add_argument(
         "--policy",
@@ -64,8 +63,8 @@ def parse_args(argv, task_names) -> argparse.Namespace:
             f"argument --policy: invalid choice: {args.policy!r} "
             f"(choose from {', '.join(policy_names())})"
         )
-    if args.seed < 0:
-        ap.error("argument --seed: must be >= 0")
+    if not 0 <= args.seed < 2**63:
+        ap.error("argument --seed: must be 0..2**63-1")
     if not 0 < args.video_fps <= 30:
         ap.error("argument --video-fps: must be > 0 and <= 30")
     if args.gui and not os.environ.get("DISPLAY"):
@@ -74,23 +73,17 @@ def parse_args(argv, task_names) -> argparse.Namespace:
 
 
 def main(argv=None) -> int:
-    try:
-        tasks = load_tasks()
-    except TaskFileError as err:
-        fail(str(err))
-    args = parse_args(argv, list(tasks))
-    out = args.out or RUNS_DIR / f"{args.task}-{args.policy}-s{args.seed}"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        fail(f"--out {out}: cannot create the folder ({err.strerror})")
+    scan = scan_or_fail()
+    args = parse_args(argv, list(scan.tasks))
+    task = resolve_task(args.task, scan, "--task")
     try:
         make_policy(args.policy)
     except UnknownPolicyError as err:
         fail(f"--policy: {err}")
+    out = folder_or_fail(args.out or RUNS_DIR / f"{task}-{args.policy}-s{args.seed}", "--out")
     video = None if args.no_video else out / "video.webm"
     result = run_episode(
-        args.task,
+        task,
         args.policy,
         args.seed,
         args.split,
@@ -100,7 +93,7 @@ def main(argv=None) -> int:
     )
     record = result.record
     if not args.no_baseline:
-        alone = run_episode(args.task, "none", args.seed, args.split).record
+        alone = run_episode(task, "none", args.seed, args.split).record
         add_speedup(record, alone)
     lines = format_timeline(result.events, record)
     (out / "episode.json").write_text(json.dumps(record, indent=2) + "\n")

@@ -17,6 +17,7 @@ from tqdm import tqdm
 
 from hri_demo.harness.episode import run_episode
 from hri_demo.scoring.splits import episode_seed
+from hri_demo.vocab.errors import reason
 
 
 @dataclass(frozen=True)
@@ -54,19 +55,43 @@ def run_job(job: Job) -> dict:
     return {**record, **base, "status": "ok"}
 
 
+#: What every results row holds, and its type: what resuming and the summary read first.
+ROW_KEYS = {"status": str, "split": str, "task": str, "policy": str, "seed": int}
+
+
 def read_rows(path: Path) -> list[dict]:
-    """Rows of a results file; a torn last line (an interrupted write) is dropped."""
+    """Rows of a results file; a torn last line (an interrupted write) is dropped. A line that is
+    not JSON (but the last), or is JSON but not a row, is a ``ValueError`` naming the line."""
     if not path.exists():
         return []
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: cannot be read ({reason(err)})") from None
     rows = []
-    lines = path.read_text().splitlines()
     for number, line in enumerate(lines, 1):
         try:
-            rows.append(json.loads(line))
+            row = json.loads(line)
         except json.JSONDecodeError:
             if number != len(lines):
                 raise ValueError(f"{path}: line {number} is not valid JSON") from None
+            continue
+        except (ValueError, RecursionError):  # a number over 4,300 digits, nesting too deep
+            raise ValueError(f"{path}: line {number} is not a results row") from None
+        missing = _row_problem(row)
+        if missing:
+            raise ValueError(f"{path}: line {number} is not a results row ({missing})")
+        rows.append(row)
     return rows
+
+
+def _row_problem(row) -> str | None:
+    if not isinstance(row, dict):
+        return f"a JSON {type(row).__name__}, not an object"
+    for key, kind in ROW_KEYS.items():
+        if not isinstance(row.get(key), kind) or isinstance(row.get(key), bool):
+            return f"{key!r} missing or not a {kind.__name__}"
+    return None
 
 
 def pending_jobs(jobs: list[Job], rows: list[dict]) -> list[Job]:

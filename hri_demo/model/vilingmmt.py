@@ -20,6 +20,7 @@ from pickle import UnpicklingError
 import torch
 from torch import nn
 
+from hri_demo.model import checkpoint_schema as schema
 from hri_demo.model.coattention import CoattentionEncoder
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.decoder import Decoder, join_memory
@@ -27,6 +28,7 @@ from hri_demo.model.detector import Detector
 from hri_demo.model.language import LanguageEmbedding
 from hri_demo.model.regions import RegionEncoder
 from hri_demo.model.relation import RelationEncoder
+from hri_demo.vocab.errors import CheckpointError, reason
 
 
 class ViLingMMT(nn.Module):
@@ -92,6 +94,7 @@ def _prepend(token: torch.Tensor, vis: torch.Tensor, vis_mask: torch.Tensor):
 
 
 DETECTOR_PREFIX = "detector."  # state-dict keys of the detector, which members share
+DETECTOR_FIELDS = ("image_size", "width", "num_classes", "anchors")  # equal in every member
 
 
 def _state(model: nn.Module, half: bool, detector: bool = True) -> dict:
@@ -138,18 +141,96 @@ def save_checkpoint(
     tmp.replace(path)
 
 
-#: What :func:`load_checkpoint` raises for a file that is not a readable ViLing-MMT checkpoint
-#: (missing, truncated, not a torch file, refused by ``weights_only``, wrong fields or shapes).
-CHECKPOINT_ERRORS = (OSError, RuntimeError, KeyError, TypeError, ValueError, UnpicklingError)
+class RefusedCheckpointError(CheckpointError, UnpicklingError):
+    """``torch.load(weights_only=True)`` refused the file: it asks to build objects other than
+    plain types and tensors (code would run). Also an ``UnpicklingError``, as torch raises."""
+
+
+#: What :func:`load_checkpoint` and :func:`load_members` raise for a file that is not a usable
+#: ViLing-MMT checkpoint: a :class:`CheckpointError` (the other types stay for callers that
+#: catch them around more than the loading).
+CHECKPOINT_ERRORS = (
+    CheckpointError,
+    OSError,
+    RuntimeError,
+    KeyError,
+    TypeError,
+    ValueError,
+    UnpicklingError,
+)
 
 
 def load_checkpoint(path: Path) -> tuple[ViLingMMT, dict]:
-    """The model (eval mode) and the checkpoint's plain fields; never unpickles code."""
-    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
-    model = ViLingMMT(ModelConfig.from_dict(blob["config"]))
+    """The model (eval mode) and the checkpoint's plain fields; never unpickles code.
+
+    Every field is checked first (:mod:`hri_demo.model.checkpoint_schema`); anything wrong is
+    a :class:`CheckpointError` naming the file and the field.
+    """
+    where = str(path)
+    blob = schema.table(_read(Path(path)), schema.FIELDS, where)
+    config = schema.config(blob["config"], where)
+    schema.vocab(blob["vocab"], config, where)
+    schema.prior(blob["prior"], where)
+    if not isinstance(blob.get("extra", {}), dict):
+        raise CheckpointError(f"{where}: 'extra' must be a dict, got {schema.kind(blob['extra'])}")
+    schema.weights(blob["state_dict"], _shapes(config, where), where)
+    for i, entry in enumerate(_members(blob, where), 1):
+        at = f"{where}: member {i}"
+        member = schema.config(schema.table(entry, schema.MEMBER_FIELDS, at)["config"], at)
+        if member.vocab_size != config.vocab_size:
+            raise CheckpointError(f"{at}: vocabulary size differs from the first model's")
+        shared = [k for k in DETECTOR_FIELDS if getattr(member, k) != getattr(config, k)]
+        if shared:
+            raise CheckpointError(f"{at}: {shared[0]!r} differs from the first model's detector")
+        expected = _shapes(member, at, detector=False)
+        schema.weights(entry["state_dict"], expected, at)
+    model = ViLingMMT(config)
     model.load_state_dict(blob["state_dict"])
+    schema.finite(model, where)
     model.eval()
     return model, blob
+
+
+def _read(path: Path):
+    """``torch.load``'s plain types, or a :class:`CheckpointError` saying why not."""
+    if path.is_dir():
+        raise CheckpointError(f"{path}: is a folder, not a checkpoint file")
+    if path.is_file() and path.stat().st_size == 0:
+        raise CheckpointError(f"{path}: the file is empty")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except OSError as err:
+        why = err.strerror or _first_sentence(err)
+        raise CheckpointError(f"{path}: cannot read the file ({why})") from None
+    except UnpicklingError as err:
+        message = "refused by torch.load(weights_only=True): it holds more than plain data"
+        raise RefusedCheckpointError(f"{path}: {message} ({_first_sentence(err)})") from None
+    except Exception as err:  # noqa: BLE001 - torch's readers fail on garbage in many ways
+        raise CheckpointError(
+            f"{path}: not a torch checkpoint file ({_first_sentence(err)})"
+        ) from None
+
+
+def _first_sentence(err: BaseException, chars: int = 100) -> str:
+    """The first sentence of a library's message, shortened (torch's run to a paragraph)."""
+    text = reason(err).split(". ")[0]
+    return text if len(text) <= chars else text[:chars] + "…"
+
+
+def _members(blob: dict, where: str) -> list:
+    members = blob.get("members", [])
+    if not isinstance(members, list):
+        raise CheckpointError(f"{where}: 'members' must be a list, got {schema.kind(members)}")
+    return members
+
+
+def _shapes(config: ModelConfig, where: str, detector: bool = True) -> dict[str, torch.Tensor]:
+    """The state dict a model of ``config`` has, built on the ``meta`` device (no memory)."""
+    try:
+        with torch.device("meta"):
+            return _state(ViLingMMT(config), half=False, detector=detector)
+    except Exception as err:  # noqa: BLE001 - a config within its ranges that still builds nothing
+        raise CheckpointError(f"{where}: config builds no model ({reason(err)})") from None
 
 
 def load_members(model: ViLingMMT, blob: dict) -> list[ViLingMMT]:
@@ -157,12 +238,12 @@ def load_members(model: ViLingMMT, blob: dict) -> list[ViLingMMT]:
     for a single model); every member uses ``model``'s detector (the same module)."""
     members = [model]
     for i, entry in enumerate(blob.get("members", []), 1):
-        member = ViLingMMT(ModelConfig.from_dict(entry["config"]))
+        member = ViLingMMT(schema.config(entry["config"], f"member {i}"))
         if member.config.vocab_size != model.config.vocab_size:
-            raise ValueError(f"member {i}: vocabulary size differs from the first model's")
+            raise CheckpointError(f"member {i}: vocabulary size differs from the first model's")
         member.detector = model.detector
         missing, unexpected = member.load_state_dict(entry["state_dict"], strict=False)
         if unexpected or any(not k.startswith(DETECTOR_PREFIX) for k in missing):
-            raise ValueError(f"member {i}: weights do not fit its config")
+            raise CheckpointError(f"member {i}: weights do not fit its config")
         members.append(member.eval())
     return members

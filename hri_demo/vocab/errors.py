@@ -20,6 +20,11 @@ class EvaluationError(HriError):
     """An evaluation folder or its arguments cannot be used."""
 
 
+class CheckpointError(HriError):
+    """A file is not a usable ViLing-MMT checkpoint: not a torch file, refused by
+    ``weights_only``, or a structure, config, vocabulary, prior or weight that does not fit."""
+
+
 def reason(err: BaseException) -> str:
     """The first non-empty line of an exception's message, after its type (torch's unpickling
     errors run to a dozen lines): for one-line messages that quote a library's error."""

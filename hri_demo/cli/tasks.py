@@ -1,0 +1,114 @@
+"""``python -m hri_demo.tasks``: check a task file, or list the registry with its broken files.
+
+``check FILE`` prints what the loader found (name, intent, time limit, objects, each step with
+its object -> destination, whether the robot may help and after which steps) or the file's one
+problem in one line, exit code 2. ``list`` prints every task of ``tasks/`` and, for each file
+that does not load, its one-line reason (a broken file takes out its own task only).
+
+Also here: how ``run --task`` and ``evaluate --tasks`` read a task given by name or by path.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.tasks.cues import cue_step
+from hri_demo.tasks.loader import TaskScan, add_task_file, load_task, quote, scan_tasks
+from hri_demo.tasks.schema import Task, TaskFileError
+
+
+def is_path(text: str) -> bool:
+    """Whether a ``--task`` value names a file (``*.toml`` or a path) rather than a task."""
+    return text.endswith(".toml") or "/" in text or text.startswith("~")
+
+
+def resolve_task(text: str, scan: TaskScan, flag: str) -> str:
+    """The name under which the task ``text`` runs: a task of the registry by name, or a task
+    file anywhere (added to the registry, :func:`hri_demo.tasks.loader.add_task_file`); or a
+    one-line error naming ``flag``."""
+    if is_path(text):
+        try:
+            return add_task_file(Path(text)).name
+        except TaskFileError as err:
+            fail(f"{flag}: {err}")
+    if text in scan.broken:
+        fail(f"{flag} {quote(text)}: {scan.broken[text]}")
+    if text not in scan.tasks:
+        broken = f"; broken: {', '.join(scan.broken)}" if scan.broken else ""
+        known = ", ".join(scan.tasks)
+        fail(f"{flag}: unknown task {quote(text)} (known: {known}{broken}; or a file PATH.toml)")
+    return text
+
+
+def resolve_tasks(text: str, scan: TaskScan, flag: str) -> list[str]:
+    """``all`` (every task that loads) or comma-separated names and task files, as names."""
+    if text == "all":
+        return list(scan.tasks)
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        fail(f"{flag}: empty list (known: {', '.join(scan.tasks)})")
+    names = [resolve_task(p, scan, flag) for p in parts]
+    return list(dict.fromkeys(names))
+
+
+def scan_or_fail() -> TaskScan:
+    """The registry's tasks and broken files, or a one-line error (no ``tasks/`` folder)."""
+    try:
+        return scan_tasks()
+    except TaskFileError as err:
+        fail(str(err))
+
+
+def describe_task(task: Task, cue: str) -> list[str]:
+    """What the loader found in a task file, for a person to read."""
+    lines = [
+        f"{task.name}: {task.intent!r}, time limit {task.time_limit_s:g} s",
+        f"objects: {', '.join(task.objects)}",
+        f"distractors: {', '.join(task.distractors) or '-'}",
+        f"steps ({len(task.steps)}; cue step, from which the intent can be known: {cue}):",
+    ]
+    width = max(len(s.id) for s in task.steps)
+    for number, s in enumerate(task.steps, 1):
+        kind = "request" if s.request else ("helpable" if s.helpable else "person")
+        ready = f", ready after {', '.join(s.ready_after)}" if s.ready_after else ""
+        said = f"{len(s.utterances)}/{len(s.val_utterances)}/{len(s.test_utterances)}"
+        move = f"{s.object} -> {s.destination}"
+        lines.append(f"  {number}. {s.id:<{width}}  {move:<28} {kind}{ready} (said {said})")
+    lines.append("(said: utterances for train/val/test)")
+    return lines
+
+
+def check(path: Path) -> int:
+    try:
+        task = load_task(path.expanduser())
+    except TaskFileError as err:
+        fail(str(err))
+    others = {n: t for n, t in scan_or_fail().tasks.items() if n != task.name}
+    print(f"{path}: loads")
+    print("\n".join(describe_task(task, cue_step(task, {**others, task.name: task}))))
+    return 0
+
+
+def listing(scan: TaskScan) -> list[str]:
+    lines = [f"{name}: {len(t.steps)} steps, {t.intent!r}" for name, t in scan.tasks.items()]
+    lines += [f"BROKEN {reason}" for reason in scan.broken.values()]
+    return lines
+
+
+def main(argv=None) -> int:
+    ap = ArgumentParser(prog="python -m hri_demo.tasks", description=__doc__)
+    commands = ap.add_subparsers(dest="command", required=True, metavar="{check,list}")
+    one = commands.add_parser("check", help="load one task file and say what it holds")
+    one.add_argument("file", type=Path, metavar="FILE")
+    commands.add_parser("list", help="the tasks of tasks/, and why any file there does not load")
+    args = ap.parse_args(argv)
+    if args.command == "check":
+        return check(args.file)
+    print("\n".join(listing(scan_or_fail())))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
