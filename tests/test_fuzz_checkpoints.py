@@ -268,11 +268,17 @@ def _copy(value):
     return value
 
 
+#: config numbers whose upper end is valid but makes inference slow in proportion (a 1024 px
+#: image, 256 regions): only their lower end is drawn, as time is not what a bad input costs
+COSTLY = ("image_size", "max_regions", "max_output_tokens", "max_utterance_tokens", "roi_size")
+
+
 def _in_range(key: str):
     """A config value at one end of its allowed range (a valid but unusual checkpoint)."""
     low, high = RANGES[key]
+    ends = [low] if key in COSTLY else [low, high]
     whole = isinstance(getattr(TINY, key), int)
-    return st.sampled_from([int(low), int(high)] if whole else [low, high])
+    return st.sampled_from([int(v) for v in ends] if whole else ends)
 
 
 @st.composite

@@ -84,10 +84,10 @@ JUNK = st.one_of(
 
 @st.composite
 def mutated_task(draw) -> dict:
-    """A shipped task with one to four fields replaced, deleted or added."""
+    """A shipped task with up to four fields replaced, deleted or added."""
     task = json.loads(json.dumps(SHIPPED[draw(st.sampled_from(sorted(SHIPPED)))]))
     task["name"] = "fuzz"  # the file is written as fuzz.toml
-    for _ in range(draw(st.integers(1, 4))):
+    for _ in range(draw(st.integers(0, 4))):
         steps = task.get("steps") if isinstance(task.get("steps"), list) else []
         target = task
         if steps and isinstance(steps[0], dict) and draw(st.booleans()):
