@@ -300,7 +300,9 @@ def test_tasks_check_prints_what_the_loader_found(capsys):
 
 def test_unknown_task_names_the_known_and_path_forms(stubs, capsys, tmp_path):
     argv = ["--task", "make_tae", "--policy", "oracle", "--out", tmp_path / "o"]
-    line = one_line(*call(run.main, argv, capsys)[::2], "--task", "'make_tae'", "make_tea")
+    line = one_line(
+        *call(run.main, argv, capsys)[::2], "argument --task: invalid choice: 'make_tae'"
+    )
     assert "PATH.toml" in line
 
 

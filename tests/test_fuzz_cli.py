@@ -6,6 +6,7 @@ nothing on stdout and nothing written."""
 
 from __future__ import annotations
 
+import tempfile
 import time
 from pathlib import Path
 
@@ -92,7 +93,8 @@ RUN = {
     ),
     "--policy": values(
         ["oracle", "none", "random", "handcrafted"],
-        ["bogus", "vilingmmt:agree=0", "vilingmmt:x", "vilingmmt=", "vilingmmt={empty.pt}"]
+        # never the shipped checkpoint (vilingmmt, vilingmmt=): loading 18 MB is not a bad input
+        ["bogus", "vilingmmt:agree=0", "vilingmmt:x", "vilingmmt={empty.pt}"]
         + ["vilingmmt={file.txt}", "vilingmmt={missing}", "vilingmmt={tiny.pt}:agree=0"],
     ),
     "--seed": values(["0", "7"], NUMBERS),
@@ -136,24 +138,11 @@ def argv_of(draw, grammar: dict, switches: list[str], always: tuple[str, ...]):
     return [part for pair in pairs for part in pair]
 
 
+TASK_WORDS = ["check", "list", "--help", "{my_juice.toml}", "{broken.toml}", "{deep.toml}"]
+TASK_WORDS += ["{folder}", "{missing}", "{file.txt}", "{case}/x.toml", "x"]
 TASKS_ARGV = st.one_of(
     st.just(["list"]),
-    st.lists(
-        st.sampled_from(
-            [
-                "check",
-                "list",
-                "--help",
-                "{my_juice.toml}",
-                "{broken.toml}",
-                "{deep.toml}",
-                "{folder}",
-                "{missing}",
-                "x",
-            ]
-        ),
-        max_size=3,
-    ),
+    st.lists(st.one_of(st.sampled_from(TASK_WORDS), st.sampled_from(TASK_WORDS), TEXT), max_size=4),
 )
 
 COMMANDS = {
@@ -193,6 +182,8 @@ def names_something(line: str, argv: list[str]) -> bool:
     """Whether an error line names a flag, a file, an argument or a value of ``argv``."""
     if "--" in line or "argument" in line or "FILE" in line or "{check,list}" in line:
         return True
+    if any(a and line.startswith(f"error: {a}:") for a in argv):  # a file, named first
+        return True
     return any(len(a) > 2 and a in line for a in argv) or ".toml" in line
 
 
@@ -210,8 +201,7 @@ def _fuzz(name: str, files: dict, tmp: Path, capsys, examples: int) -> dict:
     @given(strategy)
     def check(template):
         started = time.perf_counter()
-        case = tmp / f"case{stats['cases']}"
-        case.mkdir()
+        case = Path(tempfile.mkdtemp(dir=tmp))
         argv = [fill(a, {**files, "case": str(case)}) for a in template]
         before = listing(Path(files["folder"]).parent)
         code, out, err = outcome(main, argv, capsys)

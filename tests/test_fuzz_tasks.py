@@ -6,10 +6,12 @@ raises one :class:`TaskFileError` of one short line that starts with the file's 
 
 from __future__ import annotations
 
+import copy
 import json
 import time
 import tomllib
 import unicodedata
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -24,8 +26,18 @@ SHIPPED = {path.stem: tomllib.loads(path.read_text()) for path in task_files()}
 MAX_MESSAGE = 600  # characters of one error line: values are quoted shortened
 
 
+@dataclass(frozen=True)
+class Deep:
+    """An array nested ``depth`` deep, written as text (a structure that deep would overflow the
+    stack of this test's own writer and of hypothesis's printer first)."""
+
+    depth: int
+
+
 def toml_value(value) -> str:
     """TOML for a value (strings, numbers, booleans, arrays and inline tables)."""
+    if isinstance(value, Deep):
+        return "[" * value.depth + "1" + "]" * value.depth
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -60,13 +72,6 @@ def toml_text(task: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def nested(depth: int):
-    value = 1
-    for _ in range(depth):
-        value = [value]
-    return value
-
-
 CONTROL = st.sampled_from(["\n", "\t", "\x00", "\r", "\x1b", "\u2028", "\x7f", "\x85"])
 JUNK = st.one_of(
     st.integers(min_value=-(10**30), max_value=10**30),
@@ -77,7 +82,7 @@ JUNK = st.one_of(
     st.builds(lambda s, n: s * n, st.text(min_size=1, max_size=8), st.integers(50, 20_000)),
     st.builds(lambda a, c, b: a + c + b, st.text(max_size=5), CONTROL, st.text(max_size=5)),
     st.lists(st.text(max_size=10), max_size=40),
-    st.builds(nested, st.integers(2, 700)),
+    st.builds(Deep, st.integers(2, 700)),
     st.dictionaries(st.text(min_size=1, max_size=5), st.integers(), max_size=3),
 )
 
@@ -85,7 +90,7 @@ JUNK = st.one_of(
 @st.composite
 def mutated_task(draw) -> dict:
     """A shipped task with up to four fields replaced, deleted or added."""
-    task = json.loads(json.dumps(SHIPPED[draw(st.sampled_from(sorted(SHIPPED)))]))
+    task = copy.deepcopy(SHIPPED[draw(st.sampled_from(sorted(SHIPPED)))])
     task["name"] = "fuzz"  # the file is written as fuzz.toml
     for _ in range(draw(st.integers(0, 4))):
         steps = task.get("steps") if isinstance(task.get("steps"), list) else []

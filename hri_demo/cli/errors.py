@@ -52,6 +52,14 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         fail(message)
 
+    def parse_args(self, args=None, namespace=None):
+        """Also refuses an argument holding a NUL character (no path or name can; a shell
+        never passes one, but ``main(argv)`` may be called with anything)."""
+        for arg in sys.argv[1:] if args is None else args:
+            if "\x00" in str(arg):
+                fail(f"argument {str(arg)[:40]!r}: holds a NUL character")
+        return super().parse_args(args, namespace)
+
 
 def checkpoint_message(err: BaseException, path: Path, flag: str) -> str:
     """The one line for a checkpoint that does not load: the loader's own words where it has

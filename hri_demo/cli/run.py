@@ -64,7 +64,7 @@ def parse_args(argv, task_names) -> argparse.Namespace:
             f"(choose from {', '.join(policy_names())})"
         )
     if not 0 <= args.seed < 2**63:
-        ap.error("argument --seed: must be 0..2**63-1")
+        ap.error("argument --seed: must be >= 0 and < 2**63")
     if not 0 < args.video_fps <= 30:
         ap.error("argument --video-fps: must be > 0 and <= 30")
     if args.gui and not os.environ.get("DISPLAY"):

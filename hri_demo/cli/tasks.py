@@ -32,13 +32,16 @@ def resolve_task(text: str, scan: TaskScan, flag: str) -> str:
         try:
             return add_task_file(Path(text)).name
         except TaskFileError as err:
-            fail(f"{flag}: {err}")
+            fail(f"argument {flag}: {err}")
     if text in scan.broken:
-        fail(f"{flag} {quote(text)}: {scan.broken[text]}")
+        fail(f"argument {flag} {quote(text)}: {scan.broken[text]}")
     if text not in scan.tasks:
         broken = f"; broken: {', '.join(scan.broken)}" if scan.broken else ""
         known = ", ".join(scan.tasks)
-        fail(f"{flag}: unknown task {quote(text)} (known: {known}{broken}; or a file PATH.toml)")
+        fail(
+            f"argument {flag}: invalid choice: {quote(text)} (choose from {known}{broken};"
+            " or a task file PATH.toml)"
+        )
     return text
 
 
@@ -48,7 +51,12 @@ def resolve_tasks(text: str, scan: TaskScan, flag: str) -> list[str]:
         return list(scan.tasks)
     parts = [p.strip() for p in text.split(",") if p.strip()]
     if not parts:
-        fail(f"{flag}: empty list (known: {', '.join(scan.tasks)})")
+        fail(f"{flag}: unknown empty list (known: {', '.join(scan.tasks)})")
+    unknown = [p for p in parts if not is_path(p) and p not in scan.tasks and p not in scan.broken]
+    if unknown:
+        known = ", ".join(scan.tasks)
+        shown = ", ".join(u if u.isprintable() and len(u) <= 40 else quote(u) for u in unknown)
+        fail(f"{flag}: unknown {shown} (known: {known})")
     names = [resolve_task(p, scan, flag) for p in parts]
     return list(dict.fromkeys(names))
 
