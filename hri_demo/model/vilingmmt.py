@@ -14,6 +14,7 @@ policy decodes with their mean log-probabilities (:func:`hri_demo.model.decoder.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from pickle import UnpicklingError
 
@@ -198,12 +199,14 @@ def _read(path: Path):
     if path.is_file() and path.stat().st_size == 0:
         raise CheckpointError(f"{path}: the file is empty")
     try:
-        return torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # e.g. "Detected pickle protocol 4": the fields decide
+            warnings.simplefilter("ignore")
+            return torch.load(path, map_location="cpu", weights_only=True)
     except OSError as err:
         why = err.strerror or _first_sentence(err)
         raise CheckpointError(f"{path}: cannot read the file ({why})") from None
     except UnpicklingError as err:
-        message = "refused by torch.load(weights_only=True): it holds more than plain data"
+        message = "refused by torch.load(weights_only=True), which reads tensors and plain data"
         raise RefusedCheckpointError(f"{path}: {message} ({_first_sentence(err)})") from None
     except Exception as err:  # noqa: BLE001 - torch's readers fail on garbage in many ways
         raise CheckpointError(
