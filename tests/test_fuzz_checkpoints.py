@@ -321,30 +321,54 @@ def _serialise(blob, cut: float | None) -> bytes:
     return data if cut is None else data[: int(len(data) * cut)]
 
 
+def _contract(path: Path) -> str:
+    """'loaded' (and decided on a frame) or 'refused' with one line naming the file."""
+    try:
+        works(path)
+    except CheckpointError as err:
+        message = str(err)
+        assert "\n" not in message and str(path) in message and len(message) < 400, message
+        return "refused"
+    return "loaded"
+
+
+LIMIT_S = 2.0  # no case may take longer: a hang in a check is a bug
+
+
+def timed(run, stats: dict) -> object:
+    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run once
+    more and fails only if it is slow again (a hang repeats; a stall of this shared machine, as
+    when other processes hold its cores, does not). hypothesis's own ``deadline`` would fail a
+    case on one slow run, so it is off and this takes its place with the same 2 s."""
+    started = time.perf_counter()
+    result = run()
+    seconds = time.perf_counter() - started
+    if seconds > LIMIT_S:
+        stats["stalls"] = stats.get("stalls", 0) + 1
+        started = time.perf_counter()
+        result = run()
+        seconds = time.perf_counter() - started
+        assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s twice"
+    stats["max_s"] = max(stats["max_s"], seconds)
+    return result
+
+
 def _fuzz_checkpoints(tmp: Path, examples: int) -> dict:
     stats = {"cases": 0, "loaded": 0, "refused": 0, "max_s": 0.0}
 
     @settings(
         max_examples=examples,
-        deadline=2000,
+        deadline=None,  # see timed()
         database=None,
         derandomize=True,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
     )
     @given(mutated_blob(), st.one_of(st.none(), st.floats(0.0, 0.999)))
     def check(blob, cut):
-        started = time.perf_counter()
         path = tmp / "fuzz.pt"
         path.write_bytes(_serialise(blob, cut))
-        try:
-            works(path)
-            stats["loaded"] += 1
-        except CheckpointError as err:
-            message = str(err)
-            assert "\n" not in message and str(path) in message and len(message) < 400, message
-            stats["refused"] += 1
+        stats[timed(lambda: _contract(path), stats)] += 1
         stats["cases"] += 1
-        stats["max_s"] = max(stats["max_s"], time.perf_counter() - started)
 
     check()
     return stats

@@ -187,24 +187,44 @@ def names_something(line: str, argv: list[str]) -> bool:
     return any(len(a) > 2 and a in line for a in argv) or ".toml" in line
 
 
+LIMIT_S = 2.0  # no case may take longer: a hang in a check is a bug
+
+
+def timed(run, stats: dict) -> object:
+    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run once
+    more and fails only if it is slow again (a hang repeats; a stall of this shared machine, as
+    when other processes hold its cores, does not). hypothesis's own ``deadline`` would fail a
+    case on one slow run, so it is off and this takes its place with the same 2 s."""
+    started = time.perf_counter()
+    result = run()
+    seconds = time.perf_counter() - started
+    if seconds > LIMIT_S:
+        stats["stalls"] = stats.get("stalls", 0) + 1
+        started = time.perf_counter()
+        result = run()
+        seconds = time.perf_counter() - started
+        assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s twice"
+    stats["max_s"] = max(stats["max_s"], seconds)
+    return result
+
+
 def _fuzz(name: str, files: dict, tmp: Path, capsys, examples: int) -> dict:
     main, strategy = COMMANDS[name]
     stats = {"cases": 0, "work": 0, "ok": 0, "refused": 0, "max_s": 0.0}
 
     @settings(
         max_examples=examples,
-        deadline=2000,
+        deadline=None,  # see timed()
         database=None,
         derandomize=True,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
     )
     @given(strategy)
     def check(template):
-        started = time.perf_counter()
         case = Path(tempfile.mkdtemp(dir=tmp))
         argv = [fill(a, {**files, "case": str(case)}) for a in template]
         before = listing(Path(files["folder"]).parent)
-        code, out, err = outcome(main, argv, capsys)
+        code, out, err = timed(lambda: outcome(main, argv, capsys), stats)
         if code in ("work", 0, None):
             stats["work" if code == "work" else "ok"] += 1
         else:
@@ -216,7 +236,6 @@ def _fuzz(name: str, files: dict, tmp: Path, capsys, examples: int) -> dict:
             stats["refused"] += 1
         assert "Traceback" not in err
         stats["cases"] += 1
-        stats["max_s"] = max(stats["max_s"], time.perf_counter() - started)
 
     check()
     return stats

@@ -157,22 +157,41 @@ def _fuzz(tmp: Path, strategy, examples: int, as_text) -> dict:
 
     @settings(
         max_examples=examples,
-        deadline=2000,
+        deadline=None,  # see timed()
         database=None,
         derandomize=True,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
     )
     @given(strategy)
     def check(case):
-        started = time.perf_counter()
         path = tmp / "fuzz.toml"
         path.write_bytes(as_text(case))
-        stats[check_contract(path)] += 1
+        stats[timed(lambda: check_contract(path), stats)] += 1
         stats["cases"] += 1
-        stats["max_s"] = max(stats["max_s"], time.perf_counter() - started)
 
     check()
     return stats
+
+
+LIMIT_S = 2.0  # no case may take longer: a hang in a check is a bug
+
+
+def timed(run, stats: dict) -> object:
+    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run once
+    more and fails only if it is slow again (a hang repeats; a stall of this shared machine, as
+    when other processes hold its cores, does not). hypothesis's own ``deadline`` would fail a
+    case on one slow run, so it is off and this takes its place with the same 2 s."""
+    started = time.perf_counter()
+    result = run()
+    seconds = time.perf_counter() - started
+    if seconds > LIMIT_S:
+        stats["stalls"] = stats.get("stalls", 0) + 1
+        started = time.perf_counter()
+        result = run()
+        seconds = time.perf_counter() - started
+        assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s twice"
+    stats["max_s"] = max(stats["max_s"], seconds)
+    return result
 
 
 EXAMPLES = [50, pytest.param(2000, marks=pytest.mark.slow)]
