@@ -68,21 +68,20 @@ def read_rows(path: Path) -> list[dict]:
         lines = path.read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError) as err:
         raise ValueError(f"{path}: cannot be read ({reason(err)})") from None
-    rows = []
+    parsed = []  # (line number, value): every line is read as JSON before any is checked
     for number, line in enumerate(lines, 1):
         try:
-            row = json.loads(line)
+            parsed.append((number, json.loads(line)))
         except json.JSONDecodeError:
             if number != len(lines):
                 raise ValueError(f"{path}: line {number} is not valid JSON") from None
-            continue
         except (ValueError, RecursionError):  # a number over 4,300 digits, nesting too deep
             raise ValueError(f"{path}: line {number} is not a results row") from None
-        missing = _row_problem(row)
-        if missing:
-            raise ValueError(f"{path}: line {number} is not a results row ({missing})")
-        rows.append(row)
-    return rows
+    for number, row in parsed:
+        problem = _row_problem(row)
+        if problem:
+            raise ValueError(f"{path}: line {number} is not a results row ({problem})")
+    return [row for _, row in parsed]
 
 
 def _row_problem(row) -> str | None:
