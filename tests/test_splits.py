@@ -4,15 +4,16 @@ import numpy as np
 import pytest
 
 from hri_demo.envs.state import EpisodeConfig, EpisodeState, draw_layout
-from hri_demo.scoring.splits import HELD_OUT, SPLITS, episode_seed, is_test_layout
+from hri_demo.scoring.splits import HELD_OUT, SPLITS, clean_split, episode_seed, is_test_layout
 from hri_demo.tasks.cues import cue_step
 
 
 def test_split_seeds_never_overlap():
+    """Except a noisy split's with its clean twin's: they are the same episodes on purpose."""
     seeds = {s: {episode_seed(s, i) for i in range(0, 1_000_000, 997)} for s in SPLITS}
     for a in SPLITS:
         for b in SPLITS:
-            if a != b:
+            if clean_split(a) != clean_split(b):
                 assert not seeds[a] & seeds[b]
     with pytest.raises(ValueError, match="unknown split"):
         episode_seed("holdout", 0)

@@ -7,13 +7,14 @@ Times are simulation seconds since the episode started.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from hri_demo.scoring.descriptions import SceneState
+from hri_demo.scoring.noise import noisy_utterance
 from hri_demo.scoring.outcomes import Intervention, StepSpec, StepTimes
-from hri_demo.scoring.splits import HELD_OUT, VALIDATION, layout_allowed
+from hri_demo.scoring.splits import HELD_OUT, NOISY_OF, VALIDATION, layout_allowed
 from hri_demo.sim.appearance import FACTORS as SHIFT_FACTORS
 from hri_demo.sim.person import Person, PersonBody, PersonConfig, PersonPace, draw_plans
 from hri_demo.sim.robot import Robot, RobotConfig
@@ -60,6 +61,16 @@ def draw_layout(task: Task, rng: np.random.Generator, split: str) -> dict[str, i
             return dict(zip(names, slots, strict=True))
 
 
+def _noisy_plans(plans: dict, rng: np.random.Generator) -> dict:
+    """The person's plans with each utterance passed through the speech noise, in step order."""
+    return {
+        step: replace(plan, utterance=noisy_utterance(plan.utterance, rng))
+        if plan.utterance
+        else plan
+        for step, plan in plans.items()
+    }
+
+
 class EpisodeState:
     def __init__(
         self, task: Task, rng: np.random.Generator, config: EpisodeConfig = EpisodeConfig()
@@ -70,6 +81,8 @@ class EpisodeState:
         self.robot = Robot(self.world, config.robot)
         body = PersonBody(self.world, config.person)
         plans = draw_plans(task.steps, person_rng, config.pace, self._utterances_of)
+        if config.split in NOISY_OF:  # the clean twin's plans, then its words made noisy
+            plans = _noisy_plans(plans, person_rng.spawn(1)[0])
         self.person = Person(body, task.steps, plans, self.is_done, config.pace.request_wait_s)
         self.started: dict[str, float] = {}
         self.done: dict[str, float] = {}

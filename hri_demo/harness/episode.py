@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +14,9 @@ from hri_demo.harness.video import VideoWriter
 from hri_demo.policies.base import Policy
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.captions import corpus_bleu_scores, intent_accuracy
-from hri_demo.scoring.descriptions import references
+from hri_demo.scoring.descriptions import heldout_references, references
 from hri_demo.scoring.outcomes import decision_metrics, score_episode, speedup
+from hri_demo.scoring.splits import uses_heldout_references
 from hri_demo.sim.world import WorldConfig
 from hri_demo.vocab.actions import encode
 
@@ -73,7 +74,7 @@ def run_episode(
             decision = agent.act(obs, s if agent.privileged else None)
             move = str(decision.move) if decision.move else None
             decisions.append(DecisionLog(s.time, s.robot.busy, move))
-            captions.append(_caption(s, decision))
+            captions.append(_caption(s, decision, uses_heldout_references(split)))
             started = time.perf_counter()
             obs, _, terminated, truncated, info = env.step(encode(decision.move))
             if gui:  # pace the window at about real time; the simulation itself never reads clocks
@@ -110,16 +111,22 @@ def visible_objects(world) -> list[str]:
     return sorted(o for o in world.objects if world.sim.bodies[o] in ids)
 
 
-def _caption(s, decision) -> dict:
-    """One decision step's caption row: what the policy said and the five true references."""
+def _caption(s, decision, heldout: bool) -> dict:
+    """One decision step's caption row: what the policy said, the five true references (the
+    training family; the held-out family's five too on the held-out splits, under
+    ``references_heldout``) and the true state they were written from (``state``: the
+    :class:`~hri_demo.scoring.descriptions.SceneState`, for the description facts)."""
     state = s.scene_state()
-    return {
+    row = {
         "t": s.time,
         "generated": decision.description,
         "references": list(references(state)),
         "intent": state.intent or "",
         "predicted_intent": decision.intent,
     }
+    if heldout:
+        row["references_heldout"] = list(heldout_references(state))
+    return {**row, "state": asdict(state)}
 
 
 def caption_metrics(captions: list[dict]) -> dict:

@@ -4,6 +4,13 @@ Decision metrics are micro averages (outcome counts summed over episodes, then d
 corpus-level over all decision steps of a policy's episodes; the speedup of an episode is
 ``T_alone / T - 1`` against the ``none`` row of the same task, split and seed, averaged over the
 episodes where both completed.
+
+The descriptions are scored on each family of references the rows carry (``references``, the
+training family; ``references_heldout`` on the held-out splits) with BLEU-1..4, ROUGE-L and
+CIDEr-D (:func:`hri_demo.scoring.captions.coco_scores`), each with the references' own agreement
+beside it (``ceiling``), and by what they state (:mod:`hri_demo.scoring.facts`: precision, recall
+and F1 of the facts against the recorded true state). A noisy split's policy rows also carry the
+decision F1 of the same policy on the clean twin's episodes (``f1_clean``) and the drop.
 """
 
 from __future__ import annotations
@@ -11,8 +18,17 @@ from __future__ import annotations
 import statistics
 from collections import defaultdict
 
-from hri_demo.scoring.captions import corpus_bleu_scores, intent_accuracy
+from hri_demo.scoring.captions import (
+    COCO_METRICS,
+    coco_scores,
+    corpus_bleu_scores,
+    intent_accuracy,
+    reference_agreement,
+)
+from hri_demo.scoring.facts import fact_scores, scene_state_from_json
 from hri_demo.scoring.outcomes import OUTCOMES, Counts, decision_metrics, speedup
+from hri_demo.scoring.splits import NOISY_OF
+from hri_demo.tasks.loader import load_tasks
 
 PAPER = {"ViLing-MMT (paper, sim)": (0.838, 0.498), "ViLing-MMT (paper, real)": (0.857, 0.566)}
 
@@ -66,7 +82,46 @@ def _policy_summary(rows: list[dict], speedups: dict) -> dict:
         "counts": counts.to_json(),
         "requests_asked": sum(r["requests"]["asked"] for r in ok),
         "requests_fulfilled": sum(r["requests"]["fulfilled"] for r in ok),
+        **(_description_scores(captions) if describes else {}),
     }
+
+
+#: The two families of references a caption row may carry, and the summary key of each.
+FAMILIES = {"references": "training_family", "references_heldout": "heldout_family"}
+
+
+def _description_scores(captions: list[dict]) -> dict:
+    """The description metrics beyond BLEU (module docstring) of a policy that describes."""
+    generated = [c["generated"] for c in captions]
+    out = {}
+    for field, key in FAMILIES.items():
+        if not all(field in c for c in captions):
+            continue
+        refs = [c[field] for c in captions]
+        scores = coco_scores(generated, refs)
+        out[key] = {**scores, "ceiling": reference_agreement(refs)}
+    out["rouge_l"] = out["training_family"]["rouge_l"]
+    out["cider_d"] = out["training_family"]["cider_d"]
+    if all("state" in c for c in captions):
+        states = [scene_state_from_json(c["state"]) for c in captions]
+        intents = {t.intent for t in load_tasks().values()} | {c["intent"] for c in captions}
+        facts = fact_scores(generated, states, sorted(i for i in intents if i))
+        out |= {"fact_precision": facts.precision, "fact_recall": facts.recall}
+        out["fact_f1"] = facts.f1
+    return out
+
+
+def _noisy_drops(summary: dict) -> None:
+    """A noisy split's rows get the clean twin's F1 of the same policy (``f1_clean``) and the
+    drop ``f1_clean - f1`` (``f1_drop``), where both splits were evaluated."""
+    for noisy, clean in NOISY_OF.items():
+        for pol, s in summary.get(noisy, {}).items():
+            twin = summary.get(clean, {}).get(pol)
+            if twin is None:
+                continue
+            s["f1_clean"] = twin["f1"]
+            both = s["f1"] is not None and twin["f1"] is not None
+            s["f1_drop"] = twin["f1"] - s["f1"] if both else None
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -76,10 +131,12 @@ def summarize(rows: list[dict]) -> dict:
     groups: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
         groups[r["split"]][r["policy"]].append(r)
-    return {
+    summary = {
         split: {pol: _policy_summary(rs, speedups) for pol, rs in sorted(by_policy.items())}
         for split, by_policy in sorted(groups.items())
     }
+    _noisy_drops(summary)
+    return summary
 
 
 def _fmt(v, digits: int = 3) -> str:
@@ -132,7 +189,34 @@ def to_markdown(summary: dict) -> str:
         for name, (f1, bleu) in PAPER.items():
             out.append(f"| {name} | — | — | {f1:.3f} | {bleu:.3f} |" + " — |" * (len(head) - 5))
         out.append("")
+        out += _descriptions_markdown(by_policy)
     return "\n".join(out)
+
+
+_METRIC_NAMES = ("BLEU-1", "BLEU-2", "BLEU-3", "BLEU-4", "ROUGE-L", "CIDEr-D")
+
+
+def _descriptions_markdown(by_policy: dict) -> list[str]:
+    """The description tables of one split: caption metrics per reference family with the
+    references' own agreement beside each (value / ceiling), then facts and the noisy F1."""
+    describing = {pol: s for pol, s in by_policy.items() if "training_family" in s}
+    if not describing:
+        return []
+    head = ["policy", "references", *_METRIC_NAMES]
+    out = ["Descriptions: each score / the references' own agreement (ceiling).", ""]
+    out += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for pol, s in describing.items():
+        for family in ("training_family", "heldout_family"):
+            if family in s:
+                f = s[family]
+                cells = [f"{_fmt(f[k])} / {_fmt(f['ceiling'][k])}" for k in COCO_METRICS]
+                out.append(f"| {pol} | {family.replace('_', ' ')} | " + " | ".join(cells) + " |")
+    head = ["policy", "fact P", "fact R", "fact F1", "decision F1", "F1 clean twin", "F1 drop"]
+    out += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for pol, s in describing.items():
+        keys = ("fact_precision", "fact_recall", "fact_f1", "f1", "f1_clean", "f1_drop")
+        out.append(f"| {pol} | " + " | ".join(_fmt(s.get(k)) for k in keys) + " |")
+    return [*out, ""]
 
 
 def plot_outcomes(summary: dict, path) -> None:

@@ -15,6 +15,22 @@ level with many steps the correction is tiny. A policy that writes no descriptio
 for every step: its scores are ``None`` (shown as "—" in tables, never 0). Mixing ``None`` with
 text is an error: a policy either describes or it does not.
 
+**COCO caption metrics** (:func:`coco_scores`): ROUGE-L (LCS F-measure with beta = 1.2, per step
+the best precision and best recall over its references, averaged over steps) and CIDEr-D (TF-IDF
+n-gram cosine, n = 1..4, with the Gaussian length penalty sigma = 6 and clipped candidate counts,
+IDF from the scored steps' references, times 10: the COCO scale, 0-10) from ``pycocoevalcap``
+(the maintained COCO caption evaluation; the optional extra ``captions``). They are fed the
+project's tokenization joined by spaces, not COCO's PTB tokenizer (a Java program). Its other two
+metrics are left out: METEOR runs a Java jar (a Java runtime is present on the development
+machine, but no other part of the project needs one, and METEOR's paraphrase tables make it the
+least transparent of the five), and SPICE downloads Stanford CoreNLP at its first call, which
+cannot be done here. Without the extra, ROUGE-L and CIDEr-D are ``None``.
+
+**The references' own agreement** (:func:`reference_agreement`): each step's reference ``k``
+scored as a candidate against the step's other references, with every metric above, averaged over
+``k``: the score a describer as good as the reference writer reaches, its ceiling. (It has one
+reference fewer than a candidate, so it slightly understates that ceiling.)
+
 **Intent** (:func:`intent_accuracy`). At each decision step a policy's intent prediction is
 
 * an intent phrase, e.g. ``"making tea"`` (the task's phrase that completes "the person is ...";
@@ -37,6 +53,12 @@ from dataclasses import dataclass
 from nltk.translate.bleu_score import SmoothingFunction, corpus_bleu
 
 from hri_demo.vocab.text import NEUTRAL_INTENT, tokenize
+
+try:  # the optional extra "captions": pip install -e '.[captions]'
+    from pycocoevalcap.cider.cider import Cider
+    from pycocoevalcap.rouge.rouge import Rouge
+except ImportError:  # the metrics are None without it
+    Cider = Rouge = None
 
 #: BLEU-n weights, n = 1..4.
 BLEU_WEIGHTS: dict[str, tuple[float, ...]] = {
@@ -98,6 +120,85 @@ def corpus_bleu_scores(
     return {
         key: float(corpus_bleu(refs, hyps, weights=weights, smoothing_function=SMOOTHING))
         for key, weights in BLEU_WEIGHTS.items()
+    }
+
+
+#: Every metric of :func:`coco_scores`, in table order.
+COCO_METRICS = (*BLEU_WEIGHTS, "rouge_l", "cider_d")
+
+
+def coco_available() -> bool:
+    """Whether ``pycocoevalcap`` (ROUGE-L and CIDEr-D) is installed."""
+    return Rouge is not None
+
+
+def _coco_inputs(candidates: Sequence[str], references: Sequence[Sequence[str]]):
+    """``(gts, res)`` as pycocoevalcap takes them: step index -> tokenized texts joined by
+    spaces (references) and a one-element list (the candidate)."""
+    gts = {i: [" ".join(tokenize(r)) for r in refs] for i, refs in enumerate(references)}
+    res = {i: [" ".join(tokenize(c))] for i, c in enumerate(candidates)}
+    return gts, res
+
+
+def rouge_l(candidates: Sequence[str], references: Sequence[Sequence[str]]) -> float | None:
+    """Mean ROUGE-L of the steps (module docstring); ``None`` without pycocoevalcap or steps.
+
+    What ``Rouge().compute_score`` returns (the mean of its per-step ``calc_score``), with each
+    distinct step scored once: consecutive decision steps mostly repeat the same texts, and the
+    score is a quadratic-time longest common subsequence in pure Python."""
+    if Rouge is None or not candidates:
+        return None
+    gts, res = _coco_inputs(candidates, references)
+    scorer, seen = Rouge(), {}
+    total = 0.0
+    for i in gts:
+        key = (res[i][0], tuple(gts[i]))
+        if key not in seen:
+            seen[key] = scorer.calc_score(res[i], gts[i])
+        total += seen[key]
+    return float(total / len(gts))
+
+
+def cider_d(candidates: Sequence[str], references: Sequence[Sequence[str]]) -> float | None:
+    """CIDEr-D of the steps, 0-10 (module docstring); ``None`` without pycocoevalcap or steps.
+    Its IDF comes from the steps' references, so it needs at least two steps to be non-zero."""
+    if Cider is None or not candidates:
+        return None
+    return float(Cider().compute_score(*_coco_inputs(candidates, references))[0])
+
+
+def coco_scores(
+    candidates: Sequence[str | None], references: Sequence[Sequence[str]]
+) -> dict[str, float | None]:
+    """BLEU-1..4 (:func:`corpus_bleu_scores`), ROUGE-L and CIDEr-D (keys :data:`COCO_METRICS`);
+    all ``None`` for a policy that does not describe (``None`` at every step)."""
+    bleu = corpus_bleu_scores(candidates, references)
+    if bleu["bleu1"] is None:
+        return dict.fromkeys(COCO_METRICS)
+    texts = list(candidates)  # no None left: corpus_bleu_scores raised for a mix
+    return {**bleu, "rouge_l": rouge_l(texts, references), "cider_d": cider_d(texts, references)}
+
+
+def reference_agreement(references: Sequence[Sequence[str]]) -> dict[str, float | None]:
+    """Each reference against the step's others, every metric of :func:`coco_scores`, averaged
+    over the reference's index (module docstring). Every step needs the same number (at least
+    two) of references; no steps: all ``None``."""
+    if not references:
+        return dict.fromkeys(COCO_METRICS)
+    sizes = {len(refs) for refs in references}
+    if len(sizes) != 1 or min(sizes) < 2:
+        raise ValueError(
+            f"reference_agreement: every step needs the same number (>= 2) of references, got "
+            f"{sorted(sizes)}"
+        )
+    runs = []
+    for k in range(sizes.pop()):
+        held = [refs[k] for refs in references]
+        rest = [[r for j, r in enumerate(refs) if j != k] for refs in references]
+        runs.append(coco_scores(held, rest))
+    return {
+        key: None if runs[0][key] is None else sum(r[key] for r in runs) / len(runs)
+        for key in COCO_METRICS
     }
 
 

@@ -353,3 +353,221 @@ def oracle_description(state: SceneState) -> str:
     )
     intent = f"the person is {state.intent}" if _intent_known(state) else NEUTRAL_INTENT
     return f"{scene}. The person {_person(state, 0)}{robot}, and {intent}."
+
+
+# --- the held-out family ----------------------------------------------------------------------
+# Five more references for the same facts, in other sentence shapes and words: the references of
+# the held-out splits only (test, shifted, unseen and their noisy twins). Training targets come
+# from the five above, so a model scored on these cannot have learned their wording.
+
+#: Two ways to name each place in the held-out family (style 0 and 1).
+_HELDOUT_PLACE_NAMES: dict[str, tuple[str, str]] = {
+    "sink": ("the sink", "the basin"),
+    "stove": ("the hob", "the stove"),
+    "counter_left": ("the left-hand counter", "the counter's left end"),
+    "counter_right": ("the right-hand counter", "the counter's right end"),
+    "tray": ("the serving tray", "the tray"),
+}
+
+#: Every wording of each place in either family (for parsing descriptions back into facts).
+PLACE_WORDINGS: dict[str, tuple[str, ...]] = {
+    p: tuple(dict.fromkeys((*_PLACE_NAMES[p], *_HELDOUT_PLACE_NAMES[p]))) for p in DESTINATIONS
+}
+
+
+def _hplace(name: str, style: int) -> str:
+    return _HELDOUT_PLACE_NAMES[name][style]
+
+
+def _hat(name: str, style: int) -> str:
+    return f"{_PLACE_PREP.get(name, 'on')} {_hplace(name, style)}"
+
+
+# What the person is doing in the held-out family: activity -> (with object, without).
+_HELDOUT_PERSON: tuple[dict[str, tuple[str, str]], ...] = (
+    {
+        "idle": ("has empty hands", "has empty hands"),
+        "reaching": ("goes to get {o}", "goes to get something"),
+        "carrying": ("is walking {o} over{d}", "is walking something over"),
+        "waiting": ("is holding on for {o}", "is holding on"),
+    },
+    {
+        "idle": ("is taking a break", "is taking a break"),
+        "reaching": ("is fetching {o}", "is fetching something"),
+        "carrying": ("hauls {o}{d}", "hauls something"),
+        "waiting": ("is expecting {o}", "is expecting something"),
+    },
+    {
+        "idle": ("does nothing at the moment", "does nothing at the moment"),
+        "reaching": ("puts out a hand for {o}", "puts out a hand"),
+        "carrying": ("transports {o}{d}", "transports something"),
+        "waiting": ("cannot go on without {o}", "cannot go on yet"),
+    },
+    {
+        "idle": ("is resting", "is resting"),
+        "reaching": ("tries to take {o}", "tries to take something"),
+        "carrying": ("walks {o}{d}", "walks with something"),
+        "waiting": ("is kept waiting for {o}", "is kept waiting"),
+    },
+    {
+        "idle": ("stays put", "stays put"),
+        "reaching": ("grabs at {o}", "grabs at something"),
+        "carrying": ("is on the way with {o}{d}", "is on the way with something"),
+        "waiting": ("needs {o} back first", "needs something back first"),
+    },
+)
+#: The held-out family's subject word for the person in each template.
+_HELDOUT_SUBJECT = ("person", "human", "person", "human", "person")
+
+#: The phrases each family says the person's activity with, as ``(subject, with object, without
+#: object)`` per template: the parser (:mod:`hri_demo.scoring.facts`) reads them back.
+PERSON_WORDINGS: tuple[tuple[str, dict[str, tuple[str, str]]], ...] = (
+    *(("person", table) for table in _PERSON),
+    *zip(_HELDOUT_SUBJECT, _HELDOUT_PERSON, strict=True),
+)
+
+#: What the robot is doing, in every template of both families (the oracle's is the first's):
+#: ``(with object "{o}", idle or None when the template says nothing of an idle robot)``.
+ROBOT_WORDINGS: tuple[tuple[str, str | None], ...] = (
+    ("the robot is moving {o}", "the robot is idle"),
+    ("the robot handles {o}", None),
+    ("the robot is busy with {o}", None),
+    ("the robot takes care of {o}", "the robot stands by"),
+    ("the robot is working on {o}", None),
+    ("the arm is handling {o}", "the arm waits"),
+    ("the robot has hold of {o}", "the robot has nothing to do"),
+    ("the robotic arm moves {o}", None),
+    ("{o} is being moved by the robot", "the robot is not moving"),
+    ("the robot works on {o}", "the robot is free"),
+)
+
+#: The held-out family's ways to say that the intent cannot be known yet.
+HELDOUT_NEUTRAL: tuple[str, ...] = (
+    "the goal is not clear yet",
+    "the task at hand is unknown so far",
+    "there is no telling yet what the person wants",
+    "the person's aim cannot be told yet",
+    "it is too early to tell the task",
+)
+#: Every phrase of either family that says the intent is not known yet.
+NEUTRAL_WORDINGS: tuple[str, ...] = (NEUTRAL_INTENT, *HELDOUT_NEUTRAL)
+
+
+def _hperson(state: SceneState, variant: int) -> str:
+    with_obj, without = _HELDOUT_PERSON[variant][state.person_activity]
+    if state.person_activity != "idle" and state.person_object is None:
+        return without
+    dest = ""
+    if state.person_destination is not None:
+        dest = " towards " + _hplace(state.person_destination, variant % 2)
+    obj = _obj(state.person_object) if state.person_object is not None else ""
+    return with_obj.format(o=obj, d=dest)
+
+
+def _hrobot(state: SceneState, variant: int) -> str:
+    """The robot clause of held-out template ``variant`` ("" when it says nothing)."""
+    busy, idle = ROBOT_WORDINGS[5 + variant]
+    if state.robot_object is not None:
+        return busy.format(o=_obj(state.robot_object))
+    return idle or ""
+
+
+def _hscene_1(groups: list[tuple[str, list[str]]]) -> str:
+    # "Sitting on the hob: the kettle; on the serving tray: the mug and the teabag."
+    if not groups:
+        return "Nothing sits in the work area yet"
+    clauses = [f"{_hat(p, 0)}: {_and_list(objs)}" for p, objs in groups]
+    return "Sitting " + "; ".join(clauses)
+
+
+def _hscene_2(groups: list[tuple[str, list[str]]]) -> str:
+    # "The kettle has been put on the stove, and the mug and the teabag have been put on ..."
+    if not groups:
+        return "Nothing has been put out yet"
+    clauses = [
+        f"{_and_list(objs)} {'has' if len(objs) == 1 else 'have'} been put {_hat(p, 1)}"
+        for p, objs in groups
+    ]
+    return _cap(_join_groups(clauses))
+
+
+def _hscene_3(groups: list[tuple[str, list[str]]]) -> str:
+    # "You can see the kettle on the hob and the mug and the teabag on the serving tray."
+    if not groups:
+        return "You can see no objects out on the counter"
+    return "You can see " + "; ".join(f"{_and_list(objs)} {_hat(p, 0)}" for p, objs in groups)
+
+
+def _hscene_4(groups: list[tuple[str, list[str]]]) -> str:
+    # "The stove holds the kettle; the tray holds the mug and the teabag."
+    if not groups:
+        return "Every place on the counter is free"
+    return _cap("; ".join(f"{_hplace(p, 1)} holds {_and_list(objs)}" for p, objs in groups))
+
+
+def _hscene_5(groups: list[tuple[str, list[str]]]) -> str:
+    # "Things in view: the kettle, which is on the hob; the mug and the teabag, which are ..."
+    if not groups:
+        return "No things are in view"
+    clauses = [
+        f"{_and_list(objs)}, which {'is' if len(objs) == 1 else 'are'} {_hat(p, 0)}"
+        for p, objs in groups
+    ]
+    return "Things in view: " + "; ".join(clauses)
+
+
+def _hintent(state: SceneState, known: str, variant: int) -> str:
+    return known.format(i=state.intent) if _intent_known(state) else HELDOUT_NEUTRAL[variant]
+
+
+def _href_1(state: SceneState, groups) -> str:
+    robot = _hrobot(state, 0)
+    robot = f"; {robot}" if robot else ""
+    intent = _hintent(state, "the goal seems to be {i}", 0)
+    return f"{_hscene_1(groups)}. Right now the person {_hperson(state, 0)}{robot}. {_cap(intent)}."
+
+
+def _href_2(state: SceneState, groups) -> str:
+    intent = _hintent(state, "{i} is the task at hand", 1)
+    robot = f" while {_hrobot(state, 1)}"
+    return f"{_cap(intent)}. The human {_hperson(state, 1)}{robot}. {_hscene_2(groups)}."
+
+
+def _href_3(state: SceneState, groups) -> str:
+    intent = _hintent(state, "by all signs the person is {i}", 2)
+    robot = _hrobot(state, 2)
+    robot = f", and {robot}" if robot else ""
+    person = f"At the moment the person {_hperson(state, 2)}{robot}"
+    return f"{_cap(intent)}. {_hscene_3(groups)}. {person}."
+
+
+def _href_4(state: SceneState, groups) -> str:
+    intent = _hintent(state, "the person's aim: {i}", 3)
+    return (
+        f"{_cap(_hrobot(state, 3))}. {_hscene_4(groups)}. The human {_hperson(state, 3)}; {intent}."
+    )
+
+
+def _href_5(state: SceneState, groups) -> str:
+    known = _intent_known(state)
+    lead = f"This looks like {state.intent}" if known else _cap(HELDOUT_NEUTRAL[4])
+    robot = _hrobot(state, 4)
+    return f"{lead}: the person {_hperson(state, 4)}, and {robot}. {_hscene_5(groups)}."
+
+
+_HELDOUT_TEMPLATES: tuple[Callable[[SceneState, list[tuple[str, list[str]]]], str], ...] = (
+    _href_1,
+    _href_2,
+    _href_3,
+    _href_4,
+    _href_5,
+)
+
+
+def heldout_references(state: SceneState) -> tuple[str, str, str, str, str]:
+    """The held-out family's five references of ``state`` (deterministic), for the held-out
+    splits only; raises ``ValueError`` as :func:`references` does."""
+    _check(state)
+    groups = _groups(state)
+    r1, r2, r3, r4, r5 = (template(state, groups) for template in _HELDOUT_TEMPLATES)
+    return r1, r2, r3, r4, r5

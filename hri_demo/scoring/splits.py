@@ -7,7 +7,8 @@ training never sees; the ``val`` split, on which models are chosen, says the ``v
 (held out from training too, and from test) with training layouts; the
 ``shifted`` split also changes what the camera sees (:mod:`hri_demo.sim.appearance`), and
 ``val_shifted`` is val with that same change, so a remedy for the shifted look is chosen without
-the shifted split's episodes. A layout (the
+the shifted split's episodes. ``test_noisy`` and ``val_noisy`` are test and val with noisy
+speech (:data:`NOISY_OF`). A layout (the
 storage slot of each task object and distractor, in task-file order) belongs to the test family
 when the CRC-32 of its slot list is divisible by ``TEST_LAYOUT_MODULUS``; other splits only draw
 layouts outside that family.
@@ -30,6 +31,40 @@ VALIDATION = ("val", "val_shifted")  # splits that say the val paraphrases
 SHIFTED = ("shifted", "val_shifted")  # splits whose camera sees the appearance shift
 TEST_LAYOUT_MODULUS = 5
 SEEDS_PER_SPLIT = 1_000_000
+
+
+# --- noisy speech ---------------------------------------------------------------------------
+#: Each noisy split and the clean split it copies: the same episodes (seeds, layouts, looks,
+#: references and scoring), with the person's utterances passed through
+#: :func:`hri_demo.scoring.noise.noisy_utterance` before the policy hears them. They are the one
+#: exception to "no two splits share a seed": they share their clean twin's, on purpose.
+NOISY_OF = {"test_noisy": "test", "val_noisy": "val"}
+SPLITS = (*SPLITS, *NOISY_OF)
+SPLIT_SEED_BASE.update({noisy: SPLIT_SEED_BASE[clean] for noisy, clean in NOISY_OF.items()})
+# a noisy split belongs to every group its twin belongs to (paraphrases, layouts, look)
+HELD_OUT = (*HELD_OUT, *(n for n, c in NOISY_OF.items() if c in HELD_OUT))
+VALIDATION = (*VALIDATION, *(n for n, c in NOISY_OF.items() if c in VALIDATION))
+SHIFTED = (*SHIFTED, *(n for n, c in NOISY_OF.items() if c in SHIFTED))
+
+
+def clean_split(split: str) -> str:
+    """The split whose episodes ``split`` runs: itself, or a noisy split's clean twin."""
+    return NOISY_OF.get(split, split)
+
+
+# --- held-out reference phrasings -------------------------------------------------------------
+#: Splits whose references are training data (stage two's targets, model selection): they are
+#: written in the first family of templates only (:func:`hri_demo.scoring.descriptions.
+#: references`); every other split's captions also carry the held-out family's five.
+TRAINING_REFERENCES = ("train", *VALIDATION)
+
+
+def uses_heldout_references(split: str) -> bool:
+    """Whether ``split``'s captions carry the held-out family of references too."""
+    return clean_split(split) not in TRAINING_REFERENCES
+
+
+# ---------------------------------------------------------------------------------------------
 
 
 def episode_seed(split: str, index: int) -> int:
