@@ -1,5 +1,6 @@
 """Noisy speech (hri_demo.scoring.noise), the noisy splits, and how the policy reads words."""
 
+import json
 import string
 
 import numpy as np
@@ -8,6 +9,7 @@ import pytest
 from hri_demo.cli.evaluate import main as evaluate
 from hri_demo.envs.state import EpisodeConfig, EpisodeState
 from hri_demo.scoring import noise
+from hri_demo.scoring.captions import COCO_METRICS
 from hri_demo.scoring.noise import (
     CLEAN,
     FILLERS,
@@ -164,11 +166,22 @@ def test_the_noisy_split_has_the_same_layout_and_plans_with_other_words(tasks):
     assert changed
 
 
-def test_evaluate_runs_on_the_noisy_test_split(tmp_path):
+def test_evaluate_runs_on_the_noisy_test_split_and_reports_its_f1_drop(tmp_path):
     argv = ["--tasks", "make_tea", "--policies", "oracle", "--seeds", "0", "--workers", "1"]
-    assert evaluate([*argv, "--split", "test_noisy", "--out", str(tmp_path)]) == 0
-    summary = (tmp_path / "summary.json").read_text()
-    assert '"test_noisy"' in summary
+    assert evaluate([*argv, "--split", "test,test_noisy", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    clean, noisy = summary["test"]["oracle"], summary["test_noisy"]["oracle"]
+    assert noisy["f1_clean"] == clean["f1"] and noisy["f1_drop"] == clean["f1"] - noisy["f1"]
+    # the oracle reads no words and says every fact right, in both reference families' terms
+    assert noisy["f1"] == clean["f1"] and noisy["fact_f1"] == clean["fact_f1"] == 1.0
+    for family in ("training_family", "heldout_family"):
+        scores = noisy[family]
+        assert set(scores["ceiling"]) == set(COCO_METRICS)
+        assert 0 < scores["bleu4"] < 1 and 0 < scores["ceiling"]["bleu4"] < 1
+    assert noisy["bleu4"] == noisy["training_family"]["bleu4"]  # the rows' BLEU: family one
+    assert "f1_clean" not in clean
+    markdown = (tmp_path / "summary.md").read_text()
+    assert "oracle, heldout family" in markdown and "F1 drop" in markdown
 
 
 # --- reading words: no antonym or near miss merged ---------------------------------------------

@@ -197,47 +197,23 @@ _METRIC_NAMES = ("BLEU-1", "BLEU-2", "BLEU-3", "BLEU-4", "ROUGE-L", "CIDEr-D")
 
 
 def _descriptions_markdown(by_policy: dict) -> list[str]:
-    """The description tables of one split: caption metrics per reference family with the
-    references' own agreement beside each (value / ceiling), then facts and the noisy F1."""
+    """The description table of one split: per policy and reference family the caption metrics
+    with the references' own agreement beside each (value / ceiling); on each policy's first row
+    its fact scores, its decision F1 and, on a noisy split, the clean twin's F1 and the drop."""
     describing = {pol: s for pol, s in by_policy.items() if "training_family" in s}
     if not describing:
         return []
-    head = ["policy", "references", *_METRIC_NAMES]
+    extra = ("fact_precision", "fact_recall", "fact_f1", "f1", "f1_clean", "f1_drop")
+    head = ["policy, references", *_METRIC_NAMES]
+    head += ["fact P", "fact R", "fact F1", "decision F1", "F1 clean twin", "F1 drop"]
     out = ["Descriptions: each score / the references' own agreement (ceiling).", ""]
     out += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for pol, s in describing.items():
-        for family in ("training_family", "heldout_family"):
-            if family in s:
-                f = s[family]
-                cells = [f"{_fmt(f[k])} / {_fmt(f['ceiling'][k])}" for k in COCO_METRICS]
-                out.append(f"| {pol} | {family.replace('_', ' ')} | " + " | ".join(cells) + " |")
-    head = ["policy", "fact P", "fact R", "fact F1", "decision F1", "F1 clean twin", "F1 drop"]
-    out += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for pol, s in describing.items():
-        keys = ("fact_precision", "fact_recall", "fact_f1", "f1", "f1_clean", "f1_drop")
-        out.append(f"| {pol} | " + " | ".join(_fmt(s.get(k)) for k in keys) + " |")
+        families = [f for f in ("training_family", "heldout_family") if f in s]
+        for i, family in enumerate(families):
+            f = s[family]
+            cells = [f"{_fmt(f[k])} / {_fmt(f['ceiling'][k])}" for k in COCO_METRICS]
+            cells += [_fmt(s.get(k)) if i == 0 else "" for k in extra]
+            label = f"{pol}, {family.replace('_', ' ')}"
+            out.append(f"| {label} | " + " | ".join(cells) + " |")
     return [*out, ""]
-
-
-def plot_outcomes(summary: dict, path) -> None:
-    """Bar chart of intervention outcomes and missed opportunities per policy, a panel a split."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    kinds = (*OUTCOMES, "missed")
-    fig, axes = plt.subplots(1, len(summary), figsize=(6 * len(summary), 4), squeeze=False)
-    for ax, (split, by_policy) in zip(axes[0], summary.items(), strict=True):
-        policies = list(by_policy)
-        width = 0.8 / len(kinds)
-        for i, kind in enumerate(kinds):
-            values = [by_policy[p]["counts"][kind] for p in policies]
-            ax.bar([x + i * width for x in range(len(policies))], values, width, label=kind)
-        ax.set_xticks([x + 0.4 - width / 2 for x in range(len(policies))], policies)
-        ax.set_title(f"outcomes per policy, split {split}")
-        ax.set_ylabel("count")
-        ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)

@@ -117,10 +117,11 @@ def corpus_bleu_scores(
             )
         refs.append([tokenize(r) for r in step_refs])
     hyps = [tokenize(c) for c in candidates]  # type: ignore[arg-type]  # no None left
-    return {
-        key: float(corpus_bleu(refs, hyps, weights=weights, smoothing_function=SMOOTHING))
-        for key, weights in BLEU_WEIGHTS.items()
-    }
+    # one pass for all four (NLTK takes a list of weights; the same sums and the same floats)
+    scores = corpus_bleu(
+        refs, hyps, weights=list(BLEU_WEIGHTS.values()), smoothing_function=SMOOTHING
+    )
+    return {key: float(v) for key, v in zip(BLEU_WEIGHTS, scores, strict=True)}
 
 
 #: Every metric of :func:`coco_scores`, in table order.

@@ -21,6 +21,16 @@ counter". Everything is deterministic: the same state always gives the same five
 policy's caption (the ceiling of the caption score): an oracle that copied a reference would score
 a meaningless BLEU of 1.0.
 
+:func:`heldout_references` writes five more, the **held-out family**: the same facts in other
+sentence shapes (place first with colons, passive "has been put on", "you can see ...", "the hob
+holds ...", "things in view: ..., which is on ..."), other place names ("the hob", "the basin",
+"the left-hand counter"), other verbs for the person, and the intent said first, last or in the
+middle. They are the references of the held-out splits only (``uses_heldout_references`` in
+:mod:`hri_demo.scoring.splits`); training targets and model selection never see them, so a score
+on them tells a describer from a recaller of the training templates. The wordings of both
+families are exported (``PLACE_WORDINGS``, ``PERSON_WORDINGS``, ``ROBOT_WORDINGS``,
+``NEUTRAL_WORDINGS``) for :mod:`hri_demo.scoring.facts`, which parses descriptions back into facts.
+
 The only objects a description names are those in ``at_places``, ``person_object`` and
 ``robot_object``. Note that an intent phrase may itself contain an object's name ("pouring juice").
 """
