@@ -217,3 +217,27 @@ def _descriptions_markdown(by_policy: dict) -> list[str]:
             label = f"{pol}, {family.replace('_', ' ')}"
             out.append(f"| {label} | " + " | ".join(cells) + " |")
     return [*out, ""]
+
+
+def plot_outcomes(summary: dict, path) -> None:
+    """Bar chart of intervention outcomes and missed opportunities per policy, a panel a split."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kinds = (*OUTCOMES, "missed")
+    fig, axes = plt.subplots(1, len(summary), figsize=(6 * len(summary), 4), squeeze=False)
+    for ax, (split, by_policy) in zip(axes[0], summary.items(), strict=True):
+        policies = list(by_policy)
+        width = 0.8 / len(kinds)
+        for i, kind in enumerate(kinds):
+            values = [by_policy[p]["counts"][kind] for p in policies]
+            ax.bar([x + i * width for x in range(len(policies))], values, width, label=kind)
+        ax.set_xticks([x + 0.4 - width / 2 for x in range(len(policies))], policies)
+        ax.set_title(f"outcomes per policy, split {split}")
+        ax.set_ylabel("count")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
