@@ -18,8 +18,14 @@ from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.harness.summary import plot_outcomes, summarize, to_markdown
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import make_policy, policy_names
-from hri_demo.scoring.splits import SEEDS_PER_SPLIT, SPLITS
-from hri_demo.tasks.loader import quote
+from hri_demo.scoring.splits import (
+    EPISODE_SPLITS,
+    SEEDS_PER_SPLIT,
+    UNSEEN_SPLITS,
+    split_task_files,
+)
+from hri_demo.tasks.loader import add_task_file, quote
+from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.paths import RUNS_DIR
 
 MAX_PROCESSES = 64  # --workers and --threads: more is a typo, not a machine
@@ -49,6 +55,17 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(seeds)
 
 
+def split_tasks(split: str, tasks: str, names: list[str]) -> list[str]:
+    """The tasks ``split`` runs: ``names`` (``--tasks``), or for an unseen split with ``--tasks
+    all`` the generated library's tasks of its task split, added to the registry."""
+    if split not in UNSEEN_SPLITS or tasks != "all":
+        return names
+    try:
+        return [add_task_file(path).name for path in split_task_files(split)]
+    except TaskFileError as err:
+        fail(f"--split {split}: {err}")
+
+
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="python -m hri_demo.evaluate", description=__doc__)
     ap.add_argument(
@@ -63,7 +80,12 @@ def build_parser() -> ArgumentParser:
         help="comma-separated policy names, or all",
     )
     ap.add_argument("--seeds", default="0-9", help="episode indices within the split, e.g. 0-9")
-    ap.add_argument("--split", default="test", help=f"one or more of {', '.join(SPLITS)}")
+    ap.add_argument(
+        "--split",
+        default="test",
+        help=f"one or more of {', '.join(EPISODE_SPLITS)}; {' and '.join(UNSEEN_SPLITS)} run the"
+        " generated library's tasks of that task split (tasks/generated) unless --tasks names some",
+    )
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument(
         "--threads",
@@ -85,7 +107,7 @@ def main(argv=None) -> int:
         except UnknownPolicyError as err:
             fail(f"--policies: {err}")
     policies += [] if "none" in policies else ["none"]
-    splits = parse_list(args.split, list(SPLITS), "--split")
+    splits = parse_list(args.split, list(EPISODE_SPLITS), "--split")
     seeds = parse_seeds(args.seeds)
     if not 1 <= args.workers <= MAX_PROCESSES:
         fail(f"--workers: must be 1..{MAX_PROCESSES}")
@@ -96,7 +118,10 @@ def main(argv=None) -> int:
     results_or_fail(args.out, "--out")  # a resumed folder's rows are read before any work
     folder_or_fail(args.out, "--out")
     map_jobs = map_jobs_or_fail(args, threads)
-    jobs = [Job(t, p, sp, i) for sp in splits for t in names for i in seeds for p in policies]
+    tasks_of = {sp: split_tasks(sp, args.tasks, names) for sp in splits}
+    jobs = [
+        Job(t, p, sp, i) for sp in splits for t in tasks_of[sp] for i in seeds for p in policies
+    ]
     try:
         rows = run_jobs(jobs, args.out / "results.jsonl", args.workers, threads, map_jobs)
     except ValueError as err:

@@ -18,7 +18,7 @@ from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, VIEWS, add_speedup, run_
 from hri_demo.harness.timeline import format_summary, format_timeline
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import DEFAULT_POLICY, make_policy, policy_names
-from hri_demo.scoring.splits import SPLITS
+from hri_demo.scoring.splits import EPISODE_SPLITS
 from hri_demo.vocab.paths import RUNS_DIR
 
 
@@ -41,7 +41,7 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     ap.add_argument(
         "--split",
-        choices=list(SPLITS),
+        choices=list(EPISODE_SPLITS),
         default="test",
         help="paraphrases, layouts and looks the episode uses (evaluation.splits; default test)",
     )

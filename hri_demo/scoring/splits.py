@@ -60,6 +60,8 @@ SEEDS_PER_SPLIT = 1_000_000
 #: exception to "no two splits share a seed": they share their clean twin's, on purpose.
 NOISY_OF = {"test_noisy": "test", "val_noisy": "val"}
 SPLITS = (*SPLITS, *NOISY_OF)
+#: every split an episode can run in: the registry's tasks' and the generated library's
+EPISODE_SPLITS = (*SPLITS, *UNSEEN_SPLITS)
 SPLIT_SEED_BASE.update({noisy: SPLIT_SEED_BASE[clean] for noisy, clean in NOISY_OF.items()})
 # a noisy split belongs to every group its twin belongs to (paraphrases, layouts, look)
 HELD_OUT = (*HELD_OUT, *(n for n, c in NOISY_OF.items() if c in HELD_OUT))
