@@ -15,7 +15,14 @@ from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.tasks.cues import cue_step
-from hri_demo.tasks.loader import TaskScan, add_task_file, load_task, quote, scan_tasks
+from hri_demo.tasks.loader import (
+    TaskScan,
+    add_task_file,
+    load_task,
+    quote,
+    scan_tasks,
+    user_path,
+)
 from hri_demo.tasks.schema import Task, TaskFileError
 
 
@@ -90,7 +97,7 @@ def describe_task(task: Task, cue: str) -> list[str]:
 
 def check(path: Path) -> int:
     try:
-        task = load_task(path.expanduser())
+        task = load_task(user_path(path))
     except TaskFileError as err:
         fail(str(err))
     others = {n: t for n, t in scan_or_fail().tasks.items() if n != task.name}

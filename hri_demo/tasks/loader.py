@@ -123,6 +123,15 @@ def added_task_files() -> list[Path]:
     return [Path(p) for p in os.environ.get(TASK_FILES_VAR, "").split(os.pathsep) if p]
 
 
+def user_path(path: Path | str) -> Path:
+    """``path`` with a leading ``~`` or ``~user`` expanded, as a shell would; an unknown user is
+    a :class:`TaskFileError`."""
+    try:
+        return Path(path).expanduser()
+    except RuntimeError:  # "Could not determine home directory" (~nobody_by_that_name)
+        raise TaskFileError(f"{path}: no such user's home folder") from None
+
+
 def add_task_file(path: Path) -> Task:
     """Load the task file at ``path`` (anywhere) and add it to the registry of this process and
     of the processes it starts, so that its task runs by name; returns the task.
@@ -130,7 +139,7 @@ def add_task_file(path: Path) -> Task:
     A file whose name is already another file's task is refused: results and episodes name a
     task by its name, so two files of one name could not be told apart.
     """
-    path = Path(path).expanduser().resolve()
+    path = user_path(path).resolve()
     task = load_task(path)
     if os.pathsep in str(path):
         raise TaskFileError(f"{_display(path)}: a task file's path cannot hold {os.pathsep!r}")
