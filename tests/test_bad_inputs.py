@@ -324,3 +324,15 @@ def test_a_real_process_prints_one_line_and_no_banner(argv):
     assert done.returncode == 2 and done.stdout == ""
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+
+
+def test_task_path_in_an_unknown_users_home_is_one_line(stubs, capsys, tmp_path):
+    """pathlib raised RuntimeError ("Could not determine home directory"); found by fuzzing."""
+    argv = ["--tasks", "~no_such_user_hri/x.toml", "--out", tmp_path / "o"]
+    one_line(*call(evaluate.main, argv, capsys)[::2], "--tasks", "no such user's home folder")
+
+
+def test_argument_holding_a_nul_is_one_line(stubs, capsys, tmp_path):
+    """pathlib raised ValueError ("embedded null byte"); found by fuzzing."""
+    argv = ["--task", "make_tea", "--policy", "oracle", "--out", f"{tmp_path}/a\x00b"]
+    one_line(*call(run.main, argv, capsys)[::2], "holds a NUL character")
