@@ -95,7 +95,10 @@ def describe_task(task: Task, cue: str) -> list[str]:
     return lines
 
 
-def check(path: Path) -> int:
+def check(text: str) -> int:
+    if not text.strip():
+        fail("argument FILE: an empty path; name a task file, e.g. tasks/make_tea.toml")
+    path = Path(text)
     try:
         task = load_task(user_path(path))
     except TaskFileError as err:
@@ -116,7 +119,7 @@ def main(argv=None) -> int:
     ap = ArgumentParser(prog="python -m hri_demo.tasks", description=__doc__)
     commands = ap.add_subparsers(dest="command", required=True, metavar="{check,list}")
     one = commands.add_parser("check", help="load one task file and say what it holds")
-    one.add_argument("file", type=Path, metavar="FILE")
+    one.add_argument("file", metavar="FILE")
     commands.add_parser("list", help="the tasks of tasks/, and why any file there does not load")
     args = ap.parse_args(argv)
     if args.command == "check":
