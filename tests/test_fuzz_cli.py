@@ -195,7 +195,7 @@ def timed(run, stats: dict) -> object:
     twice more and fails only if it is slow every time (a hang repeats; a stall of this shared
     machine, as when other processes hold its cores, does not). hypothesis's own ``deadline``
     would fail a case on one slow run, so it is off and this takes its place with the same 2 s."""
-    for attempt in range(3):
+    for _ in range(3):
         started = time.perf_counter()
         result = run()
         seconds = time.perf_counter() - started
