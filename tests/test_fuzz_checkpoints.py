@@ -308,7 +308,8 @@ def mutated_blob(draw):
             key = draw(st.sampled_from(FLOAT_KEYS))
             old = blob["state_dict"][key]
             if where == "shape":
-                blob["state_dict"][key] = torch.zeros(*[draw(st.integers(0, 4)) for _ in old.shape])
+                shape = getattr(old, "shape", (1,))  # an earlier mutation may have left junk
+                blob["state_dict"][key] = torch.zeros(*[draw(st.integers(0, 4)) for _ in shape])
             else:
                 blob["state_dict"][key] = draw(WEIRD)
     return blob
