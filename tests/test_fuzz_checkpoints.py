@@ -306,7 +306,7 @@ def mutated_blob(draw):
             blob["prior"][key] = draw(WEIRD)
         elif where in ("state", "shape") and isinstance(blob.get("state_dict"), dict):
             key = draw(st.sampled_from(FLOAT_KEYS))
-            old = blob["state_dict"][key]
+            old = blob["state_dict"].get(key)  # junk may have replaced the whole dict
             if where == "shape":
                 shape = getattr(old, "shape", (1,))  # an earlier mutation may have left junk
                 blob["state_dict"][key] = torch.zeros(*[draw(st.integers(0, 4)) for _ in shape])
