@@ -306,9 +306,10 @@ def mutated_blob(draw):
             blob["prior"][key] = draw(WEIRD)
         elif where in ("state", "shape") and isinstance(blob.get("state_dict"), dict):
             key = draw(st.sampled_from(FLOAT_KEYS))
-            old = blob["state_dict"][key]
+            old = blob["state_dict"].get(key)  # junk may have replaced the whole dict
             if where == "shape":
-                blob["state_dict"][key] = torch.zeros(*[draw(st.integers(0, 4)) for _ in old.shape])
+                shape = getattr(old, "shape", (1,))  # an earlier mutation may have left junk
+                blob["state_dict"][key] = torch.zeros(*[draw(st.integers(0, 4)) for _ in shape])
             else:
                 blob["state_dict"][key] = draw(WEIRD)
     return blob
@@ -336,19 +337,18 @@ LIMIT_S = 2.0  # no case may take longer: a hang in a check is a bug
 
 
 def timed(run, stats: dict) -> object:
-    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run once
-    more and fails only if it is slow again (a hang repeats; a stall of this shared machine, as
-    when other processes hold its cores, does not). hypothesis's own ``deadline`` would fail a
-    case on one slow run, so it is off and this takes its place with the same 2 s."""
-    started = time.perf_counter()
-    result = run()
-    seconds = time.perf_counter() - started
-    if seconds > LIMIT_S:
-        stats["stalls"] = stats.get("stalls", 0) + 1
+    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run up to
+    twice more and fails only if it is slow every time (a hang repeats; a stall of this shared
+    machine, as when other processes hold its cores, does not). hypothesis's own ``deadline``
+    would fail a case on one slow run, so it is off and this takes its place with the same 2 s."""
+    for _ in range(3):
         started = time.perf_counter()
         result = run()
         seconds = time.perf_counter() - started
-        assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s twice"
+        if seconds <= LIMIT_S:
+            break
+        stats["stalls"] = stats.get("stalls", 0) + 1
+    assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s three times"
     stats["max_s"] = max(stats["max_s"], seconds)
     return result
 

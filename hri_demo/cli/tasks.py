@@ -15,7 +15,14 @@ from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.tasks.cues import cue_step
-from hri_demo.tasks.loader import TaskScan, add_task_file, load_task, quote, scan_tasks
+from hri_demo.tasks.loader import (
+    TaskScan,
+    add_task_file,
+    load_task,
+    quote,
+    scan_tasks,
+    user_path,
+)
 from hri_demo.tasks.schema import Task, TaskFileError
 
 
@@ -88,9 +95,12 @@ def describe_task(task: Task, cue: str) -> list[str]:
     return lines
 
 
-def check(path: Path) -> int:
+def check(text: str) -> int:
+    if not text.strip():
+        fail("argument FILE: an empty path; name a task file, e.g. tasks/make_tea.toml")
+    path = Path(text)
     try:
-        task = load_task(path.expanduser())
+        task = load_task(user_path(path))
     except TaskFileError as err:
         fail(str(err))
     others = {n: t for n, t in scan_or_fail().tasks.items() if n != task.name}
@@ -109,7 +119,7 @@ def main(argv=None) -> int:
     ap = ArgumentParser(prog="python -m hri_demo.tasks", description=__doc__)
     commands = ap.add_subparsers(dest="command", required=True, metavar="{check,list}")
     one = commands.add_parser("check", help="load one task file and say what it holds")
-    one.add_argument("file", type=Path, metavar="FILE")
+    one.add_argument("file", metavar="FILE")
     commands.add_parser("list", help="the tasks of tasks/, and why any file there does not load")
     args = ap.parse_args(argv)
     if args.command == "check":
