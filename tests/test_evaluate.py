@@ -256,3 +256,19 @@ def test_an_evaluation_folder_with_a_broken_line_is_a_one_line_error(command, tm
         main(["--eval", str(tmp_path), *command[1:]])
     assert exit_.value.code == 2
     assert capsys.readouterr().err == f"error: --eval: {path}: line 2 is not valid JSON\n"
+
+
+def test_a_task_file_added_after_the_fork_server_started_reaches_new_workers(tmp_path, monkeypatch):
+    from hri_demo.harness.batch import process_map
+    from hri_demo.tasks.loader import TASK_FILES_VAR, add_task_file, task_names
+    from hri_demo.vocab.paths import TASKS_DIR
+
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # restored after the test
+    before = list(process_map(2)(task_names, [None, None]))  # starts the fork server
+    text = (TASKS_DIR / "pour_juice.toml").read_text()
+    path = tmp_path / "my_juice.toml"
+    path.write_text(text.replace('name = "pour_juice"', 'name = "my_juice"', 1))
+    add_task_file(path)
+    after = list(process_map(2)(task_names, [None, None]))
+    assert all("my_juice" not in names for names in before)
+    assert all("my_juice" in names for names in after)

@@ -12,7 +12,9 @@ from hri_demo.cli.train import main as train
 from hri_demo.data.card import split_digest
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.inputs import CLASSES
+from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
+from hri_demo.model.vocabulary import SPECIALS
 
 
 @pytest.fixture(scope="module")
@@ -184,11 +186,13 @@ def _inputs(cfg, b=2):
 def test_saved_and_reloaded_checkpoint_gives_identical_outputs(tmp_path):
     cfg = ModelConfig.tiny(vocab_size=50)
     model = ViLingMMT(cfg).eval()
-    save_checkpoint(tmp_path / "m.pt", model, [f"w{i}" for i in range(50)], {"n": [], "nn": []})
+    vocab = [*SPECIALS, *(f"w{i}" for i in range(50 - len(SPECIALS)))]
+    prior = CooccurrenceCounts.zeros(cfg.num_classes).to_dict()
+    save_checkpoint(tmp_path / "m.pt", model, vocab, prior)
     again, blob = load_checkpoint(tmp_path / "m.pt")
     with torch.no_grad():
         assert torch.equal(model(*_inputs(cfg)), again(*_inputs(cfg)))
-    assert blob["vocab"][3] == "w3"
+    assert blob["vocab"] == vocab
 
 
 class _Evil:
@@ -636,12 +640,19 @@ def test_detector_map_benchmark_tabulates_checkpoints_side_by_side(data, trained
 
 
 def test_describe_names_an_unreadable_checkpoint_in_one_line(tmp_path, capsys):
+    import cv2
+    import numpy as np
+
     from hri_demo.cli.describe import main as describe
 
+    images = tmp_path / "frames"
+    images.mkdir()
+    cv2.imwrite(str(images / "0.png"), np.zeros((8, 8, 3), np.uint8))
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(SystemExit) as exit_:
-        describe(["--images", str(tmp_path), "--checkpoint", str(bad)])
+        describe(["--images", str(images), "--checkpoint", str(bad)])
     err = capsys.readouterr().err.strip()
-    assert exit_.value.code == 2 and err.startswith(f"error: --checkpoint {bad}")
+    assert exit_.value.code == 2 and err.startswith("error: --checkpoint") and str(bad) in err
+    assert len(err.splitlines()) == 1
     assert "\n" not in err

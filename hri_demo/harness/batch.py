@@ -12,6 +12,8 @@ policy is loaded once per worker process and reused across its episodes (:func:`
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -25,6 +27,7 @@ from hri_demo.harness.episode import run_episode
 from hri_demo.policies.base import Policy
 from hri_demo.policies.registry import POLICIES, checkpoint_of, make_policy
 from hri_demo.scoring.splits import episode_seed
+from hri_demo.tasks.loader import TASK_FILES_VAR
 from hri_demo.vocab.errors import reason
 
 #: ``map_jobs(fn, jobs)``: ``fn(job)`` for every job, somewhere, each result yielded as it
@@ -139,16 +142,27 @@ def set_threads(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
+def _start_worker(threads: int, task_files: str) -> None:
+    """A worker's start: its torch threads, and the task files the parent added to the registry
+    (``add_task_file``) now, not when the fork server started."""
+    set_threads(threads)
+    os.environ[TASK_FILES_VAR] = task_files
+
+
 def process_map(workers: int, threads: int = 1) -> MapJobs:
     """A :data:`MapJobs` over ``workers`` worker processes (1: in this process), each with
-    ``threads`` torch threads."""
+    ``threads`` torch threads. Workers come from a fork server, not from forking this process:
+    a process that has run Ray (or any library with threads of its own) can crash a plain fork."""
 
     def map_jobs(fn: Callable, jobs: Iterable) -> Iterator:
         if workers <= 1:
             set_threads(threads)
             yield from map(fn, jobs)
             return
-        with ProcessPoolExecutor(workers, initializer=set_threads, initargs=(threads,)) as pool:
+        context = multiprocessing.get_context("forkserver")
+        start = (threads, os.environ.get(TASK_FILES_VAR, ""))
+        pool = ProcessPoolExecutor(workers, context, initializer=_start_worker, initargs=start)
+        with pool:
             for future in as_completed([pool.submit(fn, j) for j in jobs]):
                 yield future.result()
 

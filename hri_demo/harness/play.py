@@ -46,7 +46,7 @@ from hri_demo.harness.video import VideoWriter
 from hri_demo.policies.base import Decision, Policy
 from hri_demo.policies.registry import make_policy
 from hri_demo.policies.requests import parse_request, sentences
-from hri_demo.scoring.splits import SPLITS
+from hri_demo.scoring.splits import SPLITS, uses_heldout_references
 from hri_demo.sim.person import Person, PersonEvent
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import Step, Task
@@ -452,7 +452,8 @@ class PlaySession:
         decision = self.agent.act(obs, s if self.agent.privileged else None)
         move = str(decision.move) if decision.move else None
         self.decisions.append(DecisionLog(s.time, s.robot.busy, move))
-        self.captions.append(_caption(s, decision))
+        heldout = uses_heldout_references(self.options.split)
+        self.captions.append(_caption(s, decision, heldout))
         return decision
 
     def _should_pause(self, decision: Decision) -> bool:
