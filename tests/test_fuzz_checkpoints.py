@@ -8,12 +8,12 @@ from __future__ import annotations
 import copy
 import io
 import pickle
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from helpers import timed
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -331,26 +331,6 @@ def _contract(path: Path) -> str:
         assert "\n" not in message and str(path) in message and len(message) < 400, message
         return "refused"
     return "loaded"
-
-
-LIMIT_S = 2.0  # no case may take longer: a hang in a check is a bug
-
-
-def timed(run, stats: dict) -> object:
-    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run up to
-    twice more and fails only if it is slow every time (a hang repeats; a stall of this shared
-    machine, as when other processes hold its cores, does not). hypothesis's own ``deadline``
-    would fail a case on one slow run, so it is off and this takes its place with the same 2 s."""
-    for _ in range(3):
-        started = time.perf_counter()
-        result = run()
-        seconds = time.perf_counter() - started
-        if seconds <= LIMIT_S:
-            break
-        stats["stalls"] = stats.get("stalls", 0) + 1
-    assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s three times"
-    stats["max_s"] = max(stats["max_s"], seconds)
-    return result
 
 
 def _fuzz_checkpoints(tmp: Path, examples: int) -> dict:

@@ -7,13 +7,13 @@ nothing on stdout and nothing written."""
 from __future__ import annotations
 
 import tempfile
-import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 import torch
+from helpers import timed
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -185,26 +185,6 @@ def names_something(line: str, argv: list[str]) -> bool:
     if any(a and line.startswith(f"error: {a}:") for a in argv):  # a file, named first
         return True
     return any(len(a) > 2 and a in line for a in argv) or ".toml" in line
-
-
-LIMIT_S = 2.0  # no case may take longer: a hang in a check is a bug
-
-
-def timed(run, stats: dict) -> object:
-    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run up to
-    twice more and fails only if it is slow every time (a hang repeats; a stall of this shared
-    machine, as when other processes hold its cores, does not). hypothesis's own ``deadline``
-    would fail a case on one slow run, so it is off and this takes its place with the same 2 s."""
-    for _ in range(3):
-        started = time.perf_counter()
-        result = run()
-        seconds = time.perf_counter() - started
-        if seconds <= LIMIT_S:
-            break
-        stats["stalls"] = stats.get("stalls", 0) + 1
-    assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s three times"
-    stats["max_s"] = max(stats["max_s"], seconds)
-    return result
 
 
 def _fuzz(name: str, files: dict, tmp: Path, capsys, examples: int) -> dict:

@@ -20,6 +20,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from helpers import CHROMIUM, CHROMIUM_ARGS
 
 from hri_demo.cli.play import main as play_main
 from hri_demo.cli.play import parse_args, same_origin
@@ -39,14 +40,6 @@ from hri_demo.scoring.outcomes import Counts
 from hri_demo.tasks.loader import load_tasks
 
 ROOT = Path(__file__).resolve().parent.parent
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 WAIT_S = 120.0  # the longest any one wait for the simulation may take
 TEA = load_tasks()["make_tea"]
 TEA_OBJECTS = (*TEA.objects, *TEA.distractors)

@@ -1,0 +1,36 @@
+"""What several test files share: the fuzzing cases' time bound and the browser's launch."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+#: the distribution's Chromium, which Playwright's client drives (``playwright install`` cannot
+#: download here); without it the browser tests skip
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+LIMIT_S = 2.0  # no fuzzing case may take longer: a hang in a check is a bug
+
+
+def timed(run, stats: dict) -> object:
+    """``run()``'s result, its time kept in ``stats``; a case over :data:`LIMIT_S` is run up to
+    twice more and fails only if it is slow every time (a hang repeats; a stall of this shared
+    machine, as when other processes hold its cores, does not). hypothesis's own ``deadline``
+    would fail a case on one slow run, so it is off and this takes its place with the same 2 s."""
+    for _ in range(3):
+        started = time.perf_counter()
+        result = run()
+        seconds = time.perf_counter() - started
+        if seconds <= LIMIT_S:
+            break
+        stats["stalls"] = stats.get("stalls", 0) + 1
+    assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s three times"
+    stats["max_s"] = max(stats["max_s"], seconds)
+    return result
