@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from hypothesis import HealthCheck, settings
+
 #: the distribution's Chromium, which Playwright's client drives (``playwright install`` cannot
 #: download here); without it the browser tests skip
 CHROMIUM = Path("/usr/bin/chromium")
@@ -34,3 +36,16 @@ def timed(run, stats: dict) -> object:
     assert seconds <= LIMIT_S, f"a case took {seconds:.2f} s three times"
     stats["max_s"] = max(stats["max_s"], seconds)
     return result
+
+
+def fuzz_settings(examples: int, *health_checks: HealthCheck) -> settings:
+    """hypothesis's settings of every fuzzing test: ``examples`` cases, drawn the same way each
+    run (no example database), no ``deadline`` (:func:`timed` bounds each case), and the slow
+    and large-input health checks off, with ``health_checks`` beside them."""
+    return settings(
+        max_examples=examples,
+        deadline=None,
+        database=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.too_slow, *health_checks],
+    )

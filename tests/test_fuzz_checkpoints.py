@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from helpers import timed
-from hypothesis import HealthCheck, given, settings
+from helpers import fuzz_settings, timed
+from hypothesis import HealthCheck, given
 from hypothesis import strategies as st
 
 from hri_demo.model.checkpoint_schema import RANGES
@@ -336,13 +336,7 @@ def _contract(path: Path) -> str:
 def _fuzz_checkpoints(tmp: Path, examples: int) -> dict:
     stats = {"cases": 0, "loaded": 0, "refused": 0, "max_s": 0.0}
 
-    @settings(
-        max_examples=examples,
-        deadline=None,  # see timed()
-        database=None,
-        derandomize=True,
-        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-    )
+    @fuzz_settings(examples, HealthCheck.data_too_large)
     @given(mutated_blob(), st.one_of(st.none(), st.floats(0.0, 0.999)))
     def check(blob, cut):
         path = tmp / "fuzz.pt"

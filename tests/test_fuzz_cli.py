@@ -13,8 +13,8 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from helpers import timed
-from hypothesis import HealthCheck, given, settings
+from helpers import fuzz_settings, timed
+from hypothesis import HealthCheck, given
 from hypothesis import strategies as st
 
 from hri_demo.cli import describe, evaluate, run
@@ -191,13 +191,7 @@ def _fuzz(name: str, files: dict, tmp: Path, capsys, examples: int) -> dict:
     main, strategy = COMMANDS[name]
     stats = {"cases": 0, "work": 0, "ok": 0, "refused": 0, "max_s": 0.0}
 
-    @settings(
-        max_examples=examples,
-        deadline=None,  # see timed()
-        database=None,
-        derandomize=True,
-        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
-    )
+    @fuzz_settings(examples, HealthCheck.function_scoped_fixture)
     @given(strategy)
     def check(template):
         case = Path(tempfile.mkdtemp(dir=tmp))

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from helpers import timed
-from hypothesis import HealthCheck, given, settings
+from helpers import fuzz_settings, timed
+from hypothesis import HealthCheck, given
 from hypothesis import strategies as st
 
 from hri_demo.tasks import limits
@@ -155,13 +155,7 @@ def check_contract(path: Path) -> str:
 def _fuzz(tmp: Path, strategy, examples: int, as_text) -> dict:
     stats = {"cases": 0, "loaded": 0, "refused": 0, "max_s": 0.0}
 
-    @settings(
-        max_examples=examples,
-        deadline=None,  # see timed()
-        database=None,
-        derandomize=True,
-        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-    )
+    @fuzz_settings(examples, HealthCheck.data_too_large)
     @given(strategy)
     def check(case):
         path = tmp / "fuzz.toml"
