@@ -40,8 +40,8 @@ def timed(run, stats: dict) -> object:
 
 def fuzz_settings(examples: int, *health_checks: HealthCheck) -> settings:
     """hypothesis's settings of every fuzzing test: ``examples`` cases, drawn the same way each
-    run (no example database), no ``deadline`` (:func:`timed` bounds each case), and the slow
-    and large-input health checks off, with ``health_checks`` beside them."""
+    run (no example database), no ``deadline`` (:func:`timed` bounds each case), the too-slow
+    health check off and ``health_checks`` with it."""
     return settings(
         max_examples=examples,
         deadline=None,
