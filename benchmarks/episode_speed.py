@@ -36,7 +36,6 @@ import numpy as np
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.harness.episode import policy_rng, run_episode
 from hri_demo.policies.registry import make_policy
-from hri_demo.sim.camera import OverviewCamera
 from hri_demo.vocab.actions import encode
 
 
@@ -147,7 +146,7 @@ def view_ratios(runs: int) -> None:
         t0 = time.perf_counter()
         world.render()
         t1 = time.perf_counter()
-        overview = overview or OverviewCamera(world.sim)
+        overview = overview or world.overview_camera()
         overview.render()
         policy_s.append(t1 - t0)
         overview_s.append(time.perf_counter() - t1)

@@ -10,10 +10,12 @@ from hri_demo.harness.video import (
     PANEL_WIDTH,
     SCALE,
     SUMMARY_FRAMES,
+    OverviewRecorder,
     OverviewWriter,
     Panel,
     VideoWriter,
 )
+from hri_demo.sim import mirror
 from hri_demo.sim.camera import OVERVIEW_CAMERA, Camera, OverviewCamera
 
 WEBM_MAGIC = b"\x1a\x45\xdf\xa3"  # EBML: Matroska/WebM
@@ -70,18 +72,51 @@ def env():
 def test_rendering_the_overview_leaves_the_policy_view_unchanged(env):
     world = env.state.world
     before = world.render().rgb
-    OverviewCamera(world.sim).render()
+    world.overview_camera().render()
     assert np.array_equal(world.render().rgb, before)
     assert np.array_equal(world.camera.render().rgb, world.camera.render().rgb)
 
 
-def test_overview_is_at_least_640x480_and_matches_a_full_render_with_the_floor(env):
-    sim = env.state.world.sim
-    fast = OverviewCamera(sim).render()
-    full = Camera(sim.client, OVERVIEW_CAMERA).render().rgb
+@pytest.mark.parametrize("steps", [0, 12])
+def test_overview_is_at_least_640x480_and_matches_a_full_render(env, steps):
+    for _ in range(steps):  # the robot and the person at work, over the plate
+        env.step(0)
+    world = env.state.world
+    fast = world.overview_camera().render()
+    full = Camera(world.sim.client, OVERVIEW_CAMERA).render().rgb
     assert fast.shape == (480, 640, 3) and OVERVIEW_CAMERA.width >= 640
     differs = np.abs(fast.astype(int) - full.astype(int)).max(axis=2) > 8  # (H, W)
-    assert differs.mean() < 0.01  # the floor plate stands in for the floor almost pixel for pixel
+    assert differs.mean() < 0.01  # the static plate stands in almost pixel for pixel
+
+
+def test_the_plate_rebuilds_boxes_only(env):
+    with pytest.raises(ValueError, match="'robot'.*boxes only"):
+        OverviewCamera(env.state.world.sim, static=("floor", "robot")).render()
+
+
+def test_a_visual_copy_renders_the_same_pixels_as_the_world_it_copies():
+    env = CollabEnv("make_tea", split="shifted")  # re-coloured counter and objects
+    env.reset(seed=1)
+    world = env.state.world
+    copy = mirror.build(mirror.describe(world.sim))
+    camera = OverviewCamera(copy, static=world.static_bodies())
+    try:
+        for _ in range(3):
+            for _ in range(8):  # the person and the robot at work
+                env.step(0)
+            mirror.apply(copy, mirror.poses(world.sim))
+            assert np.array_equal(camera.render(), world.overview_camera().render())
+    finally:
+        copy.close()
+        env.close()
+
+
+def test_a_renderer_that_cannot_write_is_reported_when_the_recorder_closes(env, tmp_path):
+    folder = tmp_path / "v.webm"
+    folder.mkdir()  # a folder where the video file should be
+    recorder = OverviewRecorder(folder, env)
+    with pytest.raises(RuntimeError, match="v.webm.*writing video failed.*cannot write"):
+        recorder.close()
 
 
 @pytest.mark.slow

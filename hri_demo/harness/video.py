@@ -5,12 +5,16 @@ Two views. ``policy``: the frames the policy sees, upscaled, with a two-line cap
 the policy's own view inset in a corner and a side panel: the time, what the person said last,
 the policy's description, intent and suggested move, what the robot does, each intervention's
 outcome as it is scored, and the final score on the last frames. The overview is rendered once per
-decision step (the video's frame rate), and only when a video is asked for.
+decision step (the video's frame rate), and only when a video is asked for, in a process of its
+own (:class:`OverviewRecorder`).
 """
 
 from __future__ import annotations
 
+import pickle
 import queue
+import subprocess
+import sys
 import textwrap
 import threading
 from dataclasses import dataclass
@@ -19,6 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from hri_demo.sim import mirror
 from hri_demo.sim.camera import OverviewCamera
 
 SCALE = 2  # policy view: each camera pixel becomes SCALE x SCALE video pixels
@@ -188,14 +193,27 @@ def _section(img: np.ndarray, title: str, body: str, y: int) -> int:
 
 
 class OverviewRecorder:
-    """Records an episode from the overview camera: one frame after each decision step."""
+    """Records an episode from the overview camera: one frame after each decision step.
+
+    The frames are rendered, composed and encoded in a process of its own (:func:`_render`), from a
+    visual copy of the episode's world (:mod:`hri_demo.sim.mirror`) that gets every body's pose
+    at each frame, so the episode goes on while the overview renders: the frames are the pixels
+    the overview camera sees in the episode's own world. ``close`` waits for the last frame and
+    raises :class:`RuntimeError` with the renderer's error, if it met one.
+    """
 
     def __init__(self, path: Path, env) -> None:
         """``env``: a :class:`hri_demo.envs.collab.CollabEnv` just reset."""
-        self.env = env
-        self.camera = OverviewCamera(env.state.world.sim)
-        cfg = self.camera.config
-        self.writer = OverviewWriter(path, 1.0 / env.decision_interval, (cfg.width, cfg.height))
+        self.env, self.path = env, Path(path)
+        world = env.state.world
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        command = [sys.executable, "-c", "from hri_demo.harness.video import _render; _render()"]
+        self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        self._frames: queue.Queue = queue.Queue()
+        self._feeder = threading.Thread(target=self._feed, name="overview-feeder", daemon=True)
+        self._feeder.start()
+        fps = 1.0 / env.decision_interval
+        self._frames.put((mirror.describe(world.sim), world.static_bodies(), str(self.path), fps))
         self.outcomes: list[tuple[str, str]] = []
         self._last: tuple | None = None
 
@@ -221,14 +239,14 @@ class OverviewRecorder:
             suggestion=str(move) if move else None,
             outcomes=tuple(self.outcomes),
         )
-        self._last = (self.camera.render(), image, panel)
-        self.writer.write(*self._last)
+        self._last = (image.copy(), panel)
+        self._frames.put((mirror.poses(s.world.sim), *self._last))
 
     def finish(self, record: dict) -> None:
         """Hold the last frame with the episode's final score (``episode.json``'s record)."""
         if self._last is None:
             return
-        overview, image, panel = self._last
+        image, panel = self._last
         c = record["counts"]
         done = (
             f"done in {record['completion_time_s']:.1f} s"
@@ -244,10 +262,61 @@ class OverviewRecorder:
         )
         final = Panel(**{**panel.__dict__, "summary": summary})
         for _ in range(SUMMARY_FRAMES):
-            self.writer.write(overview, image, final)
+            self._frames.put((None, image, final))  # None: the scene as in the frame before
+
+    def _feed(self) -> None:
+        """Send the queued messages to the renderer (on a thread: a full pipe blocks only it)."""
+        pipe = self._process.stdin
+        try:
+            while True:
+                item = self._frames.get()
+                pickle.dump(item, pipe, protocol=pickle.HIGHEST_PROTOCOL)
+                if item is None:
+                    break
+        except (BrokenPipeError, OSError):
+            pass  # the renderer stopped; close reports why
+        finally:
+            try:
+                pipe.close()
+            except OSError:
+                pass
 
     def close(self) -> None:
-        self.writer.close()
+        """Wait for the renderer to write the last frame; raise what it met."""
+        self._frames.put(None)
+        self._feeder.join()
+        said = self._process.stdout.read().decode(errors="replace").strip()
+        code = self._process.wait()
+        if code != 0 or said:
+            reason = said or f"the renderer exited with code {code}"
+            raise RuntimeError(f"{self.path}: writing video failed: {reason}")
+
+
+def _render() -> None:
+    """The overview renderer's process: reads pickled messages from stdin (our own process writes
+    them): the world's looks first, then each frame's poses, inset and panel, until ``None``.
+    Builds the copy, renders, composes and encodes; prints nothing on success, else the error."""
+    source = sys.stdin.buffer
+    try:
+        cv2.setNumThreads(1)
+        looks, static, path, fps = pickle.load(source)
+        copy = mirror.build(looks)
+        camera = OverviewCamera(copy, static=static)
+        writer = OverviewWriter(Path(path), fps, (camera.config.width, camera.config.height))
+        try:
+            overview = None
+            while (item := pickle.load(source)) is not None:
+                pose, inset, panel = item
+                if pose is not None:
+                    mirror.apply(copy, pose)
+                    overview = camera.render()
+                writer.write(overview, inset, panel)
+        finally:
+            writer.close()
+            copy.close()
+    except BaseException as err:  # noqa: BLE001 - told to the episode's process, which raises it
+        print(f"{type(err).__name__}: {err}", flush=True)
+        sys.exit(1)
 
 
 def _activity(activity) -> str:

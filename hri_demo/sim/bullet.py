@@ -51,6 +51,7 @@ class Sim:
         self.steps = 0
         self.bodies: dict[str, int] = {}
         self.names: dict[int, str] = {}
+        self.urdfs: dict[str, tuple[str, dict]] = {}  # name -> (file, loadURDF keywords)
 
     @property
     def time(self) -> float:
@@ -78,7 +79,9 @@ class Sim:
         body = self.client.loadURDF(
             str(path), basePosition=list(position), baseOrientation=list(orientation), **kw
         )
-        return self.register(name, body)
+        self.register(name, body)
+        self.urdfs[name] = (str(path), dict(kw))
+        return body
 
     def create_box(self, name: str, half_extents, position, rgba, mass: float = 0.0) -> int:
         """A box body; mass 0 makes it static."""

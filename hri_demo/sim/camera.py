@@ -98,48 +98,74 @@ BACKGROUND_DEPTH = 1.0 - 1e-6  # z-buffer value at and above which nothing was d
 class OverviewCamera:
     """The demo video's camera: ``render()`` gives an RGB frame ``(H, W, 3) uint8``.
 
-    Speed: the Tiny renderer's time goes mostly into the pixels it fills, and the floor plane fills
-    half of this view's. The floor never moves and lies behind everything, so it is rendered once,
-    alone, in a client of its own (the plate); each frame is then rendered with the floor hidden and
-    the plate fills the pixels where nothing was drawn. The floor's colour is restored right after,
-    so other cameras never see the change.
+    Speed: the Tiny renderer's time goes mostly into the pixels it fills, and the bodies that
+    never move (the floor, the counter, the place markers, the robot's pedestal: ``static``) fill
+    most of this view's. They are rendered once, alone, in a client of their own (the plate, with
+    its depth); each frame is then rendered with them hidden and composed with the plate pixel by
+    pixel, whichever is nearer the camera. Their colours are restored right after each frame, so
+    other cameras never see the change. A static body is the floor (loaded again from
+    ``floor_urdf``) or a body made of boxes.
     """
 
     def __init__(
         self,
         sim: Sim,
         config: CameraConfig = OVERVIEW_CAMERA,
+        static: tuple[str, ...] = ("floor",),
         floor: str = "floor",
         floor_urdf: str = "plane.urdf",  # the file the world loaded the floor from
     ) -> None:
         self.sim, self.config = sim, config
         self.camera = Camera(sim.client, config)
+        self._static = tuple(sim.bodies[name] for name in static)
         self._floor = sim.bodies[floor]
         self._floor_urdf = floor_urdf
-        self._floor_rgba = [(d[1], list(d[7])) for d in sim.client.getVisualShapeData(self._floor)]
-        self._plate: np.ndarray | None = None
+        self._rgba = [
+            (body, d[1], list(d[7]))
+            for body in self._static
+            for d in sim.client.getVisualShapeData(body)
+        ]
+        self._plate: tuple[np.ndarray, np.ndarray] | None = None
 
     def render(self) -> np.ndarray:
         if self._plate is None:
             self._plate = self._render_plate()
         client = self.sim.client
-        for link, rgba in self._floor_rgba:
-            client.changeVisualShape(self._floor, link, rgbaColor=[*rgba[:3], 0.0])
+        for body, link, rgba in self._rgba:
+            client.changeVisualShape(body, link, rgbaColor=[*rgba[:3], 0.0])
         try:
             rgb, zbuffer = self._render(client)
         finally:
-            for link, rgba in self._floor_rgba:
-                client.changeVisualShape(self._floor, link, rgbaColor=rgba)
-        background = zbuffer >= BACKGROUND_DEPTH  # (H, W)
-        rgb[background] = self._plate[background]
+            for body, link, rgba in self._rgba:
+                client.changeVisualShape(body, link, rgbaColor=rgba)
+        plate_rgb, plate_z = self._plate
+        behind = zbuffer >= plate_z  # (H, W): the static scene is nearer, or nothing moves there
+        rgb[behind] = plate_rgb[behind]
         return rgb
 
-    def _render_plate(self) -> np.ndarray:
-        position, orientation = self.sim.client.getBasePositionAndOrientation(self._floor)
+    def _render_plate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The static bodies alone, rebuilt in a client of their own: RGB and z-buffer."""
+        source = self.sim.client
         plate = Sim()
         try:
-            plate.load_urdf("floor", self._floor_urdf, position, orientation)
-            return self._render(plate.client)[0]
+            for body in self._static:
+                position, orientation = source.getBasePositionAndOrientation(body)
+                if body == self._floor:
+                    plate.client.loadURDF(self._floor_urdf, position, orientation)
+                    continue
+                for d in source.getVisualShapeData(body):
+                    if d[1] != -1 or d[2] != p.GEOM_BOX:
+                        name = self.sim.names.get(body, body)
+                        raise ValueError(f"static body {name!r}: the plate rebuilds boxes only")
+                    vis = plate.client.createVisualShape(
+                        p.GEOM_BOX,
+                        halfExtents=[x / 2 for x in d[3]],
+                        rgbaColor=list(d[7]),
+                        visualFramePosition=list(d[5]),
+                        visualFrameOrientation=list(d[6]),
+                    )
+                    plate.client.createMultiBody(0, -1, vis, position, orientation)
+            return self._render(plate.client)
         finally:
             plate.close()
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hri_demo.sim.bullet import Sim
-from hri_demo.sim.camera import Camera, CameraConfig, Frame
+from hri_demo.sim.camera import Camera, CameraConfig, Frame, OverviewCamera
 from hri_demo.sim.culling import BodyCuller
 from hri_demo.vocab.catalog import PLACE_SLOTS, PLACES, STORAGE_NAME, STORAGE_SLOTS
 from hri_demo.vocab.paths import OBJECT_URDF_DIR
@@ -23,6 +23,7 @@ STORAGE_X_MIN = 0.44  # objects with x beyond this lie in storage, m
 RESTING_HEIGHT = 0.03  # an object whose bottom is within this of the counter top rests on it, m
 SLOT_TOLERANCE = 0.02  # an object this far (m) from its storage slot's centre is off its slot
 FALLEN_Z = -0.2  # an object whose centre is this far below the counter top has fallen off, m
+STATIC_BODIES = ("floor", "counter", "pedestal")  # bodies that never move (besides the markers)
 CULLED_BODIES = ("robot",)  # bodies whose unseen links renders leave out (sim.culling)
 
 
@@ -179,6 +180,14 @@ class World:
 
     def unreserve(self, obj: str) -> None:
         self.reserved.pop(obj, None)
+
+    def static_bodies(self) -> tuple[str, ...]:
+        """The names of the bodies that never move."""
+        return tuple(n for n in self.sim.bodies if n in STATIC_BODIES or n.startswith("marker_"))
+
+    def overview_camera(self) -> OverviewCamera:
+        """The demo video's camera over this world, its plate made of the bodies that never move."""
+        return OverviewCamera(self.sim, static=self.static_bodies())
 
     def render(self, depth: bool = False, segmentation: bool = False) -> Frame:
         """The camera's frame; the robot's links it cannot see are culled (``config.cull``)."""
