@@ -15,15 +15,17 @@ from hri_demo.scoring.splits import episode_seed
 
 @pytest.fixture(scope="module")
 def evaluation(tmp_path_factory):
-    """oracle and none on make_tea, one seed; a run of each (overview and policy view)."""
+    """oracle, the learned policy and none on make_tea, one seed; a run of each (overview,
+    no video and policy view; the learned policy's run keeps its co-attention)."""
     out = tmp_path_factory.mktemp("eval")
-    args = ["--tasks", "make_tea", "--policies", "oracle", "--seeds", "0", "--workers", "1"]
-    assert evaluate.main([*args, "--out", str(out)]) == 0
+    args = ["--tasks", "make_tea", "--policies", "oracle,vilingmmt", "--seeds", "0"]
+    assert evaluate.main([*args, "--workers", "1", "--out", str(out)]) == 0
     seed = str(episode_seed("test", 0))
-    for policy, view in (("oracle", "overview"), ("none", "policy")):
+    views = (("oracle", "--view=overview"), ("vilingmmt", "--no-video"), ("none", "--view=policy"))
+    for policy, view in views:
         folder = out / "runs" / policy
         argv = ["--task", "make_tea", "--policy", policy, "--seed", seed, "--split", "test"]
-        assert run.main([*argv, "--view", view, "--out", str(folder), "--no-baseline"]) == 0
+        assert run.main([*argv, view, "--out", str(folder), "--no-baseline"]) == 0
     assert report.main(["--eval", str(out), "--runs", str(out / "runs")]) == 0
     return out
 
@@ -76,6 +78,49 @@ def test_report_loads_only_files_beside_it(evaluation):
     assert any(s.endswith(".png") for s in page.sources)
     for src in page.sources:
         assert (evaluation / src).is_file(), src
+
+
+def test_report_shows_the_learned_policys_co_attention_on_its_frames(evaluation):
+    entries = json.loads((evaluation / "runs" / "vilingmmt" / "attention.json").read_text())
+    assert entries and not (evaluation / "runs" / "oracle" / "attention.json").exists()
+    for e in entries:
+        assert e["regions"] and e["words"]
+        for key in ("regions", "words"):
+            assert abs(sum(x["weight"] for x in e[key]) - 1) < 1e-4
+    page = (evaluation / "report.html").read_text()
+    assert f"co-attention at {len(entries)} decisions" in page
+    frames = [src for src in _parsed(evaluation).sources if "/attention-" in src]
+    assert len(frames) == len(entries) and all((evaluation / f).is_file() for f in frames)
+    first = entries[0]
+    assert f"{first['regions'][0]['class']} {first['regions'][0]['weight']:.2f}" in page
+
+
+@pytest.mark.parametrize(
+    "text, problem",
+    [
+        ("{", "Expecting property name"),
+        ('{"t": 1}', "a JSON dict, not a list"),
+        ('[{"t": 1, "frame": "a.png", "regions": [], "words": 3}]', "'words' missing"),
+        ('[{"t": 1, "frame": "../../x.png", "regions": [], "words": []}]', "outside the run"),
+    ],
+)
+def test_report_names_a_broken_attention_json_in_one_line(
+    evaluation, tmp_path, capsys, text, problem
+):
+    broken = tmp_path / "run"
+    broken.mkdir()
+    for name in ("episode.json", "timeline.txt"):
+        (broken / name).write_bytes((evaluation / "runs" / "vilingmmt" / name).read_bytes())
+    (broken / "attention.json").write_text(text)
+    out = tmp_path / "eval"
+    out.mkdir()
+    for name in ("summary.json", "results.jsonl"):
+        (out / name).write_bytes((evaluation / name).read_bytes())
+    with pytest.raises(SystemExit) as exit_:
+        report.main(["--eval", str(out), "--runs", str(broken)])
+    err = capsys.readouterr().err
+    assert exit_.value.code != 0 and len(err.strip().splitlines()) == 1
+    assert "attention.json: not a run's attention.json" in err and problem in err
 
 
 def test_report_of_a_folder_without_summary_fails_in_one_line(tmp_path, capsys):

@@ -91,6 +91,7 @@ def main(argv=None) -> int:
     out = folder_or_fail(args.out or RUNS_DIR / f"{task}-{args.policy}-s{args.seed}", "--out")
     set_threads(1)  # more threads oversubscribe a shared machine (benchmarks/decision_latency.py)
     video = None if args.no_video else out / "video.webm"
+    (out / "attention.json").unlink(missing_ok=True)  # a learned policy writes it afresh
     result = run_episode(
         task,
         args.policy,
@@ -100,6 +101,7 @@ def main(argv=None) -> int:
         video_fps=args.video_fps,
         gui=args.gui,
         view=args.view,
+        attention=out,
     )
     record = result.record
     if not args.no_baseline:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from hri_demo.envs.collab import CollabEnv
@@ -28,6 +30,49 @@ VIEWS = (
     "overview",
     "policy",
 )  # what the video shows (harness.video); overview: one frame a decision
+
+
+ATTENTION_FRAMES = 12  # most decisions whose co-attention an episode keeps (AttentionLog)
+
+
+class AttentionLog:
+    """The co-attention of a learned policy's decisions worth showing: each one that started a
+    move or changed the description or intent, up to :data:`ATTENTION_FRAMES`. ``write`` puts
+    ``attention.json`` (a list of {t, frame, description, intent, move, regions, words}) and
+    the policy's frame of each (``attention/t012.5.png``) in the folder."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+        self.entries: list[dict] = []
+        self._frames: list[np.ndarray] = []
+        self._last: tuple | None = None
+
+    def add(self, t: float, image: np.ndarray, decision) -> None:
+        said = (decision.description, decision.intent)
+        if decision.attention is None or len(self.entries) >= ATTENTION_FRAMES:
+            return
+        if decision.move is None and said == self._last:
+            return
+        self._last = said
+        self.entries.append(
+            {
+                "t": t,
+                "frame": f"attention/t{t:05.1f}.png",
+                "description": decision.description,
+                "intent": decision.intent,
+                "move": str(decision.move) if decision.move else None,
+                **decision.attention.to_json(),
+            }
+        )
+        self._frames.append(image.copy())
+
+    def write(self) -> None:
+        frames = self.folder / "attention"
+        frames.mkdir(parents=True, exist_ok=True)
+        for entry, image in zip(self.entries, self._frames, strict=True):
+            cv2.imwrite(str(self.folder / entry["frame"]), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+        text = json.dumps(self.entries, indent=1) + "\n"
+        (self.folder / "attention.json").write_text(text, encoding="utf-8")
 
 
 @dataclass
@@ -57,10 +102,14 @@ def run_episode(
     video_fps: float = DEFAULT_VIDEO_FPS,
     gui: bool = False,
     view: str = "overview",
+    attention: Path | None = None,
 ) -> EpisodeResult:
     """Run ``policy`` (a registry name, or a policy object) on ``task`` with ``seed`` until
     completion or the time limit. ``view`` picks the video's camera (:data:`VIEWS`); the overview
-    is rendered once per decision, so ``video_fps`` applies to the ``policy`` view only."""
+    is rendered once per decision, so ``video_fps`` applies to the ``policy`` view only.
+    ``attention``: a folder for a policy that has co-attention (``has_attention``) to write
+    ``attention.json`` and the frames of up to :data:`ATTENTION_FRAMES` decisions into
+    (:class:`AttentionLog`); other policies write nothing there."""
     if view not in VIEWS:
         raise ValueError(f"view must be one of {', '.join(VIEWS)}, not {view!r}")
     overview = video is not None and view == "overview"
@@ -70,6 +119,8 @@ def run_episode(
     agent = make_policy(policy) if isinstance(policy, str) else policy
     policy = policy if isinstance(policy, str) else agent.name
     writer = None
+    explained = AttentionLog(attention) if attention is not None and agent.has_attention else None
+    agent.keep_attention = explained is not None
     try:
         obs, info = env.reset(seed=seed)
         agent.reset(env.task, policy_rng(seed))
@@ -87,6 +138,8 @@ def run_episode(
             move = str(decision.move) if decision.move else None
             decisions.append(DecisionLog(s.time, s.robot.busy, move))
             captions.append(_caption(s, decision, uses_heldout_references(split)))
+            if explained:
+                explained.add(s.time, obs["image"], decision)
             started = time.perf_counter()
             obs, _, terminated, truncated, info = env.step(encode(decision.move))
             if gui:  # pace the window at about real time; the simulation itself never reads clocks
@@ -99,10 +152,13 @@ def run_episode(
             if terminated or truncated:
                 break
         record = _record(env, policy, seed, split, decisions, captions)
+        if explained:
+            explained.write()
         if overview:
             writer.finish(record)
         return EpisodeResult(record, events)
     finally:
+        agent.keep_attention = False
         if writer:
             writer.close()
         env.close()

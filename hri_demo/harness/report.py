@@ -6,8 +6,10 @@ from the network (styles inline, no scripts). Sections: the Table 1 summary (``s
 number with its exact value in ``data-value``), outcome plots per policy, the relation prior of
 the learned policy's checkpoint as a heatmap, and one row per episode (``results.jsonl``) with its
 outcomes, a timeline drawn from the record, the scene descriptions per decision where the policy
-gives them, and the video and printed timeline of a ``run`` of the same episode where one was given.
-Co-attention weights are not shown: the model does not return them.
+gives them, and the video and printed timeline of a ``run`` of the same episode where one was given;
+for the learned policy's runs, its co-attention at the decisions the run kept (``attention.json``):
+on the policy's frame, each detected region shaded by how much the words attended to it, and the
+words under it shaded by how much the regions attended to them.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from hri_demo.harness.summary import PAPER, latest_rows, row_key
 from hri_demo.model.inputs import CLASSES
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix, scale_relations
 from hri_demo.scoring.outcomes import OUTCOMES, speedup
+from hri_demo.sim.camera import CameraConfig
 from hri_demo.vocab.errors import EvaluationError, reason
 
 FILES = "report_files"  # folder beside report.html with its images and videos
@@ -58,6 +61,11 @@ tr.paper td{color:#777}.plots img{max-width:400px;margin:4px}
 video{width:640px;background:#000}
 pre{font-size:12px;max-height:300px;overflow:auto;background:#f7f7f7;padding:6px}
 .note{color:#666}
+.attention{display:inline-block;vertical-align:top;width:270px;margin:4px;font-size:12px}
+.attention .frame{position:relative;width:256px;height:256px}
+.attention img{width:256px;height:256px;image-rendering:pixelated}
+.attention svg{position:absolute;left:0;top:0}
+.word{padding:0 2px;border-radius:3px}
 """
 
 
@@ -256,7 +264,7 @@ def episode_row(row: dict, alone: dict | None, run: Path | None, files: Path) ->
     return (
         f"<tr class=episode>{head}<td>{outcomes_cell(row)}</td>"
         f"<td>{timeline_svg(row)}{captions_details(row)}{run_timeline(run)}</td>"
-        f"<td>{video_cell(row, run, files)}</td></tr>"
+        f"<td>{video_cell(row, run, files)}{attention_details(row, run, files)}</td></tr>"
     )
 
 
@@ -337,6 +345,92 @@ def run_timeline(run: Path | None) -> str:
         return ""
     text = html.escape(file.read_text())
     return f"<details><summary>timeline.txt of the run</summary><pre>{text}</pre></details>"
+
+
+ATTENTION_KEYS = {"t": (int, float), "frame": str, "regions": list, "words": list}
+FRAME_PX = 256  # px, side of an attention frame on the page
+
+
+def read_attention(run: Path) -> list[dict]:
+    """A run's ``attention.json`` (none: []); a malformed one raises :class:`EvaluationError`
+    naming the file and what is wrong."""
+    file = run / "attention.json"
+    if not file.is_file():
+        return []
+    try:
+        entries = json.loads(file.read_text(encoding="utf-8"))
+        if not isinstance(entries, list):
+            raise TypeError(f"a JSON {type(entries).__name__}, not a list")
+        for i, e in enumerate(entries):
+            for key, kind in ATTENTION_KEYS.items():
+                if not isinstance(e, dict) or not isinstance(e.get(key), kind):
+                    raise TypeError(f"entry {i}: {key!r} missing or of the wrong type")
+            regions = [
+                (str(r["class"]), [float(v) for v in r["box"]], float(r["weight"]))
+                for r in e["regions"]
+            ]
+            if any(len(box) != 4 for _, box, _ in regions):
+                raise ValueError(f"entry {i}: a region's box is not 4 numbers")
+            e["regions"] = regions
+            e["words"] = [(str(w["word"]), float(w["weight"])) for w in e["words"]]
+            if not (run / e["frame"]).resolve().is_relative_to(run.resolve()):
+                raise ValueError(f"entry {i}: frame {e['frame']!r} is outside the run folder")
+    except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError, RecursionError) as err:
+        raise EvaluationError(f"{file}: not a run's attention.json ({reason(err)})") from None
+    return entries
+
+
+def attention_details(row: dict, run: Path | None, files: Path) -> str:
+    """The run's co-attention figures (:func:`read_attention`), the frames copied beside."""
+    entries = [] if run is None else read_attention(run)
+    figures = []
+    for i, e in enumerate(entries):
+        frame = run / e["frame"]
+        if not frame.is_file():
+            continue
+        name = "attention-" + _slug("-".join(str(v) for v in key_of(row))) + f"-{i}.png"
+        shutil.copyfile(frame, files / name)
+        figures.append(attention_figure(e, f"{FILES}/{name}"))
+    if not figures:
+        return ""
+    return (
+        f"<details open><summary>co-attention at {len(figures)} decisions</summary>"
+        f"{''.join(figures)}</details>"
+    )
+
+
+def attention_figure(entry: dict, src: str, image_px: int = CameraConfig().width) -> str:
+    """One decision: the frame with its regions outlined and shaded by weight, the words
+    shaded by weight (both scaled so the largest is fully shaded), the output below."""
+    k = FRAME_PX / image_px
+    top = max((w for _, _, w in entry["regions"]), default=1.0) or 1.0
+    boxes = []
+    for cls, (x0, y0, x1, y1), w in entry["regions"]:
+        a = w / top
+        boxes.append(
+            f'<rect x="{x0 * k:.1f}" y="{y0 * k:.1f}" width="{(x1 - x0) * k:.1f}"'
+            f' height="{(y1 - y0) * k:.1f}" fill="rgba(255,140,0,{0.45 * a:.2f})"'
+            f' stroke="rgba(255,90,0,{0.3 + 0.7 * a:.2f})" stroke-width="2">'
+            f"<title>{html.escape(cls)} {w:.2f}</title></rect>"
+            f'<text x="{x0 * k + 2:.1f}" y="{y0 * k + 12:.1f}" font-size="11" fill="#fff"'
+            f' stroke="#000" stroke-width="0.4">{html.escape(cls)} {w:.2f}</text>'
+        )
+    top_w = max((w for _, w in entry["words"]), default=1.0) or 1.0
+    words = " ".join(
+        f'<span class=word style="background:rgba(255,140,0,{0.8 * w / top_w:.2f})"'
+        f' title="{w:.2f}">{html.escape(word)}</span>'
+        for word, w in entry["words"]
+    )
+    said = " · ".join(
+        html.escape(f"{label}: {entry.get(key) or '—'}")
+        for label, key in (("move", "move"), ("intent", "intent"), ("description", "description"))
+    )
+    return (
+        f"<div class=attention><b>{entry['t']:.1f} s</b><div class=frame>"
+        f'<img src="{src}" alt="the policy\'s frame at {entry["t"]:.1f} s">'
+        f'<svg width="{FRAME_PX}" height="{FRAME_PX}">{"".join(boxes)}</svg></div>'
+        f"<div>words: {words}</div><div class=note>{said}</div></div>"
+    )
 
 
 def video_cell(row: dict, run: Path | None, files: Path) -> str:

@@ -72,10 +72,14 @@ class CrossAttention(nn.Module):
         self.ln_kv = nn.LayerNorm(config.d_model)
         self.attn = attention(config)
         self.drop = nn.Dropout(config.dropout)
+        self.keep_weights = False  # True: keep the last call's weights in ``weights``
+        self.weights: torch.Tensor | None = None  # (B, T, S + 1), heads averaged; the null last
 
     def forward(self, x: torch.Tensor, other: torch.Tensor, other_mask: torch.Tensor):
         q, kv = self.ln_q(x), self.ln_kv(other)  # (B, T, d), (B, S, d)
-        a, _ = self.attn(q, kv, kv, key_padding_mask=other_mask, need_weights=False)  # (B, T, d)
+        keep = self.keep_weights
+        a, w = self.attn(q, kv, kv, key_padding_mask=other_mask, need_weights=keep)  # (B, T, d)
+        self.weights = w if keep else None  # (B, T, S + 1)
         return x + self.drop(a)  # (B, T, d)
 
 

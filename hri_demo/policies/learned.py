@@ -19,7 +19,7 @@ from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.model.word_neighbours import NearestWords
-from hri_demo.policies.base import Decision, Policy
+from hri_demo.policies.base import Attention, Decision, Policy
 from hri_demo.policies.options import count_range, in_count_range
 from hri_demo.vocab.paths import POLICIES_DIR
 
@@ -58,6 +58,7 @@ class ViLingPolicy(Policy):
     """
 
     name = "vilingmmt"
+    has_attention = True
 
     def __init__(
         self,
@@ -84,6 +85,7 @@ class ViLingPolicy(Policy):
         self.near = NearestWords(self.vocab, near_words / 100) if near_words else None
         self.checkpoint = Path(checkpoint)
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
+        self.attention: Attention | None = None  # the last decision's (with keep_attention)
 
     def reset(self, task, rng: np.random.Generator) -> None:
         super().reset(task, rng)
@@ -108,10 +110,35 @@ class ViLingPolicy(Policy):
         ids = utterance_ids(self.vocab, utterances, limit, self.stem_words, near=self.near)
         words = ids[None]  # (1, L)
         state = torch.tensor([busy]), torch.tensor([class_index(carrying)])  # (1,), (1,)
+        blocks = [m.encoder.blocks[-1] for m in self.members if len(m.encoder.blocks)]
+        for block in blocks:
+            block.cross_v.keep_weights = block.cross_l.keep_weights = self.keep_attention
         memories = self.memories(pooled, boxes, classes, rel, words, *state)
+        if self.keep_attention:
+            self.attention = self._attention(blocks, boxes, classes, ids, image.shape[:2])
         parsed = parse_output(decode_words(self.decode(memories), self.vocab))
         self.unparsed += not parsed.parse_ok
         return parsed
+
+    def _attention(self, blocks, boxes, classes, ids, shape) -> Attention | None:
+        """The last co-attention block's weights between words and detected regions (the
+        stream's leading relation and robot-state tokens and the null key left out)."""
+        r, words = len(boxes), [self.vocab.words[int(i)] for i in ids]
+        if not blocks or r == 0:
+            return None
+        to_regions = torch.stack([b.cross_l.weights[0] for b in blocks]).mean(0)  # (L, V + 1)
+        to_words = torch.stack([b.cross_v.weights[0] for b in blocks]).mean(0)  # (V, L + 1)
+        cfg = self.model.config
+        lead = int(cfg.use_graph) + int(cfg.robot_state)  # visual tokens before the regions
+        region_w = to_regions[: len(words), lead : lead + r].mean(0)  # (R,)
+        word_w = to_words[lead : lead + r, : len(words)].mean(0)  # (L,)
+        region_w, word_w = region_w / region_w.sum(), word_w / word_w.sum()
+        scale = np.array([shape[1], shape[0]] * 2) / cfg.image_size
+        regions = tuple(
+            (CLASSES[int(c)], tuple(float(v) for v in np.asarray(b) * scale), float(w))
+            for b, c, w in zip(boxes, classes, region_w, strict=True)
+        )
+        return Attention(regions, tuple(zip(words, map(float, word_w), strict=True)))
 
     @torch.no_grad()
     def memories(self, pooled, boxes, classes, relations, words, busy, carrying) -> list[tuple]:
@@ -153,4 +180,5 @@ class ViLingPolicy(Policy):
                 self.started.add(move)
         if move is not None:
             self.last_object = move.object
-        return Decision(move, out.description, out.intent)
+        attention = self.attention if self.keep_attention else None
+        return Decision(move, out.description, out.intent, attention)
