@@ -54,8 +54,8 @@ def report(policy: str, split: str, rows: list[dict]) -> None:
     every = skills(ok)
     correct = [s for s in every if s["outcome"] == "correct"]
     results = [s["result"] for s in correct]
-    finished = [r for r in results if r != 'unfinished']
-    summary = finished.count('ok') / len(finished) if finished else float('nan')
+    finished = [r for r in results if r != "unfinished"]
+    summary = finished.count("ok") / len(finished) if finished else float("nan")
     counted = sum(r == "ok" for r in results) / len(results) if results else float("nan")
     print(
         f"{policy:>10} {split:>8}: {len(ok)} episodes ({len(errors)} errors), completed {done},"
@@ -63,6 +63,19 @@ def report(policy: str, split: str, rows: list[dict]) -> None:
         f" execution success {summary:.3f}"
         f" (with unfinished counted as failures {counted:.3f};"
         f" unfinished {results.count('unfinished')})"
+    )
+    tally = Counter(s["outcome"] for s in every)
+    counts = {
+        k: sum(r["counts"][k] for r in ok)
+        for k in ("interventions", "correct", "helped", "opportunities")
+    }
+    p = counts["correct"] / counts["interventions"] if counts["interventions"] else 0.0
+    r = counts["helped"] / counts["opportunities"] if counts["opportunities"] else 0.0
+    f1 = 2 * p * r / (p + r) if p + r else 0.0
+    print(
+        f"{'':>20}  outcomes: "
+        + ", ".join(f"{k} {tally[k]}" for k in ("correct", "too_early", "late", "wrong"))
+        + f"; F1 {f1:.3f}"
     )
     failed = [s for s in every if s["result"] not in ("ok", "unfinished")]
     if not failed:
@@ -101,7 +114,11 @@ def main() -> None:
             rows = run_jobs(jobs, out / f"{policy}-{split}.jsonl", args.workers)
             minutes = (time.perf_counter() - t0) / 60
             keys = {j.key() for j in jobs}
-            report(policy, split, [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in keys])
+            report(
+                policy,
+                split,
+                [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in keys],
+            )
             print(f"{'':>20}  ({minutes:.1f} min)")
 
 

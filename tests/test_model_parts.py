@@ -372,10 +372,65 @@ def test_decoding_from_a_draft_gives_the_greedy_output():
         "too short": plain[:2],
         "all different": wrong_token,
         "longer than the output": plain + [5, 6, 7],
+        "a token inserted": plain[:3] + wrong_token[3:4] + plain[3:],
+        "a token left out": plain[:3] + plain[4:],
+        "two halves swapped": plain[8:] + plain[:8],
     }
     for name, draft in drafts.items():
         got = dec.greedy_decode(memory, mask, bos_id=1, eos_id=2, max_len=20, draft=draft)
         assert got[0].tolist() == plain, name
+    for limit in (1, 5, len(plain) - 1):  # a draft as long as or longer than max_len
+        short = dec.greedy_decode(memory, mask, bos_id=1, eos_id=2, max_len=limit)[0].tolist()
+        got = dec.greedy_decode(memory, mask, bos_id=1, eos_id=2, max_len=limit, draft=plain)
+        assert got[0].tolist() == short
+
+
+class _Scripted:
+    """A stand-in decoder whose greedy token at output position i is ``script[i]`` whatever it
+    read; it counts its passes and checks that every pass starts where the kept states end."""
+
+    def __init__(self, script: list[int], vocab: int = 50):
+        self.script, self.vocab, self.max_len, self.passes = script, vocab, 20, 0
+
+    def start(self, memory, mask):
+        return {"kept": 0}
+
+    def extend(self, tokens, position, state):
+        assert position == state["kept"], "a pass must start where the kept positions end"
+        self.passes += 1
+        t = tokens.shape[1]
+        state["kept"] = position + t
+        logits = torch.full((1, t, self.vocab), -1.0)
+        for i in range(t):
+            logits[0, i, self.script[min(position + i, len(self.script) - 1)]] = 1.0
+        return logits
+
+    def step(self, token, position, state):
+        return self.extend(token[:, None], position, state)[:, 0]
+
+    def truncate(self, state, positions):
+        assert positions <= state["kept"]
+        state["kept"] = positions
+
+
+@pytest.mark.parametrize(
+    "edit, most_passes",
+    [
+        (lambda s: s, 1),
+        (lambda s: s[:4] + [40] + s[4:], 3),  # gained a token: 4 kept, then met again
+        (lambda s: s[:4] + s[5:], 3),  # lost a token
+        (lambda s: s[:4] + [40, 41] + s[6:], 4),  # two tokens changed
+        (lambda s: [], 14),  # no draft: token by token
+    ],
+)
+def test_a_draft_is_met_again_after_a_changed_phrase(edit, most_passes):
+    from hri_demo.model.decoder import greedy_decode
+
+    script = [5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 2]  # ends with <eos> (2)
+    dec = _Scripted(script)
+    memory, mask = torch.zeros(1, 1, 4), torch.zeros(1, 1, dtype=torch.bool)
+    got = greedy_decode([dec], [memory], [mask], 1, 2, draft=edit(script))[0].tolist()
+    assert got == script and dec.passes <= most_passes
 
 
 @torch.no_grad()

@@ -141,6 +141,16 @@ def test_duplicate_after_unfinished_skill_is_still_correct():
     assert outcomes(result) == ["correct", "correct"]
 
 
+def test_an_unfinished_skill_is_left_out_of_execution_success():
+    # correct and unfinished (the person ended the episode first), then correct and succeeded
+    result = score([iv(6.0, "teabag", "cup", ok=None), iv(7.0, "teabag", "cup", ok=True)])
+    c = result.counts
+    assert (c.correct, c.executed_ok, c.unfinished) == (2, 1, 1)
+    assert decision_metrics(c).execution_success == 1.0
+    alone = score([iv(6.0, "teabag", "cup", ok=None)]).counts
+    assert decision_metrics(alone).execution_success is None  # no skill on a correct move ended
+
+
 def test_failed_correct_then_retry():
     result = score([iv(6.0, "teabag", "cup", ok=False), iv(9.0, "teabag", "cup", ok=True)])
     assert outcomes(result) == ["correct", "correct"]

@@ -39,8 +39,10 @@ from hri_demo.vocab.actions import encode
 # (``robot_object``, None while idle: what the policy knows of its own move; all else as 4 wrote);
 # 7 (6 named a reverted experiment's data, commit ec563d9): an object at rest off its slot, in
 # storage or outside every place, beyond the person's arm goes back to its slot (episodes without
-# such a push are as 5 wrote them: 1 of data7's 240 and 2 of data8's 64 learner episodes)
-GENERATOR_VERSION = "7"
+# such a push are as 5 wrote them: 1 of data7's 240 and 2 of data8's 64 learner episodes);
+# 8: the robot's pick aims again at an object that moved during its approach (episodes in which
+# none did are as 7 wrote them)
+GENERATOR_VERSION = "8"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 

@@ -193,20 +193,48 @@ def _next_scores(decoders, tokens, position: int, states) -> torch.Tensor:
     return torch.stack([feed(d, s).log_softmax(-1) for d, s in pairs]).mean(0)  # (B, T, V)
 
 
-def _verify(decoders, draft: list[int], bos_id: int, eos_id: int, states, max_len: int):
-    """Greedy tokens that agree with ``draft`` in one parallel pass, then the first greedy
-    token where they differ; ``states`` are left holding exactly the positions fed."""
-    draft = draft[:max_len]
-    fed = torch.tensor([[bos_id, *draft[:-1]]])  # (1, T)
-    scores = _next_scores(decoders, fed, 0, states)[0]  # (T, V)
+def _accept(decoders, fed: list[int], position: int, guess: list[int], bos_id, eos_id, states):
+    """Feed ``fed`` (its last token the last one chosen) from ``position`` with ``guess``
+    after it, in one parallel pass; returns the greedy tokens that agree with ``guess`` and then
+    the first greedy token where they differ (or the one after the guess). ``states`` are left
+    holding exactly the positions of the tokens those choices read."""
+    tokens = torch.tensor([[*fed, *guess]])  # (1, T)
+    scores = _next_scores(decoders, tokens, position, states)[0, len(fed) - 1 :]  # (k, V)
     out = []
-    for t in range(len(draft)):
-        out.append(_choose(scores[t : t + 1], bos_id))  # (1,)
-        if int(out[-1]) != draft[t] or int(out[-1]) == eos_id:
+    for t in range(len(scores)):
+        out.append(int(_choose(scores[t : t + 1], bos_id)))
+        if t >= len(guess) or out[-1] != guess[t] or out[-1] == eos_id:
             break
     for decoder, state in zip(decoders, states, strict=True):
-        decoder.truncate(state, len(out))
+        decoder.truncate(state, position + len(fed) - 1 + len(out))
     return out
+
+
+def _guess(draft: list[int], out: list[int], chunk: int) -> list[int]:
+    """Where the output so far meets the draft again: the ``chunk`` draft tokens after the last
+    place where the draft holds the output's last two tokens, else its last token (none when it
+    holds neither). A wrong guess costs only that pass's extra width: a pass always yields the
+    next greedy token."""
+    for n in (2, 1):
+        if len(out) < n:
+            continue
+        last = tuple(out[-n:])
+        for j in range(len(draft) - n, -1, -1):
+            if tuple(draft[j : j + n]) == last:
+                return draft[j + n : j + n + chunk]
+    return []
+
+
+def _drafted(decoders, draft: list[int], bos_id: int, eos_id: int, states, max_len: int):
+    """Greedy decoding of one row from ``draft`` (see :func:`greedy_decode`): (1, T)."""
+    out = _accept(decoders, [bos_id], 0, draft[: max_len - 1], bos_id, eos_id, states)
+    while out[-1] != eos_id and len(out) < max_len:
+        guess = _guess(draft, out, DRAFT_CHUNK)[: max_len - len(out) - 1]
+        out += _accept(decoders, [out[-1]], len(out), guess, bos_id, eos_id, states)
+    return torch.tensor([out])  # (1, T)
+
+
+DRAFT_CHUNK = 8  # draft tokens checked in one pass after the output meets the draft again
 
 
 @torch.no_grad()
@@ -230,7 +258,9 @@ def greedy_decode(
 
     ``draft`` (one row only): a guess of the output, e.g. the previous frame's. Its tokens are
     checked in one parallel pass and kept as long as they are what greedy decoding would
-    choose; decoding goes on token by token from the first difference. The result is greedy
+    choose; from the first difference decoding goes on token by token, and wherever its last two
+    tokens appear in the draft again, the draft's next tokens are checked in one pass the same
+    way (a description that gained or lost a phrase is mostly the old one). The result is greedy
     decoding's (up to float rounding), in far fewer steps when the guess is close.
     """
     limit = min(d.max_len for d in decoders)
@@ -239,17 +269,13 @@ def greedy_decode(
         raise ValueError(f"max_len {max_len} > max_output_tokens {limit}")
     memory = memories[0]
     b = memory.shape[0]
+    states = [d.start(m, k) for d, m, k in zip(decoders, memories, memory_masks, strict=True)]
+    if draft and b == 1:
+        return _drafted(decoders, list(draft), bos_id, eos_id, states, max_len)
     token = torch.full((b,), bos_id, dtype=torch.long, device=memory.device)  # (B,)
     done = torch.zeros(b, dtype=torch.bool, device=memory.device)  # (B,)
-    states = [d.start(m, k) for d, m, k in zip(decoders, memories, memory_masks, strict=True)]
     out = []
-    if draft and b == 1:
-        out = _verify(decoders, draft, bos_id, eos_id, states, max_len)
-        token = out[-1]
-        done |= token == eos_id
-        if done.all() or len(out) == max_len:
-            return torch.stack(out, dim=1)  # (1, T)
-    for position in range(len(out), max_len):
+    for position in range(max_len):
         scores = _next_scores(decoders, token[:, None], position, states)[:, 0]  # (B, V)
         token = _choose(scores, bos_id).masked_fill(done, PAD_ID)  # (B,)
         out.append(token)

@@ -147,7 +147,9 @@ class InterventionResult:
 class Counts:
     """Summable tallies. ``Counts()`` is the zero; ``a + b`` and ``sum(list_of_counts)`` work.
 
-    ``executed_ok`` counts correct interventions whose skill succeeded.
+    ``executed_ok`` counts correct interventions whose skill succeeded, ``unfinished`` those
+    whose skill was still running when the episode ended (:func:`decision_metrics` leaves them
+    out of execution success).
     """
 
     interventions: int = 0
@@ -160,6 +162,7 @@ class Counts:
     pre_empted: int = 0
     missed: int = 0
     executed_ok: int = 0
+    unfinished: int = 0
 
     @classmethod
     def zero(cls) -> Counts:
@@ -307,6 +310,7 @@ def _count(
         pre_empted=op.count("pre_empted"),
         missed=op.count("missed"),
         executed_ok=sum(r.outcome == "correct" and r.skill_ok is True for r in results),
+        unfinished=sum(r.outcome == "correct" and r.skill_ok is None for r in results),
     )
 
 
@@ -346,7 +350,10 @@ def decision_metrics(counts: Counts) -> DecisionMetrics:
 
     precision = correct / interventions (None with no interventions); recall = helped /
     opportunities (None with no opportunities); F1 their harmonic mean (None when both are None,
-    0.0 when only one is); execution_success = executed_ok / correct (None with no correct ones).
+    0.0 when only one is); execution_success = executed_ok / (correct - unfinished): of the
+    correct interventions whose skill ended, the share that succeeded (None with none). A skill
+    still running when the episode ended (the person finished the task first) is neither a
+    success nor a failure of the skill, so it is left out (``docs/decisions.md``).
     """
     precision = _ratio(counts.correct, counts.interventions)
     recall = _ratio(counts.helped, counts.opportunities)
@@ -354,7 +361,7 @@ def decision_metrics(counts: Counts) -> DecisionMetrics:
         precision=precision,
         recall=recall,
         f1=_harmonic_mean(precision, recall),
-        execution_success=_ratio(counts.executed_ok, counts.correct),
+        execution_success=_ratio(counts.executed_ok, counts.correct - counts.unfinished),
     )
 
 

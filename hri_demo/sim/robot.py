@@ -44,6 +44,8 @@ class RobotConfig:
     blocked_timeout: float = 12.0  # s of backing off before the skill gives up
     regrasps: int = 1  # times a move picks its object up again after it slipped from the gripper
     settle_time: float = 0.6  # s a dropped object is left to come to rest before the re-grasp
+    retargets: int = 3  # times a pick starts its approach again when the object moved meanwhile
+    moved: float = 0.01  # m (horizontal): an object this far from where the approach aimed moved
 
 
 @dataclass(frozen=True)
@@ -208,18 +210,34 @@ class Robot:
         return result
 
     def _pick(self, obj: str) -> Tick:
-        pos = self.world.position(obj)
-        if not self.reachable(pos[:2]):
-            raise SkillFailure("unreachable")
-        if obj in self.world.holder:
-            raise SkillFailure("held_by_person")
-        top = self.world.top(obj)
-        grasp = np.array([pos[0], pos[1], max(top - 0.025, 0.018)])  # pads clear the counter
-        self._open_fingers(self._clearance(obj))
-        yield from self._go(grasp + [0, 0, self.config.hover])
-        yield from self._go(grasp)
+        """Approach ``obj`` from above, grasp it and lift it. The approach aims at where the
+        object is; when it has moved by the time the gripper is above it or down at it (the
+        person nudged it, the world put it back in storage), the approach starts again from
+        where it is now, up to ``config.retargets`` times."""
+        for attempt in range(self.config.retargets + 1):
+            pos = self.world.position(obj)
+            if not self.reachable(pos[:2]):
+                raise SkillFailure("unreachable")
+            if obj in self.world.holder:
+                raise SkillFailure("held_by_person")
+            top = self.world.top(obj)
+            grasp = np.array([pos[0], pos[1], max(top - 0.025, 0.018)])  # pads clear the counter
+            self._open_fingers(self._clearance(obj))
+            yield from self._go(grasp + [0, 0, self.config.hover])
+            if self._moved(obj, pos) and attempt < self.config.retargets:
+                continue
+            yield from self._go(grasp)
+            if self._moved(obj, pos) and attempt < self.config.retargets:
+                yield from self._go(grasp + [0, 0, self.config.hover])  # up, clear of it
+                continue
+            break
         yield from self._grasp(obj)
         yield from self._go(grasp + [0, 0, self.config.hover + 0.08], carrying=obj)
+
+    def _moved(self, obj: str, aimed: np.ndarray) -> bool:
+        """Whether ``obj`` is now ``config.moved`` or more (horizontally) from ``aimed``."""
+        now = self.world.position(obj)
+        return float(np.linalg.norm(now[:2] - aimed[:2])) >= self.config.moved
 
     def _grasp(self, obj: str) -> Tick:
         self._close_fingers()
