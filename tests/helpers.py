@@ -1,4 +1,5 @@
-"""What several test files share: the fuzzing cases' time bound and the browser's launch."""
+"""What several test files share: the fuzzing cases' time bound, the browser's launch, and the
+stub that stands for a command's work in the bad-input tests."""
 
 from __future__ import annotations
 
@@ -49,3 +50,23 @@ def fuzz_settings(examples: int, *health_checks: HealthCheck) -> settings:
         derandomize=True,
         suppress_health_check=[HealthCheck.too_slow, *health_checks],
     )
+
+
+class Reached(Exception):
+    """The command got past its checks to the work (the stub that stands for it)."""
+
+
+def stop(*args, **kwargs):
+    raise Reached
+
+
+def stub_the_work(monkeypatch) -> None:
+    """The work of run, evaluate and describe replaced by :func:`stop`; no task files added."""
+    from hri_demo.cli import evaluate, run
+    from hri_demo.policies.learned import ViLingPolicy
+    from hri_demo.tasks.loader import TASK_FILES_VAR
+
+    monkeypatch.setattr(run, "run_episode", stop)
+    monkeypatch.setattr(evaluate, "run_jobs", stop)
+    monkeypatch.setattr(ViLingPolicy, "describe", stop)
+    monkeypatch.setenv(TASK_FILES_VAR, "")

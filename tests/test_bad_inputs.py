@@ -18,6 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from helpers import Reached, stop, stub_the_work
 
 from hri_demo.cli import describe, evaluate, run
 from hri_demo.cli import tasks as tasks_cli
@@ -26,21 +27,12 @@ from hri_demo.model.config import ModelConfig
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.vilingmmt import ViLingMMT, save_checkpoint
 from hri_demo.model.vocabulary import SPECIALS
-from hri_demo.policies.learned import ViLingPolicy
-from hri_demo.tasks.loader import TASK_FILES_VAR, load_tasks
+from hri_demo.tasks.loader import load_tasks
 from hri_demo.vocab import paths as locations
 
 ROOT = Path(__file__).resolve().parent.parent
 UNWRITABLE = Path("/sys/hri_demo_cannot_write_here")  # EPERM even for root
 needs_sys = pytest.mark.skipif(not Path("/sys").is_dir(), reason="needs Linux /sys")
-
-
-class Reached(Exception):
-    """The command got past its checks to the work (the stub that stands for it)."""
-
-
-def stop(*args, **kwargs):
-    raise Reached
 
 
 def call(main, argv, capsys):
@@ -66,11 +58,7 @@ def one_line(code, err: str, *names: str) -> str:
 
 @pytest.fixture
 def stubs(monkeypatch):
-    """The work of run, evaluate and describe replaced by :func:`stop`; no task files added."""
-    monkeypatch.setattr(run, "run_episode", stop)
-    monkeypatch.setattr(evaluate, "run_jobs", stop)
-    monkeypatch.setattr(ViLingPolicy, "describe", stop)
-    monkeypatch.setenv(TASK_FILES_VAR, "")
+    stub_the_work(monkeypatch)
 
 
 @pytest.fixture

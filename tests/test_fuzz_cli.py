@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from helpers import fuzz_settings, timed
+from helpers import Reached, fuzz_settings, stub_the_work, timed
 from hypothesis import HealthCheck, given
 from hypothesis import strategies as st
 
@@ -23,17 +23,7 @@ from hri_demo.model.config import ModelConfig
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.vilingmmt import ViLingMMT, save_checkpoint
 from hri_demo.model.vocabulary import SPECIALS
-from hri_demo.policies.learned import ViLingPolicy
-from hri_demo.tasks.loader import TASK_FILES_VAR
 from hri_demo.vocab import paths as locations
-
-
-class Reached(Exception):
-    """The command got past its checks to the work."""
-
-
-def stop(*args, **kwargs):
-    raise Reached
 
 
 @pytest.fixture(scope="module")
@@ -62,10 +52,7 @@ def files(tmp_path_factory) -> dict[str, str]:
 
 @pytest.fixture
 def stubs(monkeypatch):
-    monkeypatch.setattr(run, "run_episode", stop)
-    monkeypatch.setattr(evaluate, "run_jobs", stop)
-    monkeypatch.setattr(ViLingPolicy, "describe", stop)
-    monkeypatch.setenv(TASK_FILES_VAR, "")
+    stub_the_work(monkeypatch)
     monkeypatch.delenv("DISPLAY", raising=False)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)

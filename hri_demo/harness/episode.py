@@ -137,7 +137,7 @@ def run_episode(
             decision = agent.act(obs, s if agent.privileged else None)
             move = str(decision.move) if decision.move else None
             decisions.append(DecisionLog(s.time, s.robot.busy, move))
-            captions.append(_caption(s, decision, uses_heldout_references(split)))
+            captions.append(caption_of(s, decision, uses_heldout_references(split)))
             if explained:
                 explained.add(s.time, obs["image"], decision)
             started = time.perf_counter()
@@ -148,10 +148,10 @@ def run_episode(
             if overview:
                 writer.record(decision, info["intervention_outcomes"], obs["image"])
             elif writer:
-                _write_frames(writer, env, s)
+                write_policy_frames(writer, env, s)
             if terminated or truncated:
                 break
-        record = _record(env, policy, seed, split, decisions, captions)
+        record = episode_record(env, policy, seed, split, decisions, captions)
         if explained:
             explained.write()
         if overview:
@@ -164,7 +164,8 @@ def run_episode(
         env.close()
 
 
-def _write_frames(writer: VideoWriter, env: CollabEnv, s) -> None:
+def write_policy_frames(writer: VideoWriter, env: CollabEnv, s) -> None:
+    """The policy-view frames of one decision interval, with their caption lines."""
     said = s.utterances[-1][1] if s.utterances else ""
     doing = (
         f"robot: move({s.current_skill[1]}, {s.current_skill[2]})"
@@ -183,7 +184,7 @@ def visible_objects(world) -> list[str]:
     return sorted(o for o in world.objects if world.sim.bodies[o] in ids)
 
 
-def _caption(s, decision, heldout: bool) -> dict:
+def caption_of(s, decision, heldout: bool) -> dict:
     """One decision step's caption row: what the policy said, the five true references (the
     training family; the held-out family's five too on the held-out splits, under
     ``references_heldout``) and the true state they were written from (``state``: the
@@ -212,7 +213,8 @@ def caption_metrics(captions: list[dict]) -> dict:
     return {**bleu, "intent_accuracy": intent}
 
 
-def _record(env: CollabEnv, policy: str, seed: int, split: str, decisions, captions) -> dict:
+def episode_record(env: CollabEnv, policy: str, seed: int, split: str, decisions, captions) -> dict:
+    """What ``episode.json`` holds for an episode that has ended (SPEC §6)."""
     s = env.state
     score = score_episode(s.step_specs(), s.step_times(), s.interventions)
     metrics = decision_metrics(score.counts)

@@ -33,13 +33,13 @@ from hri_demo.envs.state import EpisodeConfig, Event
 from hri_demo.harness.episode import (
     DEFAULT_VIDEO_FPS,
     DecisionLog,
-    _caption,
-    _record,
-    _write_frames,
     add_speedup,
+    caption_of,
+    episode_record,
     policy_rng,
     run_episode,
     visible_objects,
+    write_policy_frames,
 )
 from hri_demo.harness.timeline import format_event, format_summary, format_timeline
 from hri_demo.harness.video import VideoWriter
@@ -453,7 +453,7 @@ class PlaySession:
         move = str(decision.move) if decision.move else None
         self.decisions.append(DecisionLog(s.time, s.robot.busy, move))
         heldout = uses_heldout_references(self.options.split)
-        self.captions.append(_caption(s, decision, heldout))
+        self.captions.append(caption_of(s, decision, heldout))
         return decision
 
     def _should_pause(self, decision: Decision) -> bool:
@@ -549,7 +549,7 @@ class PlaySession:
     def _frames(self) -> None:
         if self.env.frames:
             self.emit(_jpeg(self.env.frames[-1]))
-        _write_frames(self.writer, self.env, self.env.state)
+        write_policy_frames(self.writer, self.env, self.env.state)
 
     def _state(self, decision: Decision) -> None:
         s = self.env.state
@@ -577,7 +577,7 @@ class PlaySession:
     # --- the record ----------------------------------------------------------------------------
     def _save(self) -> dict:
         o, s = self.options, self.env.state
-        record = _record(self.env, o.policy, o.seed, o.split, self.decisions, self.captions)
+        record = episode_record(self.env, o.policy, o.seed, o.split, self.decisions, self.captions)
         record["person"] = "human" if self.interactive else "replayed human"
         refused = {(u["move_t"], u["object"], u["destination"]) for u in self.unwanted}
         for iv in record["interventions"]:
