@@ -656,3 +656,71 @@ def test_describe_names_an_unreadable_checkpoint_in_one_line(tmp_path, capsys):
     assert exit_.value.code == 2 and err.startswith("error: --checkpoint") and str(bad) in err
     assert len(err.splitlines()) == 1
     assert "\n" not in err
+
+
+@pytest.fixture(scope="module")
+def adapted(trained, tmp_path_factory):
+    """The tiny checkpoint taught one task file it never saw (a generated unseen task)."""
+    from hri_demo.scoring.splits import library_files
+
+    folder = tmp_path_factory.mktemp("adapt")
+    new = folder / "picnic_basket.toml"
+    source = library_files("train")[0].read_text()
+    new.write_text(source.replace("name = ", 'name = "picnic_basket"\n# was: ', 1))
+    out = folder / "adapted.pt"
+    args = ["--adapt", trained, "--tasks", new, "--out", out, "--episodes", "1", "--replay", "1"]
+    args += ["--epochs", "1", "--workers", "1", "--threads", "1"]
+    assert train([str(a) for a in args]) == 0
+    return trained, new, out, [str(a) for a in args]
+
+
+def test_adapting_grows_the_vocabulary_and_keeps_the_old_ids(adapted):
+    from hri_demo.tasks.loader import load_task
+    from hri_demo.vocab.text import tokenize
+
+    trained, new, out, _ = adapted
+    _, before = load_checkpoint(trained)
+    model, after = load_checkpoint(out)
+    old, grown = before["vocab"], after["vocab"]
+    assert grown[: len(old)] == old and len(grown) > len(old)
+    assert set(tokenize(load_task(new).intent)) <= set(grown)  # it can say the new intent
+    assert model.config.vocab_size == len(grown)
+    assert after["extra"]["adapted_tasks"] == ["picnic_basket"]
+    assert after["extra"]["adapted_from"] == str(trained)
+
+
+def test_an_adapted_checkpoint_runs_the_new_task(adapted):
+    from hri_demo.harness.episode import run_episode
+
+    _, new, out, _ = adapted
+    record = run_episode("picnic_basket", f"vilingmmt={out}", 0, "test").record
+    assert record["task"] == "picnic_basket" and record["captions"]
+
+
+def test_adapting_again_with_the_same_command_resumes_to_the_same_weights(adapted, capsys):
+    _, _, out, args = adapted
+    first = load_checkpoint(out)[0].state_dict()
+    assert train(args) == 0  # episodes and the member's epochs are on disk: nothing to redo
+    again = load_checkpoint(out)[0].state_dict()
+    assert all(torch.equal(first[k], again[k]) for k in first)
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--tasks", "make_tea"], "--adapt, --tasks and --out go together"),
+        (["--adapt", "missing.pt", "--tasks", "make_tea", "--out", "o.pt"], "--adapt: missing.pt"),
+        (["--adapt", "CKPT", "--tasks", "nope", "--out", "o.pt"], "--tasks: unknown nope"),
+        (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--dagger", "d"], "--dagger"),
+        (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),
+        (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
+    ],
+)
+def test_adapt_refuses_bad_arguments_in_one_line(trained, tmp_path, capsys, extra, message):
+    broken = tmp_path / "broken.toml"
+    broken.write_text('name = "broken"\nsteps = 3\n')
+    argv = [str(trained) if a == "CKPT" else str(broken) if a == "BROKEN" else a for a in extra]
+    with pytest.raises(SystemExit) as exit_:
+        train(argv)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and len(err.strip().splitlines()) == 1 and message in err, err

@@ -5,6 +5,9 @@
 is written after every stage-two epoch; running again with the same ``--out`` resumes from it.
 ``--dagger FOLDER`` adds the ``learner`` episodes of ``generate_data --learner``'s folder to stage
 two's data (DAgger's aggregated data set; stage one still trains on ``--data`` alone).
+``--adapt CKPT --tasks A,FILE.toml --out FILE`` teaches a trained checkpoint new tasks in minutes
+(:mod:`hri_demo.training.adapt`): their episodes are generated, and the ensemble fine-tunes on
+them with a replay of its own tasks' episodes.
 """
 
 from __future__ import annotations
@@ -12,7 +15,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail, file_or_fail
+from hri_demo.cli.tasks import resolve_tasks
+from hri_demo.tasks.loader import scan_tasks
+from hri_demo.training.adapt import AdaptOptions, adapt
 from hri_demo.training.recipes import CONFIGS
 from hri_demo.training.train import Options, ship, train
 from hri_demo.vocab.errors import HriError
@@ -37,7 +43,29 @@ def parser() -> ArgumentParser:
         " checkpoint)",
     )
     _stage_flags(ap)
+    _adapt_flags(ap)
     return ap
+
+
+def _adapt_flags(ap: ArgumentParser) -> None:
+    """``--adapt`` and the flags that go with it."""
+    ap.add_argument(
+        "--adapt",
+        type=Path,
+        metavar="CKPT",
+        help="teach this trained checkpoint the --tasks (names or task files) and write --out",
+    )
+    ap.add_argument("--tasks", help="with --adapt: the new tasks, comma-separated")
+    d = AdaptOptions()
+    for flag, default, what in (
+        ("--episodes", d.episodes, "training episodes of the new tasks"),
+        ("--replay", d.replay, "episodes of the checkpoint's own tasks, trained on beside them"),
+        ("--epochs", d.epochs, "stage-two epochs of each ensemble member"),
+        ("--workers", d.workers, "data-generation processes"),
+    ):
+        ap.add_argument(
+            flag, type=int, default=default, help=f"with --adapt: {what} (default {default})"
+        )
 
 
 def _stage_flags(ap: ArgumentParser) -> None:
@@ -79,8 +107,21 @@ def _stage_flags(ap: ArgumentParser) -> None:
     )
 
 
+RECIPE_FLAGS = (
+    "no_graph",
+    "detector",
+    "detector_only",
+    "dagger",
+    "members_in_turn",
+    "seed",
+    "ship",
+)
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    if args.adapt is not None or args.tasks is not None:
+        return adapt_main(args)
     if args.detector_only and (args.detector or args.ship is not None):
         flag = "--detector" if args.detector else "--ship"
         fail(f"--detector-only: {flag} does not go with it (stage one alone is trained and kept)")
@@ -102,4 +143,29 @@ def main(argv=None) -> int:
             print(json.dumps({"shipped": str(shipped), "bytes": ship(out, shipped)}))
     except HriError as err:
         fail(str(err))
+    return 0
+
+
+def adapt_main(args) -> int:
+    """``train --adapt CKPT --tasks LIST --out FILE``."""
+    if args.adapt is None or args.tasks is None or args.out is None:
+        fail("--adapt, --tasks and --out go together (train --adapt CKPT --tasks A,B --out FILE)")
+    given = [f for f in RECIPE_FLAGS if getattr(args, f) not in (None, False, [])]
+    if given:
+        fail(f"--adapt: --{given[0].replace('_', '-')} does not go with it (it keeps the recipe)")
+    checkpoint_or_fail(args.adapt, "--adapt")
+    tasks = resolve_tasks(args.tasks, scan_tasks(), "--tasks")
+    file_or_fail(args.out, "--out")
+    options = AdaptOptions(
+        episodes=args.episodes,
+        replay=args.replay,
+        epochs=args.epochs,
+        threads=args.threads,
+        workers=args.workers,
+    )
+    try:
+        out = adapt(args.adapt, tasks, args.out, options)
+    except HriError as err:
+        fail(str(err))
+    print(json.dumps({"adapted": str(out), "tasks": tasks}))
     return 0

@@ -45,19 +45,23 @@ def generate(
     randomise_look: float | None = None,
     learner: Learner | None = None,
     map_jobs: Callable[[Callable, Iterable], Iterator] | None = None,
+    tasks: list[str] | None = None,
 ) -> dict:
     """Write the first ``episodes`` episodes of ``split`` (default :data:`DEFAULT_EPISODES`)
     under ``out/split/episodes`` with ``workers`` processes, those of ``learner.only`` alone;
     ``randomise_look``: the share of episodes whose look is randomised (default
     :data:`DEFAULT_RANDOMISE_LOOK`); ``map_jobs(fn, jobs)``: where the episodes run (by default
-    ``workers`` worker processes here; ``hri_demo.harness`` has a Ray one). Returns the split's
-    dataset card."""
+    ``workers`` worker processes here; ``hri_demo.harness`` has a Ray one); ``tasks``: the tasks
+    episodes cycle through (default: every task of the registry). Returns the split's dataset
+    card."""
     if split not in SPLITS:
         raise DataError(f"--split {split!r}: use one of {', '.join(SPLITS)}")
     look = DEFAULT_RANDOMISE_LOOK.get(split, 0.0) if randomise_look is None else randomise_look
     episodes = DEFAULT_EPISODES[split] if episodes is None else episodes
     check_sizes(episodes, workers, look)
-    tasks = task_names()
+    tasks = task_names() if tasks is None else list(tasks)
+    if not tasks:
+        raise DataError("--tasks: no task given")
     folder = out / split / "episodes"
     check_folder(folder, out, look, learner)
     jobs = [

@@ -1,0 +1,168 @@
+"""Teaching a trained checkpoint new tasks in minutes (:func:`adapt`, ``train --adapt``).
+
+The new tasks' training episodes are generated (``options.episodes`` over the new tasks) beside
+the first ``options.replay`` episodes of the training split of the checkpoint's own tasks (the
+six in ``tasks/``: the replay that keeps what it knew). The vocabulary grows by the new words
+(old words keep their ids; a new word's embedding starts at the mean of the old words'), the
+relation prior adds the new episodes' co-occurrence counts, and every encoder-decoder of the
+ensemble trains ``options.epochs`` more stage-two epochs on both, at a lower learning rate, on the
+checkpoint's frozen detector. The data go to ``OUT.adapt/`` beside the output; running the same
+command again resumes: episodes on disk are kept and each member's epochs so far too.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hri_demo.data.dataset import SimDataset
+from hri_demo.data.split import generate
+from hri_demo.model.relation import CooccurrenceCounts
+from hri_demo.model.vilingmmt import (
+    CHECKPOINT_ERRORS,
+    ViLingMMT,
+    load_checkpoint,
+    load_members,
+    save_checkpoint,
+)
+from hri_demo.model.vocabulary import SPECIALS, Vocabulary
+from hri_demo.tasks.loader import scan_tasks
+from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
+from hri_demo.training.train import build_vocabulary
+from hri_demo.vocab.errors import TrainingError, reason
+from hri_demo.vocab.paths import TASKS_DIR
+
+#: state-dict entries with one row per vocabulary word (the utterance and output embeddings and
+#: the tied output layer)
+VOCAB_ROWS = ("language.token.weight", "decoder.embed.token.weight", "decoder.head.weight")
+
+
+@dataclass(frozen=True)
+class AdaptOptions:
+    """How ``train --adapt`` teaches the new tasks (its flags)."""
+
+    episodes: int = 48  # training episodes of the new tasks (they cycle through them)
+    replay: int = 48  # episodes of the checkpoint's own tasks' training split
+    epochs: int = 4  # stage-two epochs of each ensemble member
+    lr: float = 5e-4  # peak learning rate (the recipe's is 1e-3)
+    batch: int = 64
+    threads: int = 2  # torch threads
+    workers: int = 2  # data-generation processes
+    seed: int = 0
+
+
+def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
+    """Write ``out``: ``checkpoint`` taught the registry's tasks ``tasks`` (see the module)."""
+    if options.episodes < 1 or options.replay < 0 or options.epochs < 1:
+        raise TrainingError("--episodes and --epochs must be >= 1, --replay >= 0")
+    started = time.perf_counter()
+    torch.set_num_threads(options.threads)
+    try:
+        model, blob = load_checkpoint(Path(checkpoint))
+    except CHECKPOINT_ERRORS as err:
+        raise TrainingError(
+            f"--adapt {checkpoint}: not a readable ViLing-MMT checkpoint ({reason(err)})"
+        ) from None
+    own = [t for t in scan_tasks(TASKS_DIR).tasks if t not in tasks]  # the tasks it knows
+    work = out.with_name(out.stem + ".adapt")
+    new_data = _generate(work / "new", tasks, options.episodes, options.workers)
+    data = new_data
+    if options.replay:
+        data = new_data + _generate(work / "replay", own, options.replay, options.workers)
+    vocab = grown_vocabulary(Vocabulary(tuple(blob["vocab"])), build_vocabulary(data))
+    members = [grown(m, len(vocab)) for m in load_members(model, blob)]
+    for member in members[1:]:
+        member.detector = members[0].detector
+    detected = detect_split(members[0], data)
+    frames = len(new_data)  # the new episodes' frames come first
+    prior = CooccurrenceCounts.from_dict(blob["prior"]) + prior_from(detected[:frames])
+    cached = cache_split(members[0], data, vocab, prior, detected)
+    recipe = blob["extra"].get("train_config", {})
+    dropouts = [recipe.get("word_dropout", 0.0), *recipe.get("ensemble_word_dropout", ())]
+    dropouts += [0.0] * (len(members) - len(dropouts))
+    rngs = np.random.default_rng(options.seed).spawn(len(members))
+    for i, (member, dropout, rng) in enumerate(zip(members, dropouts, rngs, strict=True)):
+        _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng)
+    extra = {
+        **blob["extra"],
+        "adapted_from": str(checkpoint),
+        "adapted_tasks": list(tasks),
+        "adapt_options": asdict(options),
+        "adapt_seconds": round(time.perf_counter() - started, 1),
+    }
+    save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
+    return out
+
+
+def _generate(root: Path, tasks: list[str], episodes: int, workers: int) -> SimDataset:
+    generate("train", episodes, root, workers, tasks=tasks)
+    return SimDataset(root, "train")
+
+
+def grown_vocabulary(old: Vocabulary, new: Vocabulary) -> Vocabulary:
+    """``old`` with the words of ``new`` it lacks appended (sorted): old ids are kept."""
+    more = sorted(set(new.words) - set(old.words) - set(SPECIALS))
+    return Vocabulary((*old.words, *more))
+
+
+def grown(model: ViLingMMT, size: int) -> ViLingMMT:
+    """A copy of ``model`` with ``size`` vocabulary rows: the old rows, then each new one the
+    mean of the old words' rows (so a new word starts as an average word, not as noise)."""
+    state = model.state_dict()
+    old = model.config.vocab_size
+    for key in VOCAB_ROWS:
+        rows = state[key]
+        mean = rows[len(SPECIALS) :].mean(0, keepdim=True)  # (1, d)
+        state[key] = torch.cat([rows, mean.expand(size - old, -1)], dim=0)  # (size, d)
+    bigger = ViLingMMT(replace(model.config, vocab_size=size))
+    bigger.load_state_dict(state)
+    return bigger.eval()
+
+
+def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng) -> None:
+    """Member ``i``'s stage-two epochs, checkpointed after each into ``work/member{i}.pt``
+    (a run that stopped resumes from the last epoch written)."""
+    path = work / f"member{i}.pt"
+    done = 0
+    if path.exists():
+        saved, blob = load_checkpoint(path)
+        if saved.config.vocab_size == len(vocab):
+            member.load_state_dict(saved.state_dict())
+            done = blob["extra"].get("epoch", 0)
+    if done >= options.epochs:
+        return
+    log = _Log(work / f"member{i}.log.jsonl")
+
+    def save(epoch: int) -> None:
+        extra = {"epoch": done + epoch}
+        save_checkpoint(path, member, vocab.to_json(), prior.to_dict(), extra)
+
+    train_encoder_decoder(
+        member,
+        cached,
+        options.epochs - done,
+        options.batch,
+        options.lr,
+        rng,
+        log,
+        save,
+        done_epochs=done,
+        word_dropout=dropout,
+        bar=(f"member {i + 1}", None),
+    )
+
+
+class _Log:
+    """Training log rows as JSON lines in a file beside the member's checkpoint."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __call__(self, row: dict) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(row) + "\n")
