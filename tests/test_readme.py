@@ -4,6 +4,7 @@ project text that names a work session (the issue asks for documentation of toda
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -88,3 +89,43 @@ def test_no_project_text_names_a_work_session():
     )
     assert found.returncode in (0, 1), found.stderr  # 1: nothing found; more: git failed
     assert found.stdout == "", "project text names a work session:\n" + found.stdout
+
+
+def adding_a_task_commands() -> list[list[str]]:
+    """The ``python -m hri_demo.…`` commands of README's "Adding a task", as argument lists."""
+    text = README.read_text(encoding="utf-8")
+    section = text[text.index("## Adding a task") :]
+    section = section[: section.index("\n## ", 3)]
+    return [c.split() for c in re.findall(r"`(python -m hri_demo\.[^`]+)`", section)]
+
+
+def test_every_command_of_adding_a_task_gets_past_its_checks(tmp_path, monkeypatch, capsys):
+    """Each command of the section, FILE a copy of a shipped task under a new name, reaches its
+    work (stubbed here: the slow test runs them) or, for the checks, finishes."""
+    from helpers import Reached, stub_the_work
+
+    from hri_demo.cli import evaluate, run, tasks, train
+
+    stub_the_work(monkeypatch)
+    def adapt(checkpoint, tasks, out, options):  # the checkpoint, as if taught: evaluate reads it
+        shutil.copyfile(checkpoint, out)
+        raise Reached
+
+    monkeypatch.setattr(train, "adapt", adapt)
+    file = tmp_path / "my_tea.toml"
+    source = (ROOT / "tasks" / "make_tea.toml").read_text()
+    file.write_text(source.replace('name = "make_tea"', 'name = "my_tea"'))
+    mains = {"tasks": tasks.main, "run": run.main, "train": train.main, "evaluate": evaluate.main}
+    commands = adding_a_task_commands()
+    assert [c[2].removeprefix("hri_demo.") for c in commands] == [
+        "tasks", "tasks", "run", "train", "evaluate"]  # fmt: skip
+    for command in commands:
+        argv = [str(file) if a == "FILE" else a.replace("FILE", str(file)) for a in command[3:]]
+        argv = [a.replace("runs/", f"{tmp_path}/runs/") for a in argv]
+        if command[2] == "hri_demo.evaluate":
+            argv += ["--out", str(tmp_path / "eval")]
+        try:
+            code = mains[command[2].removeprefix("hri_demo.")](argv)
+        except Reached:
+            code = "work"
+        assert code in (0, "work"), (command, capsys.readouterr().err)
