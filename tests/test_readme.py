@@ -107,6 +107,7 @@ def test_every_command_of_adding_a_task_gets_past_its_checks(tmp_path, monkeypat
     from hri_demo.cli import evaluate, run, tasks, train
 
     stub_the_work(monkeypatch)
+
     def adapt(checkpoint, tasks, out, options):  # the checkpoint, as if taught: evaluate reads it
         shutil.copyfile(checkpoint, out)
         raise Reached

@@ -660,8 +660,14 @@ def test_describe_names_an_unreadable_checkpoint_in_one_line(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def adapted(trained, tmp_path_factory):
-    """The tiny checkpoint taught one task file it never saw (a generated unseen task)."""
+    """The tiny checkpoint taught one task file it never saw (a generated unseen task). The
+    file joins this process's task registry for the module's tests only."""
+    import os
+
     from hri_demo.scoring.splits import library_files
+    from hri_demo.tasks.loader import TASK_FILES_VAR
+
+    registry = os.environ.get(TASK_FILES_VAR)
 
     folder = tmp_path_factory.mktemp("adapt")
     new = folder / "picnic_basket.toml"
@@ -671,7 +677,11 @@ def adapted(trained, tmp_path_factory):
     args = ["--adapt", trained, "--tasks", new, "--out", out, "--episodes", "1", "--replay", "1"]
     args += ["--epochs", "1", "--workers", "1", "--threads", "1"]
     assert train([str(a) for a in args]) == 0
-    return trained, new, out, [str(a) for a in args]
+    yield trained, new, out, [str(a) for a in args]
+    if registry is None:
+        os.environ.pop(TASK_FILES_VAR, None)
+    else:
+        os.environ[TASK_FILES_VAR] = registry
 
 
 def test_adapting_grows_the_vocabulary_and_keeps_the_old_ids(adapted):
