@@ -27,6 +27,7 @@ from collections import Counter
 from pathlib import Path
 
 from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.tasks.loader import task_names
 
 
@@ -54,24 +55,18 @@ def report(policy: str, split: str, rows: list[dict]) -> None:
     every = skills(ok)
     correct = [s for s in every if s["outcome"] == "correct"]
     results = [s["result"] for s in correct]
-    finished = [r for r in results if r != "unfinished"]
-    summary = finished.count("ok") / len(finished) if finished else float("nan")
+    metrics = decision_metrics(sum((Counts(**r["counts"]) for r in ok), Counts()))
+    summary = metrics.execution_success  # the summary's definition (unfinished left out)
     counted = sum(r == "ok" for r in results) / len(results) if results else float("nan")
     print(
         f"{policy:>10} {split:>8}: {len(ok)} episodes ({len(errors)} errors), completed {done},"
         f" {len(every)} skills, {len(correct)} on correct interventions:"
-        f" execution success {summary:.3f}"
+        f" execution success {'—' if summary is None else f'{summary:.3f}'}"
         f" (with unfinished counted as failures {counted:.3f};"
         f" unfinished {results.count('unfinished')})"
     )
     tally = Counter(s["outcome"] for s in every)
-    counts = {
-        k: sum(r["counts"][k] for r in ok)
-        for k in ("interventions", "correct", "helped", "opportunities")
-    }
-    p = counts["correct"] / counts["interventions"] if counts["interventions"] else 0.0
-    r = counts["helped"] / counts["opportunities"] if counts["opportunities"] else 0.0
-    f1 = 2 * p * r / (p + r) if p + r else 0.0
+    f1 = metrics.f1 or 0.0
     print(
         f"{'':>20}  outcomes: "
         + ", ".join(f"{k} {tally[k]}" for k in ("correct", "too_early", "late", "wrong"))

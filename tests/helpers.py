@@ -8,6 +8,10 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, settings
 
+from hri_demo.cli import evaluate, run
+from hri_demo.policies.learned import ViLingPolicy
+from hri_demo.tasks.loader import TASK_FILES_VAR
+
 #: the distribution's Chromium, which Playwright's client drives (``playwright install`` cannot
 #: download here); without it the browser tests skip
 CHROMIUM = Path("/usr/bin/chromium")
@@ -62,10 +66,6 @@ def stop(*args, **kwargs):
 
 def stub_the_work(monkeypatch) -> None:
     """The work of run, evaluate and describe replaced by :func:`stop`; no task files added."""
-    from hri_demo.cli import evaluate, run
-    from hri_demo.policies.learned import ViLingPolicy
-    from hri_demo.tasks.loader import TASK_FILES_VAR
-
     monkeypatch.setattr(run, "run_episode", stop)
     monkeypatch.setattr(evaluate, "run_jobs", stop)
     monkeypatch.setattr(ViLingPolicy, "describe", stop)
