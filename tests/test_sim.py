@@ -103,6 +103,49 @@ def test_without_regrasps_a_slip_ends_the_skill():
     assert grasps == 1
 
 
+def knocked_aside_at_the_grasp(retargets: int):
+    """A napkin move whose first grasp closes on nothing: as the fingers start to close, the
+    napkin lands 6 cm aside (knocked over from its edge). The skill's result and the napkin's
+    place 1 s later."""
+    w = World({"napkin": 0})
+    r = Robot(w, RobotConfig(retargets=retargets))
+    grasp, knocked = r._grasp, []
+
+    def knocking(obj):
+        if not knocked:
+            x, y, _ = w.position(obj)
+            w.sim.set_base_pose(obj, (x + 0.06, y, w.heights[obj] / 2))
+            knocked.append(True)
+        yield from grasp(obj)
+
+    r._grasp = knocking
+    r.start_move("napkin", "tray")
+    result = None
+    for _ in range(6000):
+        result = r.tick()
+        w.sim.step()
+        if result is not None:
+            break
+    for _ in range(240):
+        r.tick()
+        w.sim.step()
+    place = w.location("napkin")
+    w.close()
+    return result, place
+
+
+def test_a_grasp_that_knocked_its_object_aside_aims_again():
+    result, place = knocked_aside_at_the_grasp(retargets=3)
+    assert result is not None and result.ok, result
+    assert place == "tray"
+
+
+def test_without_retargets_a_knocked_object_ends_the_skill_without_contact():
+    result, place = knocked_aside_at_the_grasp(retargets=0)
+    assert result is not None and not result.ok and result.reason == "no_contact"
+    assert place != "tray"
+
+
 def test_grasp_out_of_reach_fails_cleanly_and_leaves_the_object():
     w = World({"cup": 0})
     w.sim.set_base_pose("cup", (-0.45, -0.2, w.heights["cup"] / 2))

@@ -715,6 +715,37 @@ def test_adapting_again_with_the_same_command_resumes_to_the_same_weights(adapte
     assert all(torch.equal(first[k], again[k]) for k in first)
 
 
+def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_turn(
+    data, trained, adapted, tmp_path
+):
+    """With --threads 2 the members of an ensemble fine-tune at once, one process each, to the
+    very weights --threads 1 (one after another) gives; the same seed, the same weights."""
+    import shutil
+
+    _, new, _, args = adapted
+    ensemble = tmp_path / "ensemble.pt"
+    recipe = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(ensemble)]
+    assert train([*recipe, "--detector", str(trained), "--threads", "1"]) == 0
+
+    def adapt(name: str, threads: str) -> list[dict]:
+        out = tmp_path / name
+        shutil.copytree(
+            Path(args[args.index("--out") + 1]).with_suffix(".adapt"),
+            out.with_suffix(".adapt"),
+            ignore=shutil.ignore_patterns("member*"),
+        )  # the episodes, not the fine-tuned members
+        flags = ["--adapt", str(ensemble), "--tasks", str(new), "--out", str(out)]
+        flags += ["--episodes", "1", "--replay", "1", "--epochs", "1", "--workers", "1"]
+        assert train([*flags, "--threads", threads]) == 0
+        blob = load_checkpoint(out)[1]
+        return [blob["state_dict"], *(m["state_dict"] for m in blob["members"])]
+
+    in_turn, at_once = adapt("in_turn.pt", "1"), adapt("at_once.pt", "2")
+    assert len(in_turn) == len(at_once) == 2
+    for x, y in zip(in_turn, at_once, strict=True):
+        assert x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [

@@ -41,8 +41,9 @@ from hri_demo.vocab.actions import encode
 # storage or outside every place, beyond the person's arm goes back to its slot (episodes without
 # such a push are as 5 wrote them: 1 of data7's 240 and 2 of data8's 64 learner episodes);
 # 8: the robot's pick aims again at an object that moved during its approach (episodes in which
-# none did are as 7 wrote them)
-GENERATOR_VERSION = "8"
+# none did are as 7 wrote them); 9: and after a grasp that closed on nothing because the object
+# moved (knocked over or aside by the fingers; episodes without such a grasp are as 8 wrote them)
+GENERATOR_VERSION = "9"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 

@@ -213,8 +213,11 @@ class Robot:
         """Approach ``obj`` from above, grasp it and lift it. The approach aims at where the
         object is; when it has moved by the time the gripper is above it or down at it (the
         person nudged it, the world put it back in storage), the approach starts again from
-        where it is now, up to ``config.retargets`` times."""
+        where it is now, up to ``config.retargets`` times. A grasp that closes on nothing because
+        the fingers knocked the object over or aside (a napkin standing on its edge) counts as
+        such a move too."""
         for attempt in range(self.config.retargets + 1):
+            last = attempt == self.config.retargets
             pos = self.world.position(obj)
             if not self.reachable(pos[:2]):
                 raise SkillFailure("unreachable")
@@ -224,14 +227,20 @@ class Robot:
             grasp = np.array([pos[0], pos[1], max(top - 0.025, 0.018)])  # pads clear the counter
             self._open_fingers(self._clearance(obj))
             yield from self._go(grasp + [0, 0, self.config.hover])
-            if self._moved(obj, pos) and attempt < self.config.retargets:
+            if self._moved(obj, pos) and not last:
                 continue
             yield from self._go(grasp)
-            if self._moved(obj, pos) and attempt < self.config.retargets:
+            if self._moved(obj, pos) and not last:
+                yield from self._go(grasp + [0, 0, self.config.hover])  # up, clear of it
+                continue
+            try:
+                yield from self._grasp(obj)
+            except SkillFailure:
+                if last or not self._moved(obj, pos):
+                    raise
                 yield from self._go(grasp + [0, 0, self.config.hover])  # up, clear of it
                 continue
             break
-        yield from self._grasp(obj)
         yield from self._go(grasp + [0, 0, self.config.hover + 0.08], carrying=obj)
 
     def _moved(self, obj: str, aimed: np.ndarray) -> bool:

@@ -6,13 +6,17 @@ six in ``tasks/``: the replay that keeps what it knew). The vocabulary grows by 
 (old words keep their ids; a new word's embedding starts at the mean of the old words'), the
 relation prior adds the new episodes' co-occurrence counts, and every encoder-decoder of the
 ensemble trains ``options.epochs`` more stage-two epochs on both, at a lower learning rate, on the
-checkpoint's frozen detector. The data go to ``OUT.adapt/`` beside the output; running the same
-command again resumes: episodes on disk are kept and each member's epochs so far too.
+checkpoint's frozen detector; with a thread for each (``options.threads``), the members train side
+by side, one process each, as ``train`` trains an ensemble. The data go to ``OUT.adapt/`` beside
+the output; running the same command again resumes: episodes on disk are kept and each member's
+epochs so far too.
 """
 
 from __future__ import annotations
 
 import json
+import multiprocessing
+import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -33,8 +37,8 @@ from hri_demo.model.vilingmmt import (
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
-from hri_demo.training.train import build_vocabulary
-from hri_demo.vocab.errors import TrainingError, reason
+from hri_demo.training.train import build_vocabulary, thread_shares
+from hri_demo.vocab.errors import HriError, TrainingError, reason
 from hri_demo.vocab.paths import TASKS_DIR
 
 #: state-dict entries with one row per vocabulary word (the utterance and output embeddings and
@@ -86,8 +90,15 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     dropouts = [recipe.get("word_dropout", 0.0), *recipe.get("ensemble_word_dropout", ())]
     dropouts += [0.0] * (len(members) - len(dropouts))
     rngs = np.random.default_rng(options.seed).spawn(len(members))
-    for i, (member, dropout, rng) in enumerate(zip(members, dropouts, rngs, strict=True)):
-        _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng)
+    jobs = [
+        (member, i, work, cached, vocab, prior, options, dropout, rng)
+        for i, (member, dropout, rng) in enumerate(zip(members, dropouts, rngs, strict=True))
+    ]
+    if 2 <= len(members) <= options.threads:
+        _side_by_side(jobs, options.threads)
+    else:
+        for job in jobs:
+            _fine_tune(*job)
     extra = {
         **blob["extra"],
         "adapted_from": str(checkpoint),
@@ -124,7 +135,42 @@ def grown(model: ViLingMMT, size: int) -> ViLingMMT:
     return bigger.eval()
 
 
-def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng) -> None:
+def _side_by_side(jobs: list[tuple], threads: int) -> None:
+    """Each job's :func:`_fine_tune` in a process of its own (forked: it inherits the cached
+    inputs), ``threads`` shared out between them; then each member takes the weights its
+    process wrote. A member whose process failed is named in the error; its epochs so far stay
+    in its file and the same command resumes it."""
+    fork = multiprocessing.get_context("fork")
+    procs = [
+        fork.Process(target=_member_process, args=(job, n))
+        for job, n in zip(jobs, thread_shares(threads, len(jobs)), strict=True)
+    ]
+    for proc in procs:
+        proc.start()
+    for proc in procs:
+        proc.join()
+    for job, proc in zip(jobs, procs, strict=True):
+        member, i, work = job[:3]
+        if proc.exitcode:
+            raise TrainingError(
+                f"{work}: member {i + 1}'s fine-tuning stopped (exit code {proc.exitcode}; log"
+                f" {work / f'member{i}.log.jsonl'}): run the same command again to resume it"
+            )
+        member.load_state_dict(load_checkpoint(work / f"member{i}.pt")[0].state_dict())
+
+
+def _member_process(job: tuple, threads: int) -> None:
+    """One member's fine-tuning with ``threads`` torch threads; an error is one line on stderr
+    and exit code 2, as the command line gives it."""
+    torch.set_num_threads(threads)
+    try:
+        _fine_tune(*job, position=job[1])
+    except HriError as err:
+        sys.stderr.write(f"error: {err}\n")
+        sys.exit(2)
+
+
+def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, position=None) -> None:
     """Member ``i``'s stage-two epochs, checkpointed after each into ``work/member{i}.pt``
     (a run that stopped resumes from the last epoch written)."""
     path = work / f"member{i}.pt"
@@ -137,6 +183,7 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng) -> 
     if done >= options.epochs:
         return
     log = _Log(work / f"member{i}.log.jsonl")
+    torch.manual_seed(int(rng.integers(2**62)))  # the model's dropout: from the one seed too
 
     def save(epoch: int) -> None:
         extra = {"epoch": done + epoch}
@@ -153,7 +200,7 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng) -> 
         save,
         done_epochs=done,
         word_dropout=dropout,
-        bar=(f"member {i + 1}", None),
+        bar=(f"member {i + 1}", position),
     )
 
 

@@ -12,12 +12,21 @@ downloaded here.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 #: The intent a description states while the person's goal cannot be known yet.
 NEUTRAL_INTENT = "it is not yet clear what the person is doing"
 
 
 def tokenize(text: str) -> list[str]:
-    """The project's one tokenization (see the module docstring)."""
+    """The project's one tokenization (see the module docstring). A new list each call."""
+    return list(_tokens(text))
+
+
+@lru_cache(maxsize=1 << 16)
+def _tokens(text: str) -> tuple[str, ...]:
+    """:func:`tokenize`, remembered: scoring an evaluation tokenizes the same few thousand
+    reference sentences hundreds of thousands of times."""
     text = text.lower().replace("\u2019", "'")
     chars = []
     for c in text:
@@ -28,4 +37,4 @@ def tokenize(text: str) -> list[str]:
         else:
             chars.append(" ")
     tokens = (w.strip("'") for w in "".join(chars).split())
-    return [w for w in tokens if w]
+    return tuple(w for w in tokens if w)
