@@ -62,31 +62,45 @@ def test_robot_moves_an_object_by_a_contact_checked_grasp():
     w.close()
 
 
-def drop_mid_carry(regrasps: int):
-    """A cup move whose grasp lets go 0.3 s after the lift-off began: the skill's result, the
-    cup's place 1 s later and how many times the gripper took hold of it."""
-    w = World({"cup": 0})
-    r = Robot(w, RobotConfig(regrasps=regrasps))
-    r.start_move("cup", "tray")
-    result, grasps, dropped, held_ticks = None, 0, False, 0
+def move_and_settle(w, r, obj: str, destination: str, after_tick=None):
+    """Start ``move(obj, destination)``, tick until the skill ends (at most 6000 ticks, calling
+    ``after_tick()`` after each), then 1 s more; the skill's result and ``obj``'s place then.
+    Closes the world."""
+    r.start_move(obj, destination)
+    result = None
     for _ in range(6000):
-        was_holding = r.holding
         result = r.tick()
         w.sim.step()
-        grasps += r.holding == "cup" and was_holding is None
-        held_ticks = held_ticks + 1 if r.holding else 0
-        if not dropped and held_ticks == int(0.3 / w.sim.time_step):
-            w.sim.detach(r._constraint)  # the grasp fails: the cup falls from the fingers
-            r._constraint, dropped = None, True
-            r._open_fingers()
+        if after_tick is not None:
+            after_tick()
         if result is not None:
             break
     for _ in range(240):
         r.tick()
         w.sim.step()
-    place = w.location("cup")
+    place = w.location(obj)
     w.close()
-    return result, place, grasps
+    return result, place
+
+
+def drop_mid_carry(regrasps: int):
+    """A cup move whose grasp lets go 0.3 s after the lift-off began: the skill's result, the
+    cup's place 1 s later and how many times the gripper took hold of it."""
+    w = World({"cup": 0})
+    r = Robot(w, RobotConfig(regrasps=regrasps))
+    seen = {"grasps": 0, "dropped": False, "held_ticks": 0, "holding": None}
+
+    def after_tick():
+        seen["grasps"] += r.holding == "cup" and seen["holding"] is None
+        seen["holding"] = r.holding
+        seen["held_ticks"] = seen["held_ticks"] + 1 if r.holding else 0
+        if not seen["dropped"] and seen["held_ticks"] == int(0.3 / w.sim.time_step):
+            w.sim.detach(r._constraint)  # the grasp fails: the cup falls from the fingers
+            r._constraint, seen["dropped"] = None, True
+            r._open_fingers()
+
+    result, place = move_and_settle(w, r, "cup", "tray", after_tick)
+    return result, place, seen["grasps"]
 
 
 def test_a_slipped_object_is_picked_up_again_and_placed():
@@ -119,19 +133,7 @@ def knocked_aside_at_the_grasp(retargets: int):
         yield from grasp(obj)
 
     r._grasp = knocking
-    r.start_move("napkin", "tray")
-    result = None
-    for _ in range(6000):
-        result = r.tick()
-        w.sim.step()
-        if result is not None:
-            break
-    for _ in range(240):
-        r.tick()
-        w.sim.step()
-    place = w.location("napkin")
-    w.close()
-    return result, place
+    return move_and_settle(w, r, "napkin", "tray")
 
 
 def test_a_grasp_that_knocked_its_object_aside_aims_again():

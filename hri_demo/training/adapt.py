@@ -15,8 +15,6 @@ epochs so far too.
 from __future__ import annotations
 
 import json
-import multiprocessing
-import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -37,8 +35,8 @@ from hri_demo.model.vilingmmt import (
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
-from hri_demo.training.train import build_vocabulary, thread_shares
-from hri_demo.vocab.errors import HriError, TrainingError, reason
+from hri_demo.training.train import build_vocabulary, in_processes, thread_shares
+from hri_demo.vocab.errors import TrainingError, reason
 from hri_demo.vocab.paths import TASKS_DIR
 
 #: state-dict entries with one row per vocabulary word (the utterance and output embeddings and
@@ -136,38 +134,26 @@ def grown(model: ViLingMMT, size: int) -> ViLingMMT:
 
 
 def _side_by_side(jobs: list[tuple], threads: int) -> None:
-    """Each job's :func:`_fine_tune` in a process of its own (forked: it inherits the cached
-    inputs), ``threads`` shared out between them; then each member takes the weights its
-    process wrote. A member whose process failed is named in the error; its epochs so far stay
-    in its file and the same command resumes it."""
-    fork = multiprocessing.get_context("fork")
-    procs = [
-        fork.Process(target=_member_process, args=(job, n))
-        for job, n in zip(jobs, thread_shares(threads, len(jobs)), strict=True)
-    ]
-    for proc in procs:
-        proc.start()
-    for proc in procs:
-        proc.join()
-    for job, proc in zip(jobs, procs, strict=True):
+    """Each job's :func:`_fine_tune` in a process of its own (:func:`in_processes`: it inherits
+    the cached inputs), ``threads`` shared out between them; then each member takes the weights
+    its process wrote. A member whose process failed is named in the error; its epochs so far
+    stay in its file and the same command resumes it."""
+    shares = thread_shares(threads, len(jobs))
+    codes = in_processes([(_fine_tune_with, (job, n)) for job, n in zip(jobs, shares, strict=True)])
+    for job, code in zip(jobs, codes, strict=True):
         member, i, work = job[:3]
-        if proc.exitcode:
+        if code:
             raise TrainingError(
-                f"{work}: member {i + 1}'s fine-tuning stopped (exit code {proc.exitcode}; log"
+                f"{work}: member {i + 1}'s fine-tuning stopped (exit code {code}; log"
                 f" {work / f'member{i}.log.jsonl'}): run the same command again to resume it"
             )
         member.load_state_dict(load_checkpoint(work / f"member{i}.pt")[0].state_dict())
 
 
-def _member_process(job: tuple, threads: int) -> None:
-    """One member's fine-tuning with ``threads`` torch threads; an error is one line on stderr
-    and exit code 2, as the command line gives it."""
+def _fine_tune_with(job: tuple, threads: int) -> None:
+    """One member's fine-tuning with ``threads`` torch threads, its bar on line ``i``."""
     torch.set_num_threads(threads)
-    try:
-        _fine_tune(*job, position=job[1])
-    except HriError as err:
-        sys.stderr.write(f"error: {err}\n")
-        sys.exit(2)
+    _fine_tune(*job, position=job[1])
 
 
 def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, position=None) -> None:

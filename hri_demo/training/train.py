@@ -15,6 +15,7 @@ import multiprocessing
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -223,11 +224,22 @@ def side_by_side(options: Options, members: list[TrainConfig]) -> bool:
     return not alone and 2 <= len(members) <= options.threads
 
 
-def _member_process(*args) -> None:
-    """A member's stage two in a process of its own: its error is one line on stderr and exit
-    code 2, as the command line gives it."""
+def in_processes(calls: list[tuple[Callable, tuple]]) -> list[int]:
+    """Each ``fn(*args)`` of ``calls`` in a forked process of its own (it inherits what this
+    process holds), all at once; their exit codes, 0 for done. An error in one is one line on
+    stderr and exit code 2, as the command line gives it."""
+    fork = multiprocessing.get_context("fork")
+    procs = [fork.Process(target=_in_process, args=call) for call in calls]
+    for proc in procs:
+        proc.start()
+    for proc in procs:
+        proc.join()
+    return [proc.exitcode for proc in procs]
+
+
+def _in_process(fn: Callable, args: tuple) -> None:
     try:
-        train_member(*args)
+        fn(*args)
     except HriError as err:
         sys.stderr.write(f"error: {err}\n")
         sys.exit(2)
@@ -243,16 +255,13 @@ def train_side_by_side(members, options: Options, data: Data, paths: list[Path],
     in its file, and the same command resumes every member."""
     train_member(members[0], options, data, paths[0], options.detector, inputs, stage_two=False)
     each = [replace(options, threads=n) for n in thread_shares(options.threads, len(members))]
-    fork = multiprocessing.get_context("fork")
-    jobs = [
-        fork.Process(target=_member_process, args=(m, o, data, p, paths[0], inputs, True, i))
-        for i, (m, o, p) in enumerate(zip(members, each, paths, strict=True))
-    ]
-    for job in jobs:
-        job.start()
-    for job in jobs:
-        job.join()
-    failed = [(p, job.exitcode) for p, job in zip(paths, jobs, strict=True) if job.exitcode]
+    codes = in_processes(
+        [
+            (train_member, (m, o, data, p, paths[0], inputs, True, i))
+            for i, (m, o, p) in enumerate(zip(members, each, paths, strict=True))
+        ]
+    )
+    failed = [(p, code) for p, code in zip(paths, codes, strict=True) if code]
     if failed:
         path, code = failed[0]
         raise TrainingError(
