@@ -148,6 +148,54 @@ def test_without_retargets_a_knocked_object_ends_the_skill_without_contact():
     assert place != "tray"
 
 
+def person_in_the_way_at_the_grasp(retargets: int):
+    """A napkin move during whose first close the person is within the safety distance for
+    0.5 s (their arm reaching past the hand into storage, which used to shove the hand off the
+    napkin). The skill's result, the napkin's place 1 s later and the hand's highest point
+    while the person was near."""
+    w = World({"napkin": 0})
+    r = Robot(w, RobotConfig(retargets=retargets))
+    grasp, near = r._grasp, {"ticks": 0, "started": False, "top": 0.0}
+
+    def grasping(obj):
+        if not near["started"]:
+            near["started"], near["ticks"] = True, int(0.5 / w.sim.time_step)
+        yield from grasp(obj)
+
+    def after_tick():
+        if near["ticks"] > 0:
+            near["ticks"] -= 1
+            near["top"] = max(near["top"], float(r.ee_position()[2]))
+
+    r._grasp = grasping
+    r._person_near = lambda: near["ticks"] > 0
+    result, place = move_and_settle(w, r, "napkin", "tray", after_tick)
+    return result, place, near["top"]
+
+
+def test_a_close_cut_short_by_the_person_backs_off_and_grasps_once_clear():
+    result, place, top = person_in_the_way_at_the_grasp(retargets=3)
+    assert result is not None and result.ok, result
+    assert place == "tray"
+    assert top > 0.1  # the hand rose towards home while the person was near
+
+
+def test_without_retargets_the_person_in_the_way_ends_the_skill_as_blocked():
+    result, place, _ = person_in_the_way_at_the_grasp(retargets=0)
+    assert result is not None and not result.ok and result.reason == "blocked"
+    assert place == STORAGE_NAME
+
+
+def test_an_object_still_settling_counts_as_moved():
+    w = World({"napkin": 0})
+    r = Robot(w)
+    now = w.position("napkin")
+    assert r._moved("napkin", now + [0.0, 0.0, 0.03])  # it was leaning, 3 cm higher
+    assert r._moved("napkin", now + [0.02, 0.0, 0.0])
+    assert not r._moved("napkin", now + [0.005, 0.0, 0.005])
+    w.close()
+
+
 def test_grasp_out_of_reach_fails_cleanly_and_leaves_the_object():
     w = World({"cup": 0})
     w.sim.set_base_pose("cup", (-0.45, -0.2, w.heights["cup"] / 2))
@@ -347,16 +395,6 @@ STALLS = {
         "returned: napkin out of everyone's reach: back in storage",
         steps=120,
     ),
-    # the gripper misses the napkin beside the person's hand and shoves the bowl across the
-    # storage row, beyond the person's arm
-    "bowl-pushed-by-a-missed-grasp": Stall(
-        "set_table",
-        2000008,
-        {12: Move("napkin", "tray"), 27: Move("fork", "tray"), 51: Move("knife", "tray")},
-        "skill: move(napkin, tray) failed: no_contact",
-        "returned: bowl beyond the person's reach: back on its storage slot",
-        steps=200,
-    ),
 }
 
 
@@ -374,6 +412,25 @@ def test_an_object_out_of_the_persons_reach_does_not_stall_the_task(case):
             break
     assert stall.failure in texts
     assert stall.returned in texts
+    assert env.unwrapped.state.completed
+    env.close()
+
+
+def test_a_grasp_beside_the_persons_hand_waits_instead_of_shoving_the_storage_row():
+    """set_table, test seed 2000008: the gripper used to close on the napkin while the person's
+    arm reached past it into storage; the arm was shoved, missed the napkin and pushed the bowl
+    beyond the person's reach. The close now gives way to the person and grasps once clear."""
+    moves = {12: Move("napkin", "tray"), 27: Move("fork", "tray"), 51: Move("knife", "tray")}
+    env = CollabEnv(task="set_table", split="test")
+    env.reset(seed=2000008)
+    texts = []
+    for i in range(200):
+        *_, terminated, _, info = env.step(encode(moves.get(i)))
+        texts += [f"{e['kind']}: {e['text']}" for e in info["events"]]
+        if terminated:
+            break
+    assert "skill: move(napkin, tray) succeeded" in texts
+    assert not [t for t in texts if t.startswith("returned:") or "failed" in t]
     assert env.unwrapped.state.completed
     env.close()
 

@@ -43,7 +43,7 @@ from hri_demo.vocab.actions import encode
 # 8: the robot's pick aims again at an object that moved during its approach (episodes in which
 # none did are as 7 wrote them); 9: and after a grasp that closed on nothing because the object
 # moved (knocked over or aside by the fingers; episodes without such a grasp are as 8 wrote them)
-GENERATOR_VERSION = "9"
+GENERATOR_VERSION = "10"
 DATA_STREAM = 3  # spawn key of the behaviour's random stream under the episode seed
 JPEG_QUALITY = 95
 

@@ -56,6 +56,10 @@ class SkillResult:
     reason: str = ""
 
 
+class PersonInTheWay(Exception):
+    """The person came within the safety distance while the fingers were closing."""
+
+
 class SkillFailure(Exception):
     def __init__(self, reason: str) -> None:
         super().__init__(reason)
@@ -215,7 +219,9 @@ class Robot:
         person nudged it, the world put it back in storage), the approach starts again from
         where it is now, up to ``config.retargets`` times. A grasp that closes on nothing because
         the fingers knocked the object over or aside (a napkin standing on its edge) counts as
-        such a move too."""
+        such a move too, and so does a close cut short by the person coming within the safety
+        distance (their arm reaching past into storage would shove the hand off its object):
+        the hand backs off as on any approach and aims again once the way is clear."""
         for attempt in range(self.config.retargets + 1):
             last = attempt == self.config.retargets
             pos = self.world.position(obj)
@@ -235,6 +241,11 @@ class Robot:
                 continue
             try:
                 yield from self._grasp(obj)
+            except PersonInTheWay:
+                if last:
+                    raise SkillFailure("blocked") from None
+                yield from self._go(grasp + [0, 0, self.config.hover])  # backs off, then above it
+                continue
             except SkillFailure:
                 if last or not self._moved(obj, pos):
                     raise
@@ -244,11 +255,15 @@ class Robot:
         yield from self._go(grasp + [0, 0, self.config.hover + 0.08], carrying=obj)
 
     def _moved(self, obj: str, aimed: np.ndarray) -> bool:
-        """Whether ``obj`` is now ``config.moved`` or more (horizontally) from ``aimed``."""
+        """Whether ``obj`` is now ``config.moved`` or more from ``aimed``, across the counter or
+        up and down (one still settling after a fall: the grasp's height was aimed at its top)."""
         now = self.world.position(obj)
-        return float(np.linalg.norm(now[:2] - aimed[:2])) >= self.config.moved
+        across = float(np.linalg.norm(now[:2] - aimed[:2]))
+        return max(across, abs(float(now[2] - aimed[2]))) >= self.config.moved
 
     def _grasp(self, obj: str) -> Tick:
+        """Close the fingers on ``obj``; :class:`PersonInTheWay` (fingers opened again) when the
+        person comes near before both fingers touch it."""
         self._close_fingers()
         for _ in range(int(0.8 / self.sim.time_step)):
             yield
@@ -257,6 +272,9 @@ class Robot:
                 self.holding = obj
                 self.world.holder[obj] = "robot"
                 return
+            if self._person_near():
+                self._open_fingers(self._clearance(obj))
+                raise PersonInTheWay
         self._open_fingers()
         raise SkillFailure("no_contact")
 
