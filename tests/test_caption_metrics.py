@@ -5,6 +5,7 @@ import math
 import pytest
 
 from hri_demo.scoring.captions import (
+    BLEU_WEIGHTS,
     COCO_METRICS,
     cider_d,
     coco_scores,
@@ -65,6 +66,29 @@ def test_rouge_l_and_cider_d_equal_a_direct_call_of_the_library():
     gts, res = _library_inputs(CANDIDATES, REFERENCES)
     assert rouge_l(CANDIDATES, REFERENCES) == pytest.approx(Rouge().compute_score(gts, res)[0])
     assert cider_d(CANDIDATES, REFERENCES) == pytest.approx(Cider().compute_score(gts, res)[0])
+
+
+def test_repeated_steps_score_as_a_direct_call_of_the_libraries_on_every_step():
+    """Each distinct step is scored once and counted as often as it occurs (the module
+    docstring): the same as feeding the libraries every step, repeats and all."""
+    from nltk.translate.bleu_score import SmoothingFunction, corpus_bleu
+
+    order = [0, 1, 0, 0, 2, 1, 0, 2, 2, 2]
+    candidates = [CANDIDATES[i] for i in order]
+    references = [REFERENCES[i] for i in order]
+    candidates[-1] = REFERENCES[2][1]  # the same references with another candidate
+    gts, res = _library_inputs(candidates, references)
+    assert rouge_l(candidates, references) == pytest.approx(Rouge().compute_score(gts, res)[0])
+    assert cider_d(candidates, references) == pytest.approx(Cider().compute_score(gts, res)[0])
+    assert cider_d(candidates, references) != pytest.approx(cider_d(CANDIDATES, REFERENCES))
+    bleu = corpus_bleu_scores(candidates, references)
+    direct = corpus_bleu(
+        [[tokenize(r) for r in refs] for refs in references],
+        [tokenize(c) for c in candidates],
+        weights=list(BLEU_WEIGHTS.values()),
+        smoothing_function=SmoothingFunction().method1,
+    )
+    assert [bleu[k] for k in BLEU_WEIGHTS] == direct  # the same floats
 
 
 def test_coco_scores_hold_bleu_rouge_and_cider_and_none_for_a_silent_policy():

@@ -26,6 +26,14 @@ machine, but no other part of the project needs one, and METEOR's paraphrase tab
 least transparent of the five), and SPICE downloads Stanford CoreNLP at its first call, which
 cannot be done here. Without the extra, ROUGE-L and CIDEr-D are ``None``.
 
+**Repeated steps.** Consecutive decision steps mostly repeat the same description and the same
+references (over an evaluation, about one step in six is new). Each metric scores every distinct
+(candidate, references) step once and counts it as often as it occurs: BLEU sums NLTK's
+per-sentence counts (``modified_precision``, ``closest_ref_length``) with those weights and ends as
+NLTK's ``corpus_bleu`` does (the same floats); CIDEr-D's document frequencies count a step as often
+as it occurs, as they do when every step is fed in. Both equal a direct call of the library on all
+steps (tested).
+
 **The references' own agreement** (:func:`reference_agreement`): each step's reference ``k``
 scored as a candidate against the step's other references, with every metric above, averaged over
 ``k``: the score a describer as good as the reference writer reaches, its ceiling. (It has one
@@ -47,18 +55,26 @@ correct when both are "not yet known", or both name the same intent (compared af
 
 from __future__ import annotations
 
+import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from nltk.translate.bleu_score import SmoothingFunction, corpus_bleu
+from nltk.translate.bleu_score import (
+    Fraction,
+    SmoothingFunction,
+    brevity_penalty,
+    closest_ref_length,
+    modified_precision,
+)
 
 from hri_demo.vocab.text import NEUTRAL_INTENT, tokenize
 
 try:  # the optional extra "captions": pip install -e '.[captions]'
-    from pycocoevalcap.cider.cider import Cider
+    from pycocoevalcap.cider.cider_scorer import CiderScorer
     from pycocoevalcap.rouge.rouge import Rouge
 except ImportError:  # the metrics are None without it
-    Cider = Rouge = None
+    CiderScorer = Rouge = None
 
 #: BLEU-n weights, n = 1..4.
 BLEU_WEIGHTS: dict[str, tuple[float, ...]] = {
@@ -109,19 +125,42 @@ def corpus_bleu_scores(
             f"corpus_bleu_scores: {n_none} of {len(candidates)} candidates are None; a policy "
             "either describes every decision step or none"
         )
-    refs = []
     for i, step_refs in enumerate(references):
         if isinstance(step_refs, str) or not step_refs:
             raise ValueError(
                 f"corpus_bleu_scores: step {i}: references must be a non-empty list of strings"
             )
-        refs.append([tokenize(r) for r in step_refs])
-    hyps = [tokenize(c) for c in candidates]  # type: ignore[arg-type]  # no None left
-    # one pass for all four (NLTK takes a list of weights; the same sums and the same floats)
-    scores = corpus_bleu(
-        refs, hyps, weights=list(BLEU_WEIGHTS.values()), smoothing_function=SMOOTHING
-    )
-    return {key: float(v) for key, v in zip(BLEU_WEIGHTS, scores, strict=True)}
+    numerators, denominators = Counter(), Counter()
+    hyp_length = ref_length = 0
+    orders = range(1, max(len(w) for w in BLEU_WEIGHTS.values()) + 1)
+    for (candidate, step_refs), times in distinct_steps(candidates, references):
+        refs = [tokenize(r) for r in step_refs]
+        hyp = tokenize(candidate)  # type: ignore[arg-type]  # no None left
+        for n in orders:
+            p = modified_precision(refs, hyp, n)
+            numerators[n] += times * p.numerator
+            denominators[n] += times * p.denominator
+        hyp_length += times * len(hyp)
+        ref_length += times * closest_ref_length(refs, len(hyp))
+    # from here as nltk's corpus_bleu, for the four weights at once (the same floats)
+    if numerators[1] == 0:
+        return dict.fromkeys(BLEU_WEIGHTS, 0.0)
+    bp = brevity_penalty(ref_length, hyp_length)
+    p_n = [Fraction(numerators[n], denominators[n], _normalize=False) for n in orders]
+    p_n = SMOOTHING(p_n, hyp_len=hyp_length)
+    scores = {}
+    for key, weights in BLEU_WEIGHTS.items():  # zip stops at the weights' length, as nltk's
+        logs = (w * math.log(p) for w, p in zip(weights, p_n, strict=False) if p > 0)
+        scores[key] = float(bp * math.exp(math.fsum(logs)))
+    return scores
+
+
+def distinct_steps(
+    candidates: Sequence[str | None], references: Sequence[Sequence[str]]
+) -> list[tuple[tuple[str | None, tuple[str, ...]], int]]:
+    """Each distinct ``(candidate, references)`` step, in first-seen order, with the number of
+    steps it stands for."""
+    return list(Counter(zip(candidates, map(tuple, references), strict=True)).items())
 
 
 #: Every metric of :func:`coco_scores`, in table order.
@@ -133,39 +172,56 @@ def coco_available() -> bool:
     return Rouge is not None
 
 
-def _coco_inputs(candidates: Sequence[str], references: Sequence[Sequence[str]]):
-    """``(gts, res)`` as pycocoevalcap takes them: step index -> tokenized texts joined by
-    spaces (references) and a one-element list (the candidate)."""
-    gts = {i: [" ".join(tokenize(r)) for r in refs] for i, refs in enumerate(references)}
-    res = {i: [" ".join(tokenize(c))] for i, c in enumerate(candidates)}
-    return gts, res
-
-
 def rouge_l(candidates: Sequence[str], references: Sequence[Sequence[str]]) -> float | None:
     """Mean ROUGE-L of the steps (module docstring); ``None`` without pycocoevalcap or steps.
-
-    What ``Rouge().compute_score`` returns (the mean of its per-step ``calc_score``), with each
-    distinct step scored once: consecutive decision steps mostly repeat the same texts, and the
-    score is a quadratic-time longest common subsequence in pure Python."""
+    What ``Rouge().compute_score`` returns (the mean of its per-step ``calc_score``) on the
+    project's tokens joined by spaces, each distinct step scored once (a quadratic-time longest
+    common subsequence in pure Python)."""
     if Rouge is None or not candidates:
         return None
-    gts, res = _coco_inputs(candidates, references)
-    scorer, seen = Rouge(), {}
-    total = 0.0
-    for i in gts:
-        key = (res[i][0], tuple(gts[i]))
-        if key not in seen:
-            seen[key] = scorer.calc_score(res[i], gts[i])
-        total += seen[key]
-    return float(total / len(gts))
+    scorer, total = Rouge(), 0.0
+    for (candidate, refs), times in distinct_steps(candidates, references):
+        total += times * scorer.calc_score([_joined(candidate)], [_joined(r) for r in refs])
+    return float(total / len(candidates))
 
 
 def cider_d(candidates: Sequence[str], references: Sequence[Sequence[str]]) -> float | None:
     """CIDEr-D of the steps, 0-10 (module docstring); ``None`` without pycocoevalcap or steps.
-    Its IDF comes from the steps' references, so it needs at least two steps to be non-zero."""
-    if Cider is None or not candidates:
+    Its IDF comes from the steps' references, so it needs at least two steps to be non-zero.
+
+    pycocoevalcap's ``CiderScorer`` on the distinct steps, its document frequencies counted per
+    step (``Cider().compute_score`` on every step gives the same)."""
+    if CiderScorer is None or not candidates:
         return None
-    return float(Cider().compute_score(*_coco_inputs(candidates, references))[0])
+    steps = distinct_steps(candidates, references)
+    scorer = CiderScorer(n=4, sigma=6.0)
+    for (candidate, refs), _ in steps:
+        scorer += (_joined(candidate), [_joined(r) for r in refs])
+    for cooked, (_, times) in zip(scorer.crefs, steps, strict=True):
+        for ngram in {ngram for ref in cooked for ngram in ref}:
+            scorer.document_frequency[ngram] += times
+    # compute_cider takes log(len(crefs)) for the number of steps: give it all of them
+    scorer.crefs = _Steps(scorer.crefs, len(candidates))
+    scores = scorer.compute_cider()
+    return float(
+        sum(times * v for (_, times), v in zip(steps, scores, strict=True)) / len(candidates)
+    )
+
+
+class _Steps(list):
+    """The distinct steps' cooked references, as long as the number of steps they stand for."""
+
+    def __init__(self, items: list, steps: int) -> None:
+        super().__init__(items)
+        self.steps = steps
+
+    def __len__(self) -> int:
+        return self.steps
+
+
+def _joined(text: str) -> str:
+    """A text as pycocoevalcap is fed here: the project's tokens joined by spaces."""
+    return " ".join(tokenize(text))
 
 
 def coco_scores(
