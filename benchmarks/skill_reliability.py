@@ -11,10 +11,13 @@ process backend (``--workers``), and prints per policy and split:
 - every failed skill: its reason (``no_contact``, ``slipped``, ``blocked``, ``obstructed``,
   ``unreachable``, ``held_by_person``), counted per object and per destination place.
 
-Targets (issue #36): execution success >= 0.99 for the oracle, >= 0.98 for the learned policy.
+Targets: execution success >= 0.99 for the oracle, >= 0.98 for the learned policy.
+
+``--eval DIR`` reads the episodes from an evaluation folder (``python -m hri_demo.evaluate
+--out DIR`` over the same tasks, policies, splits and seeds) instead of running them.
 
     python benchmarks/skill_reliability.py [--seeds 16] [--policies oracle,vilingmmt]
-        [--splits test,shifted] [--tasks make_tea,...] [--workers 2] [--out DIR]
+        [--splits test,shifted] [--tasks make_tea,...] [--workers 2] [--out DIR | --eval DIR]
 """
 
 from __future__ import annotations
@@ -26,7 +29,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from hri_demo.cli.errors import fail, results_or_fail
 from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.harness.summary import latest_rows
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.tasks.loader import task_names
 
@@ -97,7 +102,11 @@ def main() -> None:
     ap.add_argument("--tasks", default=",".join(task_names()))
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=None, help="keep results.jsonl here (resumable)")
+    ap.add_argument("--eval", type=Path, default=None, help="read an evaluate --out folder")
     args = ap.parse_args()
+    if args.eval is not None:
+        from_evaluation(args)
+        return
     out = args.out or Path(tempfile.mkdtemp(prefix="skill-reliability-"))
     out.mkdir(parents=True, exist_ok=True)
     tasks, splits = args.tasks.split(","), args.splits.split(",")
@@ -115,6 +124,25 @@ def main() -> None:
                 [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in keys],
             )
             print(f"{'':>20}  ({minutes:.1f} min)")
+
+
+def from_evaluation(args) -> None:
+    """The report of every policy and split from an evaluation folder's rows."""
+    rows = latest_rows(results_or_fail(args.eval, "--eval"))
+    by_key = {(r["split"], r["task"], r["policy"], r["seed"]): r for r in rows}
+    print(f"episodes of {args.eval}")
+    for policy in args.policies.split(","):
+        for split in args.splits.split(","):
+            jobs = [
+                Job(t, policy, split, i) for t in args.tasks.split(",") for i in range(args.seeds)
+            ]
+            missing = [j for j in jobs if j.key() not in by_key]
+            if missing:
+                fail(
+                    f"--eval {args.eval}: {len(missing)} of the {len(jobs)} episodes of {policy}"
+                    f" on {split} are not there (first: {missing[0].task} #{missing[0].index})"
+                )
+            report(policy, split, [by_key[j.key()] for j in jobs])
 
 
 if __name__ == "__main__":

@@ -272,3 +272,46 @@ def test_a_task_file_added_after_the_fork_server_started_reaches_new_workers(tmp
     after = list(process_map(2)(task_names, [None, None]))
     assert all("my_juice" not in names for names in before)
     assert all("my_juice" in names for names in after)
+
+
+def test_results_targets_show_each_split_held_with_its_direction():
+    from hri_demo.cli.results import targets_table
+
+    family = {"bleu4": 0.45, "cider_d": 0.7, "ceiling": {"bleu4": 0.35, "cider_d": 0.9}}
+    summary = {
+        "test": {"vilingmmt": {"f1": 0.96, "fact_f1": 0.9, "heldout_family": family}},
+        "test_noisy": {"vilingmmt": {"f1_drop": 0.03}},
+    }
+    lines = targets_table(summary)
+    assert "| test | proactive F1 | ≥ 0.95 | 0.960 | yes |" in lines
+    assert "| test | fact F1 | ≥ 0.95 | 0.900 | **no** |" in lines
+    assert "| test_noisy | F1 drop against clean speech | ≤ 0.02 | 0.030 | **no** |" in lines
+    assert "| test | held-out phrasings: BLEU-4 / ceiling | ≥ 0.90 | 1.286 | yes |" in lines
+    assert "| test | held-out phrasings: CIDEr-D / ceiling | ≥ 0.90 | 0.778 | **no** |" in lines
+    assert "| test | BLEU-4 | ≥ 0.70 | — | — |" in lines  # held but not measured
+    assert not [line for line in lines if line.startswith(("| shifted", "| unseen"))]
+
+
+def test_results_commands_name_one_evaluate_per_group_of_splits():
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from hri_demo.cli.results import commands
+
+    def rows(splits, tasks, seeds):
+        return [
+            {"split": sp, "task": t, "policy": p, "index": i}
+            for sp in splits
+            for t in tasks
+            for p in ("none", "vilingmmt")
+            for i in seeds
+        ]
+
+    every = rows(("test", "shifted"), ("make_tea", "set_table"), range(16))
+    every += rows(("unseen",), ("gen_a", "gen_b"), (0, 1))
+    args = SimpleNamespace(split="test", map_episodes=24, data=Path("d"), eval=Path("e"))
+    text = "\n".join(commands(every, args))
+    one = "--tasks make_tea,set_table --policies none,vilingmmt --seeds 0-15 --split shifted,test"
+    assert f"python -m hri_demo.evaluate {one} --out e" in text
+    assert "--tasks all --policies none,vilingmmt --seeds 0-1 --split unseen --out e" in text
+    assert text.count("hri_demo.evaluate") == 2

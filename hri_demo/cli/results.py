@@ -23,23 +23,53 @@ from hri_demo.vocab.paths import POLICIES_DIR, ROOT, RUNS_DIR
 
 DOCS = ROOT / "docs"
 LEARNED = ("vilingmmt", "vilingmmt_nograph")
-#: SPEC §8 targets on the held-out splits: (metric key, label, threshold per split).
+
+
+def _value(key: str):
+    """A summary value of a policy's summary ``s``, by key."""
+    return lambda s: s.get(key)
+
+
+def _of_ceiling(metric: str):
+    """The held-out reference family's ``metric`` over the references' own agreement."""
+
+    def share(s: dict) -> float | None:
+        family = s.get("heldout_family") or {}
+        value, ceiling = family.get(metric), (family.get("ceiling") or {}).get(metric)
+        return None if value is None or not ceiling else value / ceiling
+
+    return share
+
+
+#: Targets on the held-out splits, for ``vilingmmt``: (label, value of a policy's summary,
+#: ``>=`` or ``<=``, threshold per split). SPEC §8's first, then those of robustness: unseen
+#: tasks, noisy speech, the descriptions' facts and held-out phrasings, the skill.
 TARGETS = (
-    ("f1", "proactive F1", {"test": 0.95, "shifted": 0.90}),
-    ("bleu4", "BLEU-4", {"test": 0.70}),
-    ("completion_rate", "task completion", {"test": 1.0}),
-    ("mean_speedup", "speedup", {"test": 0.30}),
+    ("proactive F1", _value("f1"), ">=", {"test": 0.95, "shifted": 0.90, "unseen": 0.85}),
+    ("BLEU-4", _value("bleu4"), ">=", {"test": 0.70}),
+    ("task completion", _value("completion_rate"), ">=", {"test": 1.0}),
+    ("speedup", _value("mean_speedup"), ">=", {"test": 0.30}),
+    ("F1 drop against clean speech", _value("f1_drop"), "<=", {"test_noisy": 0.02}),
+    ("fact F1", _value("fact_f1"), ">=", {"test": 0.95, "shifted": 0.90, "unseen": 0.90}),
+    ("held-out phrasings: BLEU-4 / ceiling", _of_ceiling("bleu4"), ">=", {"test": 0.9}),
+    ("held-out phrasings: CIDEr-D / ceiling", _of_ceiling("cider_d"), ">=", {"test": 0.9}),
+    ("execution success", _value("execution_success"), ">=", {"test": 0.98, "shifted": 0.98}),
 )
 
 
 def targets_table(summary: dict) -> list[str]:
+    """A row per target and split the evaluation holds."""
     out = ["| split | metric | target | vilingmmt | met |", "|---|---|---|---|---|"]
-    for key, label, thresholds in TARGETS:
+    for label, value_of, sense, thresholds in TARGETS:
         for split, threshold in thresholds.items():
-            value = summary.get(split, {}).get("vilingmmt", {}).get(key)
-            met = "—" if value is None else ("yes" if value >= threshold else "**no**")
+            if "vilingmmt" not in summary.get(split, {}):
+                continue
+            value = value_of(summary[split]["vilingmmt"])
+            ok = value is not None and (value >= threshold if sense == ">=" else value <= threshold)
+            met = "—" if value is None else ("yes" if ok else "**no**")
             shown = "—" if value is None else f"{value:.3f}"
-            out.append(f"| {split} | {label} | ≥ {threshold:.2f} | {shown} | {met} |")
+            sign = "≥" if sense == ">=" else "≤"
+            out.append(f"| {split} | {label} | {sign} {threshold:.2f} | {shown} | {met} |")
     return out
 
 
@@ -72,22 +102,40 @@ def detector_lines(result: dict, checkpoint: Path, data: Path, split: str) -> li
     return out
 
 
+def _span(indices: list[int]) -> str:
+    """Episode indices as ``--seeds`` takes them: ``0-15`` or ``0,2,5``."""
+    if indices == list(range(indices[0], indices[-1] + 1)):
+        return f"{indices[0]}-{indices[-1]}"
+    return ",".join(map(str, indices))
+
+
 def commands(rows: list[dict], args) -> list[str]:
-    splits = sorted({r["split"] for r in rows})
-    tasks = sorted({r["task"] for r in rows})
-    policies = sorted({r["policy"] for r in rows})
-    indices = sorted({r["index"] for r in rows})
-    seeds = (
-        f"{indices[0]}-{indices[-1]}"
-        if indices == list(range(indices[0], indices[-1] + 1))
-        else ",".join(map(str, indices))
-    )
+    """The commands that wrote the rows and this document: one ``evaluate`` per group of splits
+    that ran the same tasks, policies and seeds (an unseen split runs other tasks)."""
+    runs: dict[tuple, list[str]] = {}
+    for split in sorted({r["split"] for r in rows}):
+        mine = [r for r in rows if r["split"] == split]
+        what = tuple(
+            ",".join(map(str, values))
+            for values in (
+                sorted({r["task"] for r in mine}),
+                sorted({r["policy"] for r in mine}),
+            )
+        ) + (_span(sorted({r["index"] for r in mine})),)
+        runs.setdefault(what, []).append(split)
+    evaluate = []
+    for (tasks, policies, seeds), splits in runs.items():
+        if set(splits) <= {"unseen", "val_unseen"}:
+            tasks = "all"  # the generated library's tasks of that split
+        evaluate.append(
+            f"python -m hri_demo.evaluate --tasks {tasks} --policies {policies} "
+            f"--seeds {seeds} --split {','.join(splits)} --out {args.eval}"
+        )
     return [
         "```",
         f"python -m hri_demo.generate_data --split {args.split} --episodes "
         f"{args.map_episodes or 'N'} --out {args.data}",
-        f"python -m hri_demo.evaluate --tasks {','.join(tasks)} --policies {','.join(policies)} "
-        f"--seeds {seeds} --split {','.join(splits)} --out {args.eval}",
+        *evaluate,
         f"python -m hri_demo.results --eval {args.eval} --data {args.data} --split {args.split}",
         "```",
     ]
@@ -129,7 +177,7 @@ def main(argv=None) -> int:
         "corpus-level over all decision steps; speedup is against the `none` row of the same "
         "task and seed.",
         "",
-        "## Targets (SPEC §8)",
+        "## Targets",
         "",
         *targets_table(summary),
         "",
