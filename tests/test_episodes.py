@@ -78,8 +78,10 @@ def test_run_make_tea_with_the_oracle(tmp_path):
         (["--task", "make_tea", "--seed", "-3"], "argument --seed: must be >= 0"),
         (["--task", "make_tea", "--seed", "x"], "argument --seed: invalid int value"),
         (["--task", "make_tea", "--video-fps", "0"], "argument --video-fps: must be > 0"),
+        (["--task", "make_tea", "--episode", "-1"], "argument --episode: must be >= 0"),
+        (["--task", "make_tea", "--seed", "1", "--episode", "2"], "not allowed with argument"),
     ],
-    ids=["task", "policy", "negative-seed", "non-int-seed", "video-fps"],
+    ids=["task", "policy", "negative-seed", "non-int-seed", "video-fps", "episode", "both"],
 )
 def test_run_rejects_bad_flags_with_one_line(args, message):
     proc = subprocess.run(
@@ -105,3 +107,14 @@ def test_video_at_the_decision_rate_renders_no_extra_frames(fps, per_step):
         assert env.frames[-1] is obs["image"]  # the observed frame, not a second render
     finally:
         env.close()
+
+
+def test_run_episode_n_is_the_episode_evaluate_runs_as_seeds_n():
+    from hri_demo.cli.run import parse_args
+    from hri_demo.harness.batch import Job
+
+    for split in ("test", "shifted", "test_noisy"):
+        args = parse_args(["--task", "make_tea", "--episode", "3", "--split", split], ["make_tea"])
+        assert args.seed == Job("make_tea", "vilingmmt", split, 3).seed
+    assert parse_args(["--task", "make_tea"], ["make_tea"]).seed == 0
+    assert parse_args(["--task", "make_tea", "--seed", "7"], ["make_tea"]).seed == 7

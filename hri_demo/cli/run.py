@@ -18,7 +18,7 @@ from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, VIEWS, add_speedup, run_
 from hri_demo.harness.timeline import format_summary, format_timeline
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import DEFAULT_POLICY, make_policy, policy_names
-from hri_demo.scoring.splits import EPISODE_SPLITS
+from hri_demo.scoring.splits import EPISODE_SPLITS, SEEDS_PER_SPLIT, episode_seed
 from hri_demo.vocab.paths import RUNS_DIR
 
 
@@ -38,7 +38,19 @@ def parse_args(argv, task_names) -> argparse.Namespace:
         help="one of: " + ", ".join(policy_names()) + f" (default {DEFAULT_POLICY}); "
         "vilingmmt=PATH runs a learned checkpoint",
     )
-    ap.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument(
+        "--seed",
+        type=int,
+        help="episode seed (default 0; evaluate's rows name theirs: seed 2000003 is episode 3 of"
+        " test)",
+    )
+    which.add_argument(
+        "--episode",
+        type=int,
+        metavar="N",
+        help="episode N of --split, the one evaluate --seeds N runs (seed = the split's base + N)",
+    )
     ap.add_argument(
         "--split",
         choices=list(EPISODE_SPLITS),
@@ -71,6 +83,11 @@ def parse_args(argv, task_names) -> argparse.Namespace:
             f"argument --policy: invalid choice: {args.policy!r} "
             f"(choose from {', '.join(policy_names())})"
         )
+    if args.episode is not None:
+        if not 0 <= args.episode < SEEDS_PER_SPLIT:
+            ap.error(f"argument --episode: must be >= 0 and < {SEEDS_PER_SPLIT}")
+        args.seed = episode_seed(args.split, args.episode)
+    args.seed = 0 if args.seed is None else args.seed
     if not 0 <= args.seed < 2**63:
         ap.error("argument --seed: must be >= 0 and < 2**63")
     if not 0 < args.video_fps <= 30:
