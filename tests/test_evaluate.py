@@ -279,16 +279,23 @@ def test_results_targets_show_each_split_held_with_its_direction():
 
     family = {"bleu4": 0.45, "cider_d": 0.7, "ceiling": {"bleu4": 0.35, "cider_d": 0.9}}
     summary = {
-        "test": {"vilingmmt": {"f1": 0.96, "fact_f1": 0.9, "heldout_family": family}},
+        "test": {
+            "vilingmmt": {"f1": 0.96, "fact_f1": 0.9, "heldout_family": family},
+            "oracle": {"execution_success": 0.99},
+        },
         "test_noisy": {"vilingmmt": {"f1_drop": 0.03}},
     }
     lines = targets_table(summary)
-    assert "| test | proactive F1 | ≥ 0.95 | 0.960 | yes |" in lines
-    assert "| test | fact F1 | ≥ 0.95 | 0.900 | **no** |" in lines
-    assert "| test_noisy | F1 drop against clean speech | ≤ 0.02 | 0.030 | **no** |" in lines
-    assert "| test | held-out phrasings: BLEU-4 / ceiling | ≥ 0.90 | 1.286 | yes |" in lines
-    assert "| test | held-out phrasings: CIDEr-D / ceiling | ≥ 0.90 | 0.778 | **no** |" in lines
-    assert "| test | BLEU-4 | ≥ 0.70 | — | — |" in lines  # held but not measured
+    v = "| test | {} | vilingmmt | {} |"
+    assert v.format("proactive F1", "≥ 0.95 | 0.960 | yes") in lines
+    assert v.format("fact F1", "≥ 0.95 | 0.900 | **no**") in lines
+    assert (
+        "| test_noisy | F1 drop under speech noise | vilingmmt | ≤ 0.02 | 0.030 | **no** |" in lines
+    )
+    assert v.format("held-out phrasings: BLEU-4 / ceiling", "≥ 0.90 | 1.286 | yes") in lines
+    assert v.format("held-out phrasings: CIDEr-D / ceiling", "≥ 0.90 | 0.778 | **no**") in lines
+    assert v.format("BLEU-4", "≥ 0.70 | — | —") in lines  # held but not measured
+    assert "| test | execution success | oracle | ≥ 0.99 | 0.990 | yes |" in lines
     assert not [line for line in lines if line.startswith(("| shifted", "| unseen"))]
 
 

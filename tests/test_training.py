@@ -272,7 +272,7 @@ def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, ca
     args = ["--eval", str(folder), "--checkpoint", str(trained), "--data", str(data)]
     assert results([*args, "--out", str(out)]) == 0
     text = out.read_text()
-    for part in ("## Targets", "| test | proactive F1 | ≥ 0.95 |", "AP@0.5", "paper"):
+    for part in ("## Targets", "| test | proactive F1 | vilingmmt | ≥ 0.95 |", "AP@0.5", "paper"):
         assert part in text
     recorded = recorded_rows(out.with_suffix(".json"))
     assert list(recorded) == [("test", "make_tea", "vilingmmt", 0)]

@@ -25,51 +25,47 @@ DOCS = ROOT / "docs"
 LEARNED = ("vilingmmt", "vilingmmt_nograph")
 
 
-def _value(key: str):
-    """A summary value of a policy's summary ``s``, by key."""
-    return lambda s: s.get(key)
+def measure(s: dict, key: str) -> float | None:
+    """A policy summary's value ``key``; ``METRIC/ceiling`` is the held-out reference family's
+    ``METRIC`` over the references' own agreement on it."""
+    if not key.endswith("/ceiling"):
+        return s.get(key)
+    metric, family = key.removesuffix("/ceiling"), s.get("heldout_family") or {}
+    value, ceiling = family.get(metric), (family.get("ceiling") or {}).get(metric)
+    return None if value is None or not ceiling else value / ceiling
 
 
-def _of_ceiling(metric: str):
-    """The held-out reference family's ``metric`` over the references' own agreement."""
-
-    def share(s: dict) -> float | None:
-        family = s.get("heldout_family") or {}
-        value, ceiling = family.get(metric), (family.get("ceiling") or {}).get(metric)
-        return None if value is None or not ceiling else value / ceiling
-
-    return share
-
-
-#: Targets on the held-out splits, for ``vilingmmt``: (label, value of a policy's summary,
-#: ``>=`` or ``<=``, threshold per split). SPEC §8's first, then those of robustness: unseen
-#: tasks, noisy speech, the descriptions' facts and held-out phrasings, the skill.
+#: SPEC §8's targets on the held-out splits: (label, policy, :func:`measure` key, ``>=`` or
+#: ``<=``, threshold per split).
 TARGETS = (
-    ("proactive F1", _value("f1"), ">=", {"test": 0.95, "shifted": 0.90, "unseen": 0.85}),
-    ("BLEU-4", _value("bleu4"), ">=", {"test": 0.70}),
-    ("task completion", _value("completion_rate"), ">=", {"test": 1.0}),
-    ("speedup", _value("mean_speedup"), ">=", {"test": 0.30}),
-    ("F1 drop against clean speech", _value("f1_drop"), "<=", {"test_noisy": 0.02}),
-    ("fact F1", _value("fact_f1"), ">=", {"test": 0.95, "shifted": 0.90, "unseen": 0.90}),
-    ("held-out phrasings: BLEU-4 / ceiling", _of_ceiling("bleu4"), ">=", {"test": 0.9}),
-    ("held-out phrasings: CIDEr-D / ceiling", _of_ceiling("cider_d"), ">=", {"test": 0.9}),
-    ("execution success", _value("execution_success"), ">=", {"test": 0.98, "shifted": 0.98}),
+    ("proactive F1", "vilingmmt", "f1", ">=", {"test": 0.95, "shifted": 0.90, "unseen": 0.85}),
+    ("F1 drop under speech noise", "vilingmmt", "f1_drop", "<=", {"test_noisy": 0.02}),
+    ("BLEU-4", "vilingmmt", "bleu4", ">=", {"test": 0.70}),
+    ("held-out phrasings: BLEU-4 / ceiling", "vilingmmt", "bleu4/ceiling", ">=", {"test": 0.9}),
+    ("held-out phrasings: CIDEr-D / ceiling", "vilingmmt", "cider_d/ceiling", ">=", {"test": 0.9}),
+    ("fact F1", "vilingmmt", "fact_f1", ">=", {"test": 0.95, "shifted": 0.90, "unseen": 0.90}),
+    ("task completion", "vilingmmt", "completion_rate", ">=", {"test": 1.0, "shifted": 1.0}),
+    ("execution success", "oracle", "execution_success", ">=", {"test": 0.99, "shifted": 0.99}),
+    ("execution success", "vilingmmt", "execution_success", ">=", {"test": 0.98, "shifted": 0.98}),
+    ("speedup", "vilingmmt", "mean_speedup", ">=", {"test": 0.30}),
 )
 
 
 def targets_table(summary: dict) -> list[str]:
-    """A row per target and split the evaluation holds."""
-    out = ["| split | metric | target | vilingmmt | met |", "|---|---|---|---|---|"]
-    for label, value_of, sense, thresholds in TARGETS:
+    """A row per target and split the evaluation holds (with the target's policy)."""
+    out = ["| split | metric | policy | target | value | met |", "|---|---|---|---|---|---|"]
+    for label, policy, key, sense, thresholds in TARGETS:
         for split, threshold in thresholds.items():
-            if "vilingmmt" not in summary.get(split, {}):
+            if policy not in summary.get(split, {}):
                 continue
-            value = value_of(summary[split]["vilingmmt"])
+            value = measure(summary[split][policy], key)
             ok = value is not None and (value >= threshold if sense == ">=" else value <= threshold)
             met = "—" if value is None else ("yes" if ok else "**no**")
             shown = "—" if value is None else f"{value:.3f}"
             sign = "≥" if sense == ">=" else "≤"
-            out.append(f"| {split} | {label} | {sign} {threshold:.2f} | {shown} | {met} |")
+            out.append(
+                f"| {split} | {label} | {policy} | {sign} {threshold:.2f} | {shown} | {met} |"
+            )
     return out
 
 
