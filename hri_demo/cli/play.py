@@ -24,6 +24,7 @@ from urllib.parse import urlsplit
 import torch
 
 from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.run import add_seed_flags, resolve_seed
 from hri_demo.harness.play import PlayOptions, PlaySession, SessionFileError, replay
 from hri_demo.harness.timeline import format_summary
 from hri_demo.policies.options import UnknownPolicyError
@@ -207,7 +208,7 @@ def parse_args(argv, task_names) -> argparse.Namespace:
         metavar="POLICY",
         help="one of: " + ", ".join(policy_names()) + f" (default {DEFAULT_POLICY})",
     )
-    ap.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    add_seed_flags(ap)
     ap.add_argument(
         "--split",
         choices=list(SPLITS),
@@ -248,8 +249,7 @@ def parse_args(argv, task_names) -> argparse.Namespace:
             f"argument --policy: invalid choice: {args.policy!r} "
             f"(choose from {', '.join(policy_names())})"
         )
-    if args.seed < 0:
-        ap.error("argument --seed: must be >= 0")
+    resolve_seed(ap, args)
     if not 0 <= args.port <= 65535:
         ap.error("argument --port: must be in 0..65535")
     if not 0 <= args.speed <= 100:

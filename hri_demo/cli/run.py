@@ -22,6 +22,35 @@ from hri_demo.scoring.splits import EPISODE_SPLITS, SEEDS_PER_SPLIT, episode_see
 from hri_demo.vocab.paths import RUNS_DIR
 
 
+def add_seed_flags(ap: ArgumentParser) -> None:
+    """``--seed S`` or ``--episode N`` (episode N of ``--split``); :func:`resolve_seed` after
+    parsing sets ``args.seed``."""
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument(
+        "--seed",
+        type=int,
+        help="episode seed (default 0; evaluate's rows name theirs: seed 2000003 is episode 3 of"
+        " test)",
+    )
+    which.add_argument(
+        "--episode",
+        type=int,
+        metavar="N",
+        help="episode N of --split, the one evaluate --seeds N runs (seed = the split's base + N)",
+    )
+
+
+def resolve_seed(ap: ArgumentParser, args: argparse.Namespace) -> None:
+    """``args.seed``: the one given, episode ``args.episode``'s of ``args.split``, or 0."""
+    if args.episode is not None:
+        if not 0 <= args.episode < SEEDS_PER_SPLIT:
+            ap.error(f"argument --episode: must be >= 0 and < {SEEDS_PER_SPLIT}")
+        args.seed = episode_seed(args.split, args.episode)
+    args.seed = 0 if args.seed is None else args.seed
+    if not 0 <= args.seed < 2**63:
+        ap.error("argument --seed: must be >= 0 and < 2**63")
+
+
 def parse_args(argv, task_names) -> argparse.Namespace:
     ap = ArgumentParser(prog="python -m hri_demo.run", description=__doc__)
     ap.add_argument(
@@ -38,19 +67,7 @@ def parse_args(argv, task_names) -> argparse.Namespace:
         help="one of: " + ", ".join(policy_names()) + f" (default {DEFAULT_POLICY}); "
         "vilingmmt=PATH runs a learned checkpoint",
     )
-    which = ap.add_mutually_exclusive_group()
-    which.add_argument(
-        "--seed",
-        type=int,
-        help="episode seed (default 0; evaluate's rows name theirs: seed 2000003 is episode 3 of"
-        " test)",
-    )
-    which.add_argument(
-        "--episode",
-        type=int,
-        metavar="N",
-        help="episode N of --split, the one evaluate --seeds N runs (seed = the split's base + N)",
-    )
+    add_seed_flags(ap)
     ap.add_argument(
         "--split",
         choices=list(EPISODE_SPLITS),
@@ -83,13 +100,7 @@ def parse_args(argv, task_names) -> argparse.Namespace:
             f"argument --policy: invalid choice: {args.policy!r} "
             f"(choose from {', '.join(policy_names())})"
         )
-    if args.episode is not None:
-        if not 0 <= args.episode < SEEDS_PER_SPLIT:
-            ap.error(f"argument --episode: must be >= 0 and < {SEEDS_PER_SPLIT}")
-        args.seed = episode_seed(args.split, args.episode)
-    args.seed = 0 if args.seed is None else args.seed
-    if not 0 <= args.seed < 2**63:
-        ap.error("argument --seed: must be >= 0 and < 2**63")
+    resolve_seed(ap, args)
     if not 0 < args.video_fps <= 30:
         ap.error("argument --video-fps: must be > 0 and <= 30")
     if args.gui and not os.environ.get("DISPLAY"):
