@@ -85,6 +85,7 @@ RUN = {
         + ["vilingmmt={file.txt}", "vilingmmt={missing}", "vilingmmt={tiny.pt}:agree=0"],
     ),
     "--seed": values(["0", "7"], NUMBERS),
+    "--episode": values(["0", "3"], NUMBERS),
     "--split": values(["test", "train", "val"], ["bogus", ""]),
     "--video-fps": values(["2", "0.5"], NUMBERS),
     "--out": values(["{case}/out", "{case}/a/b"], [], OUT_FILES),
