@@ -31,7 +31,7 @@ from pathlib import Path
 
 from hri_demo.cli.errors import fail, results_or_fail
 from hri_demo.harness.batch import Job, run_jobs
-from hri_demo.harness.summary import latest_rows
+from hri_demo.harness.summary import latest_rows, row_key
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.tasks.loader import task_names
 
@@ -121,21 +121,19 @@ def main() -> None:
             report(
                 policy,
                 split,
-                [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in keys],
+                [r for r in rows if row_key(r) in keys],
             )
             print(f"{'':>20}  ({minutes:.1f} min)")
 
 
 def from_evaluation(args) -> None:
     """The report of every policy and split from an evaluation folder's rows."""
-    rows = latest_rows(results_or_fail(args.eval, "--eval"))
-    by_key = {(r["split"], r["task"], r["policy"], r["seed"]): r for r in rows}
+    by_key = {row_key(r): r for r in latest_rows(results_or_fail(args.eval, "--eval"))}
     print(f"episodes of {args.eval}")
+    tasks = args.tasks.split(",")
     for policy in args.policies.split(","):
         for split in args.splits.split(","):
-            jobs = [
-                Job(t, policy, split, i) for t in args.tasks.split(",") for i in range(args.seeds)
-            ]
+            jobs = [Job(t, policy, split, i) for t in tasks for i in range(args.seeds)]
             missing = [j for j in jobs if j.key() not in by_key]
             if missing:
                 fail(

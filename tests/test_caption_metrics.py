@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from nltk.translate.bleu_score import SmoothingFunction, corpus_bleu
 
 from hri_demo.scoring.captions import (
     BLEU_WEIGHTS,
@@ -71,8 +72,6 @@ def test_rouge_l_and_cider_d_equal_a_direct_call_of_the_library():
 def test_repeated_steps_score_as_a_direct_call_of_the_libraries_on_every_step():
     """Each distinct step is scored once and counted as often as it occurs (the module
     docstring): the same as feeding the libraries every step, repeats and all."""
-    from nltk.translate.bleu_score import SmoothingFunction, corpus_bleu
-
     order = [0, 1, 0, 0, 2, 1, 0, 2, 2, 2]
     candidates = [CANDIDATES[i] for i in order]
     references = [REFERENCES[i] for i in order]

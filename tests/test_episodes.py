@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+from hri_demo.cli.run import parse_args
+from hri_demo.harness.batch import Job
 from hri_demo.harness.episode import run_episode
 from hri_demo.tasks.loader import task_names
 
@@ -110,9 +112,6 @@ def test_video_at_the_decision_rate_renders_no_extra_frames(fps, per_step):
 
 
 def test_run_episode_n_is_the_episode_evaluate_runs_as_seeds_n():
-    from hri_demo.cli.run import parse_args
-    from hri_demo.harness.batch import Job
-
     for split in ("test", "shifted", "test_noisy"):
         args = parse_args(["--task", "make_tea", "--episode", "3", "--split", split], ["make_tea"])
         assert args.seed == Job("make_tea", "vilingmmt", split, 3).seed

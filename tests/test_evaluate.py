@@ -2,10 +2,13 @@
 
 import json
 import math
+from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from hri_demo.cli.evaluate import main as evaluate
+from hri_demo.cli.results import commands, targets_table
 from hri_demo.harness import batch
 from hri_demo.harness.batch import read_rows
 from hri_demo.harness.summary import summarize
@@ -275,8 +278,6 @@ def test_a_task_file_added_after_the_fork_server_started_reaches_new_workers(tmp
 
 
 def test_results_targets_show_each_split_held_with_its_direction():
-    from hri_demo.cli.results import targets_table
-
     family = {"bleu4": 0.45, "cider_d": 0.7, "ceiling": {"bleu4": 0.35, "cider_d": 0.9}}
     summary = {
         "test": {
@@ -300,11 +301,6 @@ def test_results_targets_show_each_split_held_with_its_direction():
 
 
 def test_results_commands_name_one_evaluate_per_group_of_splits():
-    from pathlib import Path
-    from types import SimpleNamespace
-
-    from hri_demo.cli.results import commands
-
     def rows(splits, tasks, seeds):
         return [
             {"split": sp, "task": t, "policy": p, "index": i}

@@ -18,6 +18,7 @@ from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail, result
 from hri_demo.data.dataset import SimDataset
 from hri_demo.harness.regression import compact_row
 from hri_demo.harness.summary import latest_rows, summarize, to_markdown
+from hri_demo.scoring.splits import UNSEEN_SPLITS
 from hri_demo.training.detection import detector_map
 from hri_demo.vocab.paths import POLICIES_DIR, ROOT, RUNS_DIR
 
@@ -111,17 +112,13 @@ def commands(rows: list[dict], args) -> list[str]:
     runs: dict[tuple, list[str]] = {}
     for split in sorted({r["split"] for r in rows}):
         mine = [r for r in rows if r["split"] == split]
-        what = tuple(
-            ",".join(map(str, values))
-            for values in (
-                sorted({r["task"] for r in mine}),
-                sorted({r["policy"] for r in mine}),
-            )
-        ) + (_span(sorted({r["index"] for r in mine})),)
-        runs.setdefault(what, []).append(split)
+        tasks = ",".join(sorted({r["task"] for r in mine}))
+        policies = ",".join(sorted({r["policy"] for r in mine}))
+        seeds = _span(sorted({r["index"] for r in mine}))
+        runs.setdefault((tasks, policies, seeds), []).append(split)
     evaluate = []
     for (tasks, policies, seeds), splits in runs.items():
-        if set(splits) <= {"unseen", "val_unseen"}:
+        if set(splits) <= set(UNSEEN_SPLITS):
             tasks = "all"  # the generated library's tasks of that split
         evaluate.append(
             f"python -m hri_demo.evaluate --tasks {tasks} --policies {policies} "
