@@ -63,7 +63,7 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     pooled = timed(parts, "regions", lambda: m.regions.pool(feats, [boxes]))
     policy.counts.add_frame(classes.tolist())
     rel = torch.from_numpy(relation_matrix(policy.prior + policy.counts))[None]
-    read = (policy.vocab, SAID, cfg.max_utterance_tokens, policy.stem_words)
+    read = (policy.vocab, policy.heard(SAID), cfg.max_utterance_tokens, policy.stem_words)
     words = timed(parts, "words", lambda: utterance_ids(*read, near=policy.near)[None])  # (1, L)
     memories = timed(
         parts, "encoder", lambda: policy.memories(pooled[0], boxes, classes, rel, words, None, None)

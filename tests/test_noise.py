@@ -8,6 +8,7 @@ import pytest
 
 from hri_demo.cli.evaluate import main as evaluate
 from hri_demo.envs.state import EpisodeConfig, EpisodeState
+from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
 from hri_demo.scoring import noise
 from hri_demo.scoring.captions import COCO_METRICS
 from hri_demo.scoring.noise import (
@@ -18,6 +19,7 @@ from hri_demo.scoring.noise import (
     noisy_utterance,
 )
 from hri_demo.scoring.splits import NOISY_OF, SPLITS, clean_split, episode_seed
+from hri_demo.vocab.text import tokenize
 
 SENTENCES = (
     "I'll boil some water.",
@@ -213,10 +215,8 @@ SENTENCES_NOT_MERGED = [
 @pytest.fixture(scope="module")
 def shipped_reading():
     """The shipped checkpoint's vocabulary and near-word reading, as the learned policy has them."""
-    from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
-
     policy = ViLingPolicy(CHECKPOINTS["vilingmmt"])
-    return policy.vocab, lambda text: policy.vocab.encode(text, policy.stem_words, policy.near)
+    return policy.vocab, policy.read
 
 
 @pytest.mark.parametrize(("word", "other"), NOT_THE_SAME)
@@ -242,3 +242,43 @@ def test_near_words_still_read_real_synonyms(shipped_reading):
     vocab, read = shipped_reading
     for word, near in (("caffeine", "coffee"), ("espresso", "coffee"), ("cornflakes", "cereal")):
         assert read(word) == [vocab.ids[near]]
+
+
+def _slips(word: str) -> list[str]:
+    """Every way the harness noise changes one letter of ``word``: a keyboard neighbour for a
+    letter, a letter left out, a letter doubled."""
+    out = set()
+    for i, ch in enumerate(word):
+        out |= {word[:i] + c + word[i + 1 :] for c in KEYBOARD_NEIGHBOURS.get(ch, "")}
+        out |= {word[:i] + word[i + 1 :], word[: i + 1] + ch + word[i + 1 :]}
+    return sorted(out - {word})
+
+
+@pytest.mark.parametrize(("word", "other"), NOT_THE_SAME)
+def test_no_slip_of_a_word_is_read_as_its_opposite_or_a_near_miss(shipped_reading, word, other):
+    vocab, read = shipped_reading
+    unk = [vocab.ids["<unk>"]]
+    slips = [w for w in _slips(word) if tokenize(w) != tokenize(other)]  # "can'" is "can"
+    assert len(slips) > 15
+    assert [w for w in slips if read(w) == read(other) and read(w) != unk] == []
+
+
+@pytest.mark.parametrize(
+    ("heard", "meant"),
+    [
+        ("Where did I put the cpus?", "Where did I put the cups?"),
+        ("um, so, I think I need a cup, you know", "So I think I need a cup."),
+        ("I'll b- I'll boil some water", "I'll boil some water."),
+        ("Coud you put the mlik on the rihgt side?", "Could you put the milk on the right side?"),
+        ("i fancy smething cold", "I fancy something cold."),
+    ],
+)
+def test_noisy_speech_is_read_as_the_clean_words(shipped_reading, heard, meant):
+    _, read = shipped_reading
+    assert read(heard) == read(meant)
+
+
+def test_without_the_speech_rules_the_noisy_words_read_otherwise():
+    plain = ViLingPolicy(CHECKPOINTS["vilingmmt"], clean_speech=False, typo_words=False)
+    assert plain.read("Where did I put the cpus?") != plain.read("Where did I put the cups?")
+    assert plain.read("I'll b- I'll boil some water") != plain.read("I'll boil some water.")

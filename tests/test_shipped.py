@@ -123,10 +123,14 @@ def test_decision_rules_can_be_switched_by_name():
     assert make_policy("vilingmmt:agree=150").agree == 150  # a count: no upper bound
     assert make_policy("vilingmmt").near_words == 55  # the default chosen on val
     near = make_policy("vilingmmt:near_words=55")
-    assert near.near_words == 55 and near.near.threshold == 0.55
+    assert near.near_words == 55 and near.nearest.threshold == 0.55
     assert near.vocab.words[near.near("espresso")] == "coffee"  # outside the vocabulary
-    assert make_policy("vilingmmt:near_words=0").near is None  # 0: off
-    assert make_policy("vilingmmt").near.margin == 0.0  # no margin to the runner-up
+    assert make_policy("vilingmmt:near_words=0").nearest is None  # 0: off
+    assert make_policy("vilingmmt").nearest.margin == 0.0  # no margin to the runner-up
+    speech = make_policy("vilingmmt")  # the speech rules chosen on val_noisy: on
+    assert speech.clean_speech and speech.typo_words and speech.misspelt.then is speech.nearest
+    plain = make_policy("vilingmmt:clean_speech=0+typo_words=0")
+    assert not plain.clean_speech and plain.misspelt is None and plain.near is plain.nearest
     for bad in ("near_words=101", "near_words=-1", "near_words=0.5", "started_agrees=1"):
         with pytest.raises(UnknownPolicyError, match=f"policy option '{bad}'"):
             make_policy(f"vilingmmt:{bad}")

@@ -16,7 +16,7 @@ from nltk.stem.porter import PorterStemmer
 from hri_demo.vocab.text import tokenize
 
 SPECIALS = ("<pad>", "<bos>", "<eos>", "<unk>", "<sep>")
-_stem = PorterStemmer().stem  # one stemmer for every vocabulary (it keeps no state per call)
+porter_stem = PorterStemmer().stem  # one stemmer for every vocabulary (it keeps no state per call)
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class Vocabulary:
         """Porter stem -> id of the shortest vocabulary word with that stem."""
         out = {}
         for w in sorted(self.words[len(SPECIALS) :], key=len):
-            out.setdefault(_stem(w), self.ids[w])
+            out.setdefault(porter_stem(w), self.ids[w])
         return out
 
     def encode(self, text: str, stems: bool = False, near=None) -> list[int]:
@@ -51,15 +51,16 @@ class Vocabulary:
         ``word_neighbours.NearestWords``) may give it the id of a word near it in meaning.
         Words inside the vocabulary keep their own id."""
         unk = self.ids["<unk>"]
-        out = []
-        for w in tokenize(text):
-            i = self.ids.get(w)
-            if i is None and stems:
-                i = self.stem_ids.get(_stem(w))
-            if i is None and near is not None:
-                i = near(w)
-            out.append(unk if i is None else i)
-        return out
+        return [unk if (i := self.word_id(w, stems, near)) is None else i for w in tokenize(text)]
+
+    def word_id(self, word: str, stems: bool = False, near=None) -> int | None:
+        """The id of one token as :meth:`encode` reads it, ``None`` where it would be ``<unk>``."""
+        i = self.ids.get(word)
+        if i is None and stems:
+            i = self.stem_ids.get(porter_stem(word))
+        if i is None and near is not None:
+            i = near(word)
+        return i
 
     def decode(self, ids) -> str:
         return " ".join(self.words[i] for i in ids if self.words[i] not in SPECIALS)

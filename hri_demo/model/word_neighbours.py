@@ -70,6 +70,14 @@ def embedder():
     return importlib.import_module(PACKAGE).load_model(device="cpu")
 
 
+@cache
+def dictionary() -> frozenset[str]:
+    """The whole words of the embedding's WordPiece vocabulary (30,522 entries less its
+    ``##`` pieces and ``[special]`` tokens): the words of English it knows as words."""
+    vocab = embedder().tokenizer.get_vocab()
+    return frozenset(w for w in vocab if not w.startswith("##") and not w.startswith("["))
+
+
 def embed(words: list[str]) -> np.ndarray:
     """(N, 384) float32 unit vectors, one per word, each embedded on its own."""
     vectors = embedder().encode(words, normalize_embeddings=True, convert_to_numpy=True)
@@ -92,14 +100,24 @@ def word_vector(word: str) -> np.ndarray:
     return vector
 
 
+#: Negations written without their apostrophe ("dont"), as hurried typing leaves them.
+BARE_NEGATIONS = frozenset(
+    "dont doesnt didnt cant couldnt wont wouldnt shouldnt isnt arent wasnt werent havent hasnt"
+    " hadnt mustnt neednt".split()
+)
+
+
 def negated(word: str) -> bool:
-    """Whether ``word`` carries a negation ("can't", "won't", "cannot", "never", "no")."""
-    return word.endswith("n't") or word in ("cannot", "never", "no", "not", "nothing", "none")
+    """Whether ``word`` carries a negation ("can't", "won't", "cannot", "never", "no", "dont"); an
+    apostrophe after an n counts, slipped as the letters after it may be ("can'tt", "don'r")."""
+    negations = ("cannot", "never", "no", "not", "nothing", "none")
+    return "n'" in word or word in negations or word in BARE_NEGATIONS
 
 
-def may_read_as(word: str, near: str) -> bool:
-    """Whether ``word`` may be read as the vocabulary word ``near`` (module docstring)."""
-    if near in PLACE_WORDS or negated(word) != negated(near):
+def may_read_as(word: str, near: str, places: bool = False) -> bool:
+    """Whether ``word`` may be read as the vocabulary word ``near`` (module docstring); with
+    ``places`` a place word may be the reading too (for a misspelling, not a neighbour)."""
+    if (near in PLACE_WORDS and not places) or negated(word) != negated(near):
         return False
     return not any((word in a and near in b) or (word in b and near in a) for a, b in OPPOSITES)
 

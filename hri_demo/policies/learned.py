@@ -15,10 +15,11 @@ from hri_demo.model.backbone import fuse_batchnorm
 from hri_demo.model.decoder import greedy_decode
 from hri_demo.model.inputs import CLASSES, class_index, detections, utterance_ids
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
+from hri_demo.model.speech import Misspellings, without_disfluencies
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.model.vocabulary import Vocabulary
-from hri_demo.model.word_neighbours import NearestWords
+from hri_demo.model.word_neighbours import NearestWords, dictionary
 from hri_demo.policies.base import Attention, Decision, Policy
 from hri_demo.policies.options import count_range, in_count_range
 from hri_demo.vocab.paths import POLICIES_DIR
@@ -54,7 +55,11 @@ class ViLingPolicy(Policy):
     ``near_words=P`` then gives a word still outside it the id of the vocabulary word nearest it
     in a pretrained word embedding, when their cosine similarity is at least P / 100
     (``hri_demo.model.word_neighbours``; default 55, chosen on the val splits from
-    50, 55 and 60; 0: off).
+    50, 55 and 60; 0: off). Between the two, ``typo_words`` reads a slip (a word that is no
+    English word and one edit from exactly one vocabulary word) as that word, and before any of
+    them ``clean_speech`` leaves out filled pauses, fillers and false starts
+    (``hri_demo.model.speech``; both on by default, chosen on ``val_noisy`` with ``val``
+    unchanged, ``docs/decisions.md``).
     """
 
     name = "vilingmmt"
@@ -69,6 +74,8 @@ class ViLingPolicy(Policy):
         agree: int = 2,
         busy_agrees: bool = True,
         near_words: int = 55,
+        clean_speech: bool = True,
+        typo_words: bool = True,
     ) -> None:
         counts = {"agree": agree, "near_words": near_words}
         for key, value in counts.items():  # the ranges the registry's option parser allows
@@ -81,8 +88,12 @@ class ViLingPolicy(Policy):
         fuse_batchnorm(self.model.detector)  # inference only from here on (shared by members)
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
-        self.near_words = near_words
-        self.near = NearestWords(self.vocab, near_words / 100) if near_words else None
+        self.near_words, self.clean_speech, self.typo_words = near_words, clean_speech, typo_words
+        nearest = NearestWords(self.vocab, near_words / 100) if near_words else None
+        words = dictionary if nearest else frozenset  # English's words, with the embedding
+        misspelt = Misspellings(self.vocab, words, nearest) if typo_words else None
+        self.nearest, self.misspelt = nearest, misspelt  # the readers (None: off)
+        self.near = misspelt or nearest  # what reads a word the vocabulary and stems do not
         self.checkpoint = Path(checkpoint)
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
         self.attention: Attention | None = None  # the last decision's (with keep_attention)
@@ -107,7 +118,8 @@ class ViLingPolicy(Policy):
         self.counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
         limit = cfg.max_utterance_tokens
-        ids = utterance_ids(self.vocab, utterances, limit, self.stem_words, near=self.near)
+        heard = self.heard(utterances)
+        ids = utterance_ids(self.vocab, heard, limit, self.stem_words, near=self.near)
         words = ids[None]  # (1, L)
         state = torch.tensor([busy]), torch.tensor([class_index(carrying)])  # (1,), (1,)
         blocks = [m.encoder.blocks[-1] for m in self.members if len(m.encoder.blocks)]
@@ -119,6 +131,14 @@ class ViLingPolicy(Policy):
         parsed = parse_output(decode_words(self.decode(memories), self.vocab))
         self.unparsed += not parsed.parse_ok
         return parsed
+
+    def heard(self, utterances: str) -> str:
+        """The words the policy reads of ``utterances``: without disfluencies (``clean_speech``)."""
+        return without_disfluencies(utterances) if self.clean_speech else utterances
+
+    def read(self, utterances: str) -> list[int]:
+        """The vocabulary ids the policy reads ``utterances`` as (all of them, unlimited)."""
+        return self.vocab.encode(self.heard(utterances), self.stem_words, self.near)
 
     def _attention(self, blocks, boxes, classes, ids, shape) -> Attention | None:
         """The last co-attention block's weights between words and detected regions (the

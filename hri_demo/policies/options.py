@@ -16,6 +16,8 @@ LEARNED_OPTIONS = (
     "once_per_move",
     "stem_words",
     "busy_agrees",
+    "clean_speech",
+    "typo_words",
 )
 #: name -> (smallest, largest or None): agree is a count of decisions, near_words a percentage
 LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {

@@ -14,7 +14,6 @@ epochs so far too.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -35,7 +34,7 @@ from hri_demo.model.vilingmmt import (
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
-from hri_demo.training.train import build_vocabulary, in_processes, thread_shares
+from hri_demo.training.train import TrainingLog, build_vocabulary, in_processes, thread_shares
 from hri_demo.vocab.errors import TrainingError, reason
 from hri_demo.vocab.paths import TASKS_DIR
 
@@ -168,7 +167,7 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, pos
             done = blob["extra"].get("epoch", 0)
     if done >= options.epochs:
         return
-    log = _Log(work / f"member{i}.log.jsonl")
+    log = TrainingLog(work / f"member{i}.log.jsonl", echo=False)  # a bar per member instead
     torch.manual_seed(int(rng.integers(2**62)))  # the model's dropout: from the one seed too
 
     def save(epoch: int) -> None:
@@ -188,14 +187,3 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, pos
         word_dropout=dropout,
         bar=(f"member {i + 1}", position),
     )
-
-
-class _Log:
-    """Training log rows as JSON lines in a file beside the member's checkpoint."""
-
-    def __init__(self, path: Path):
-        self.path = path
-
-    def __call__(self, row: dict) -> None:
-        with self.path.open("a") as f:
-            f.write(json.dumps(row) + "\n")

@@ -282,19 +282,20 @@ def log_path_of(out: Path) -> Path:
     return out.with_suffix(".log.jsonl")
 
 
-class _Log:
-    """Writes a training log row (with the seconds since start) as a JSON line to stdout and to
-    the checkpoint's log file."""
+class TrainingLog:
+    """Writes a training log row (with the seconds since start) as a JSON line to ``path`` and,
+    with ``echo``, to stdout."""
 
-    def __init__(self, out: Path):
-        self.path, self.started = log_path_of(out), time.perf_counter()
+    def __init__(self, path: Path, echo: bool = True):
+        self.path, self.echo, self.started = path, echo, time.perf_counter()
 
     def seconds(self) -> float:
         return time.perf_counter() - self.started
 
     def __call__(self, row: dict) -> None:
         row = {**row, "elapsed_s": round(self.seconds(), 1)}
-        print(json.dumps(row))
+        if self.echo:
+            print(json.dumps(row))
         with self.path.open("a") as f:
             f.write(json.dumps(row) + "\n")
 
@@ -395,7 +396,7 @@ def train_member(
     torch.set_num_threads(options.threads)
     # one stream per use: stage two draws the same with or without a detector given
     anchor_rng, detector_rng, stage2_rng = np.random.default_rng(cfg.seed).spawn(3)
-    log = _Log(out)
+    log = TrainingLog(log_path_of(out))
     vocab = build_vocabulary(data.stage_two)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.exists():
@@ -455,7 +456,7 @@ def _keep_stage_one(out: Path, run: _Run, checkpoint, log) -> None:
     log({"checkpoint": str(out), "stage": "detector_only"})
 
 
-def _save(out: Path, run: _Run, vocab, extra: dict, log: _Log, epoch: int) -> None:
+def _save(out: Path, run: _Run, vocab, extra: dict, log: TrainingLog, epoch: int) -> None:
     """Checkpoint ``run`` after stage-two epoch ``epoch`` of this call."""
     save_checkpoint(
         out,
