@@ -286,6 +286,17 @@ def test_tasks_check_prints_what_the_loader_found(capsys):
     assert "3. get_cup     cup -> counter_left          helpable, ready after boil_water" in out
 
 
+def test_tasks_check_says_a_split_without_its_own_utterances_says_the_training_ones(
+    capsys, tmp_path
+):
+    source = (locations.TASKS_DIR / "make_tea.toml").read_text()
+    file = tmp_path / "tea_no_val.toml"
+    lines = [line for line in source.splitlines() if not line.startswith("val_utterances")]
+    file.write_text("\n".join(lines).replace('name = "make_tea"', 'name = "tea_no_val"') + "\n")
+    code, out, _ = call(tasks_cli.main, ["check", file], capsys)
+    assert code == 0 and "(said 3/train's/1)" in out, out
+
+
 def test_unknown_task_names_the_known_and_path_forms(stubs, capsys, tmp_path):
     argv = ["--task", "make_tae", "--policy", "oracle", "--out", tmp_path / "o"]
     line = one_line(
@@ -324,3 +335,16 @@ def test_argument_holding_a_nul_is_one_line(stubs, capsys, tmp_path):
     """pathlib raised ValueError ("embedded null byte"); found by fuzzing."""
     argv = ["--task", "make_tea", "--policy", "oracle", "--out", f"{tmp_path}/a\x00b"]
     one_line(*call(run.main, argv, capsys)[::2], "holds a NUL character")
+
+
+@pytest.mark.parametrize(
+    ("argv", "names"),
+    [
+        (["--policies", "oracle:agree=1"], ["--policies", "'oracle:agree=1'", "no options"]),
+        (["--policies", "none", "--seeds", "5-2"], ["--seeds", "'5-2'", "low to high"]),
+    ],
+    ids=["options-on-a-rule-policy", "seeds-high-to-low"],
+)
+def test_evaluate_names_the_value_at_fault(stubs, capsys, tmp_path, argv, names):
+    code, _, err = call(evaluate.main, ["--tasks", "make_tea", *argv, "--out", tmp_path], capsys)
+    one_line(code, err, *names)

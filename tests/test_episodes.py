@@ -45,8 +45,13 @@ def test_run_make_tea_with_the_oracle(tmp_path):
         "--out",
         str(out),
     ]
+    (out / "attention").mkdir(parents=True)  # a learned policy's run before, in the same folder
+    (out / "attention" / "t001.0.png").write_bytes(b"")
+    (out / "attention.json").write_text("[]\n")
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[-1] == f"wrote {out}/: episode.json, timeline.txt, video.webm"
+    assert not (out / "attention").exists() and not (out / "attention.json").exists()
     record = json.loads((out / "episode.json").read_text())
     assert record["completed"]
     outcomes = [iv["outcome"] for iv in record["interventions"]]

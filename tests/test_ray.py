@@ -129,3 +129,31 @@ def test_a_reused_learned_policy_decides_as_a_freshly_loaded_one():
     reused = policy_for("vilingmmt")
     _decisions(reused, seed=5, steps=6)  # an earlier episode in the same worker
     assert _decisions(reused, seed=2, steps=8) == _decisions(make_policy("vilingmmt"), 2, 8)
+
+
+@pytest.mark.parametrize("address", ["1.2.3.4:bad", "host", "ray://host:0", "a b:6379"])
+def test_an_address_that_is_no_ray_address_is_one_line_before_any_work(capsys, tmp_path, address):
+    with pytest.raises(SystemExit):
+        evaluate([*ARGS, "--backend", "ray", "--address", address, "--out", str(tmp_path / "e")])
+    err = capsys.readouterr().err
+    assert (
+        err == f"error: --address: {address!r} is not auto, local, HOST:PORT or ray://HOST:PORT\n"
+    )
+    assert not (tmp_path / "e" / "results.jsonl").exists()
+
+
+def test_a_cluster_that_cannot_be_joined_is_one_line_naming_the_address(
+    ray_shut_down, monkeypatch, capsys, tmp_path
+):
+    def refused(**kwargs):
+        raise ConnectionError(f"no cluster at {kwargs['address']}")
+
+    monkeypatch.setattr(ray_shut_down, "init", refused)
+    with pytest.raises(SystemExit):
+        evaluate([*ARGS, "--backend", "ray", "--address", "10.0.0.9:6379", "--out", str(tmp_path)])
+    err = capsys.readouterr().err  # after the progress bar, which had started
+    assert "Traceback" not in err
+    assert err.rstrip("\n").split("\n")[-1] == (
+        "error: --address 10.0.0.9:6379: cannot join that Ray cluster"
+        " (ConnectionError: no cluster at 10.0.0.9:6379)"
+    )

@@ -107,6 +107,7 @@ def test_every_command_of_adding_a_task_gets_past_its_checks(tmp_path, monkeypat
     from hri_demo.cli import evaluate, run, tasks, train
 
     stub_the_work(monkeypatch)
+    monkeypatch.setattr(run, "RUNS_DIR", tmp_path / "runs")  # run's default --out: not the tree's
 
     def adapt(checkpoint, tasks, out, options):  # the checkpoint, as if taught: evaluate reads it
         shutil.copyfile(checkpoint, out)
@@ -130,3 +131,4 @@ def test_every_command_of_adding_a_task_gets_past_its_checks(tmp_path, monkeypat
         except Reached:
             code = "work"
         assert code in (0, "work"), (command, capsys.readouterr().err)
+    assert (tmp_path / "runs" / "my_tea-oracle-s0").is_dir()  # run's folder, outside the tree

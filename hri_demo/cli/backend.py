@@ -7,6 +7,7 @@ import argparse
 from hri_demo.cli.errors import fail
 from hri_demo.harness.batch import MapJobs, process_map
 from hri_demo.harness.ray_backend import RAY_EXTRA, RayMissingError, ray_map
+from hri_demo.tasks.loader import quote
 
 BACKENDS = ("process", "ray")
 
@@ -34,7 +35,20 @@ def map_jobs_or_fail(args: argparse.Namespace, threads: int) -> MapJobs:
         fail("--address: only with --backend ray")
     if args.backend == "process":
         return process_map(args.workers, threads)
+    if args.address is not None:
+        check_address(args.address)
     try:
         return ray_map(args.address, args.workers, threads)
     except RayMissingError as err:
         fail(str(err))
+
+
+def check_address(text: str) -> None:
+    """A one-line error unless ``text`` is a Ray address: auto, local, HOST:PORT or
+    ray://HOST:PORT (whether a cluster answers there shows only when it is joined)."""
+    if text in ("auto", "local"):
+        return
+    host, _, port = text.removeprefix("ray://").rpartition(":")
+    bad_host = not host or any(c.isspace() or c == "/" for c in host)
+    if bad_host or not (port.isascii() and port.isdigit() and 0 < int(port) < 65536):
+        fail(f"--address: {quote(text)} is not auto, local, HOST:PORT or ray://HOST:PORT")

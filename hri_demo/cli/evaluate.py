@@ -15,6 +15,7 @@ from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
 from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail, results_or_fail
 from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.harness.ray_backend import RayStartError
 from hri_demo.harness.summary import plot_outcomes, summarize, to_markdown
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import make_policy, policy_names
@@ -36,6 +37,10 @@ def parse_list(text: str, known: list[str], flag: str) -> list[str]:
         return list(known)
     names = [n.strip() for n in text.split(",") if n.strip()]
     unknown = [n for n in names if n not in known and not n.startswith("vilingmmt")]
+    optioned = [n for n in unknown if n.partition(":")[0] in known]  # "oracle:agree=1"
+    if optioned:
+        base = optioned[0].partition(":")[0]
+        fail(f"{flag}: {quote(optioned[0])}: {base} takes no options (the learned policies do)")
     if unknown or not names:
         fail(f"{flag}: unknown {', '.join(unknown) or 'empty list'} (known: {', '.join(known)})")
     return names
@@ -50,7 +55,9 @@ def parse_seeds(text: str) -> list[int]:
             fail(f"--seeds: {quote(text)} is not like 0-9 or 0,2,5-7")
         lo, hi = int(lo), int(hi or lo)
         if not 0 <= lo <= hi < SEEDS_PER_SPLIT:
-            fail(f"--seeds: indices must lie in 0..{SEEDS_PER_SPLIT - 1}, low to high")
+            fail(
+                f"--seeds: {quote(text)}: indices must lie in 0..{SEEDS_PER_SPLIT - 1}, low to high"
+            )
         seeds.update(range(lo, hi + 1))
     return sorted(seeds)
 
@@ -124,7 +131,7 @@ def main(argv=None) -> int:
     ]
     try:
         rows = run_jobs(jobs, args.out / "results.jsonl", args.workers, threads, map_jobs)
-    except ValueError as err:
+    except (ValueError, RayStartError) as err:
         fail(str(err))
     wanted = {j.key() for j in jobs}
     rows = [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in wanted]

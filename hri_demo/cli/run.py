@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -119,7 +120,8 @@ def main(argv=None) -> int:
     out = folder_or_fail(args.out or RUNS_DIR / f"{task}-{args.policy}-s{args.seed}", "--out")
     set_threads(1)  # more threads oversubscribe a shared machine (benchmarks/decision_latency.py)
     video = None if args.no_video else out / "video.webm"
-    (out / "attention.json").unlink(missing_ok=True)  # a learned policy writes it afresh
+    (out / "attention.json").unlink(missing_ok=True)  # a learned policy writes them afresh
+    shutil.rmtree(out / "attention", ignore_errors=True)
     result = run_episode(
         task,
         args.policy,
@@ -141,7 +143,9 @@ def main(argv=None) -> int:
     print("\n".join(lines))
     print()
     print("\n".join(format_summary(record)))
-    print(f"wrote {out / 'episode.json'}" + (f", {video}" if video else ""))
+    written = ["episode.json", "timeline.txt", "attention.json", "attention/", "video.webm"]
+    written = [w for w in written if (out / w).exists()]  # attention: a learned policy's
+    print(f"wrote {out}/: {', '.join(written)}")
     return 0
 
 

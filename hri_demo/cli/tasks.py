@@ -88,10 +88,11 @@ def describe_task(task: Task, cue: str) -> list[str]:
     for number, s in enumerate(task.steps, 1):
         kind = "request" if s.request else ("helpable" if s.helpable else "person")
         ready = f", ready after {', '.join(s.ready_after)}" if s.ready_after else ""
-        said = f"{len(s.utterances)}/{len(s.val_utterances)}/{len(s.test_utterances)}"
+        held_out = [str(len(u)) if u else "train's" for u in (s.val_utterances, s.test_utterances)]
+        said = "/".join([str(len(s.utterances)), *held_out])  # none of their own: train's
         move = f"{s.object} -> {s.destination}"
         lines.append(f"  {number}. {s.id:<{width}}  {move:<28} {kind}{ready} (said {said})")
-    lines.append("(said: utterances for train/val/test)")
+    lines.append("(said: utterances for train/val/test; train's where a split has none of its own)")
     return lines
 
 

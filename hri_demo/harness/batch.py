@@ -186,11 +186,10 @@ def run_jobs(
     todo = pending_jobs(jobs, rows)
     map_jobs = map_jobs or process_map(workers, threads)
     bar = tqdm(total=len(todo), desc="episodes", unit="ep", smoothing=0.1)
-    with results.open("a") as out:
+    with bar, results.open("a") as out:  # the bar closed before any error is printed
         for row in map_jobs(run_job, todo):
             out.write(json.dumps(row) + "\n")
             out.flush()
             rows.append(row)
             bar.update()
-    bar.close()
     return rows

@@ -19,13 +19,17 @@ import logging
 from collections.abc import Callable, Iterable, Iterator
 
 from hri_demo.harness.batch import MapJobs, set_threads
-from hri_demo.vocab.errors import HriError
+from hri_demo.vocab.errors import HriError, reason
 
 RAY_EXTRA = "pip install -e '.[ray]'"
 
 
 class RayMissingError(HriError):
     """``--backend ray`` without Ray installed."""
+
+
+class RayStartError(HriError):
+    """Ray did not start, or the cluster at ``--address`` could not be joined."""
 
 
 def import_ray():
@@ -55,13 +59,18 @@ def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJ
             return
         started = not ray.is_initialized()
         if started:
-            ray.init(
-                address=address,
-                num_cpus=None if address else cpus,
-                include_dashboard=False,
-                log_to_driver=False,  # (every worker would echo pybullet's banner)
-                logging_level=logging.WARNING,
-            )
+            try:
+                ray.init(
+                    address=address,
+                    num_cpus=None if address else cpus,
+                    include_dashboard=False,
+                    log_to_driver=False,  # (every worker would echo pybullet's banner)
+                    logging_level=logging.WARNING,
+                )
+            except (ConnectionError, RuntimeError, ValueError) as err:
+                what = f"--address {address}: cannot join that Ray cluster" if address else ""
+                what = what or "--backend ray: Ray did not start"
+                raise RayStartError(f"{what} ({reason(err)})") from None
         try:
             task = ray.remote(num_cpus=1)(in_worker)
             pending = [task.remote(fn, job, threads) for job in jobs]
