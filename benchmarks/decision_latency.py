@@ -63,8 +63,12 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
     pooled = timed(parts, "regions", lambda: m.regions.pool(feats, [boxes]))
     policy.counts.add_frame(classes.tolist())
     rel = torch.from_numpy(relation_matrix(policy.prior + policy.counts))[None]
-    read = (policy.vocab, policy.heard(SAID), cfg.max_utterance_tokens, policy.stem_words)
-    words = timed(parts, "words", lambda: utterance_ids(*read, near=policy.near)[None])  # (1, L)
+    vocab, limit, stems = policy.vocab, cfg.max_utterance_tokens, policy.stem_words
+
+    def read() -> torch.Tensor:  # (1, L): what is heard of the words, read as ids
+        return utterance_ids(vocab, policy.heard(SAID), limit, stems, near=policy.near)[None]
+
+    words = timed(parts, "words", read)
     memories = timed(
         parts, "encoder", lambda: policy.memories(pooled[0], boxes, classes, rel, words, None, None)
     )  # every ensemble member's

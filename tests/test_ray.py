@@ -10,6 +10,7 @@ import sys
 
 import pytest
 
+from hri_demo.cli.backend import check_address
 from hri_demo.cli.evaluate import main as evaluate
 from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.envs.collab import CollabEnv
@@ -131,7 +132,9 @@ def test_a_reused_learned_policy_decides_as_a_freshly_loaded_one():
     assert _decisions(reused, seed=2, steps=8) == _decisions(make_policy("vilingmmt"), 2, 8)
 
 
-@pytest.mark.parametrize("address", ["1.2.3.4:bad", "host", "ray://host:0", "a b:6379"])
+@pytest.mark.parametrize(
+    "address", ["1.2.3.4:bad", "host", "ray://host:0", "a b:6379", "::1", "[::1", "h:6379:1"]
+)
 def test_an_address_that_is_no_ray_address_is_one_line_before_any_work(capsys, tmp_path, address):
     with pytest.raises(SystemExit):
         evaluate([*ARGS, "--backend", "ray", "--address", address, "--out", str(tmp_path / "e")])
@@ -142,11 +145,19 @@ def test_an_address_that_is_no_ray_address_is_one_line_before_any_work(capsys, t
     assert not (tmp_path / "e" / "results.jsonl").exists()
 
 
+@pytest.mark.parametrize(
+    "address", ["auto", "local", "10.0.0.1:6379", "[::1]:6379", "ray://h:10001"]
+)
+def test_a_ray_address_passes_the_check(address):
+    check_address(address)  # no SystemExit
+
+
+@pytest.mark.parametrize("error", [ConnectionError, TimeoutError])
 def test_a_cluster_that_cannot_be_joined_is_one_line_naming_the_address(
-    ray_shut_down, monkeypatch, capsys, tmp_path
+    ray_shut_down, monkeypatch, capsys, tmp_path, error
 ):
     def refused(**kwargs):
-        raise ConnectionError(f"no cluster at {kwargs['address']}")
+        raise error(f"no cluster at {kwargs['address']}")
 
     monkeypatch.setattr(ray_shut_down, "init", refused)
     with pytest.raises(SystemExit):
@@ -155,5 +166,5 @@ def test_a_cluster_that_cannot_be_joined_is_one_line_naming_the_address(
     assert "Traceback" not in err
     assert err.rstrip("\n").split("\n")[-1] == (
         "error: --address 10.0.0.9:6379: cannot join that Ray cluster"
-        " (ConnectionError: no cluster at 10.0.0.9:6379)"
+        f" ({error.__name__}: no cluster at 10.0.0.9:6379)"
     )

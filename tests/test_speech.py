@@ -44,6 +44,8 @@ def test_disfluencies_are_left_out(heard, meant):
     "text",
     [
         "I'd like a glass.",
+        "I\u2019d like a glass.",  # a typographic apostrophe, as tokenize reads it
+        "I don\u2019t like milk.",
         "I feel like a cup of tea.",
         "It looks like rain.",
         "Re-heat the milk.",

@@ -45,10 +45,13 @@ def map_jobs_or_fail(args: argparse.Namespace, threads: int) -> MapJobs:
 
 def check_address(text: str) -> None:
     """A one-line error unless ``text`` is a Ray address: auto, local, HOST:PORT or
-    ray://HOST:PORT (whether a cluster answers there shows only when it is joined)."""
+    ray://HOST:PORT, an IPv6 host in brackets (whether a cluster answers there shows only when
+    it is joined)."""
     if text in ("auto", "local"):
         return
     host, _, port = text.removeprefix("ray://").rpartition(":")
-    bad_host = not host or any(c.isspace() or c == "/" for c in host)
+    bracketed = host.startswith("[") and host.endswith("]") and len(host) > 2  # "[::1]"
+    bad_host = not host or any(c.isspace() or c in "/[]" for c in host.strip("[]"))
+    bad_host = bad_host or (":" in host and not bracketed) or (host[:1] == "[") != bracketed
     if bad_host or not (port.isascii() and port.isdigit() and 0 < int(port) < 65536):
         fail(f"--address: {quote(text)} is not auto, local, HOST:PORT or ray://HOST:PORT")

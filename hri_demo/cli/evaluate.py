@@ -38,7 +38,7 @@ def parse_list(text: str, known: list[str], flag: str) -> list[str]:
     names = [n.strip() for n in text.split(",") if n.strip()]
     unknown = [n for n in names if n not in known and not n.startswith("vilingmmt")]
     optioned = [n for n in unknown if n.partition(":")[0] in known]  # "oracle:agree=1"
-    if optioned:
+    if optioned and flag == "--policies":
         base = optioned[0].partition(":")[0]
         fail(f"{flag}: {quote(optioned[0])}: {base} takes no options (the learned policies do)")
     if unknown or not names:

@@ -120,7 +120,8 @@ def main(argv=None) -> int:
     out = folder_or_fail(args.out or RUNS_DIR / f"{task}-{args.policy}-s{args.seed}", "--out")
     set_threads(1)  # more threads oversubscribe a shared machine (benchmarks/decision_latency.py)
     video = None if args.no_video else out / "video.webm"
-    (out / "attention.json").unlink(missing_ok=True)  # a learned policy writes them afresh
+    for earlier in ("attention.json", "video.webm"):  # this run writes its own, or none
+        (out / earlier).unlink(missing_ok=True)
     shutil.rmtree(out / "attention", ignore_errors=True)
     result = run_episode(
         task,

@@ -52,6 +52,7 @@ def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJ
     for the map (``address`` None) or on the cluster at ``address``; Ray already initialised in
     this process (a test's, a notebook's) is used as it is and left running."""
     ray = import_ray()
+    joining = address not in (None, "local")  # "local": a new local Ray of cpus CPUs, as None
 
     def map_jobs(fn: Callable, jobs: Iterable) -> Iterator:
         jobs = list(jobs)
@@ -62,13 +63,13 @@ def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJ
             try:
                 ray.init(
                     address=address,
-                    num_cpus=None if address else cpus,
+                    num_cpus=None if joining else cpus,
                     include_dashboard=False,
                     log_to_driver=False,  # (every worker would echo pybullet's banner)
                     logging_level=logging.WARNING,
                 )
-            except (ConnectionError, RuntimeError, ValueError) as err:
-                what = f"--address {address}: cannot join that Ray cluster" if address else ""
+            except (OSError, RuntimeError, ValueError) as err:  # refused, unknown host, timeout
+                what = f"--address {address}: cannot join that Ray cluster" if joining else ""
                 what = what or "--backend ray: Ray did not start"
                 raise RayStartError(f"{what} ({reason(err)})") from None
         try:

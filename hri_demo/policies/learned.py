@@ -59,7 +59,8 @@ class ViLingPolicy(Policy):
     English word and one edit from exactly one vocabulary word) as that word, and before any of
     them ``clean_speech`` leaves out filled pauses, fillers and false starts
     (``hri_demo.model.speech``; both on by default, chosen on ``val_noisy`` with ``val``
-    unchanged, ``docs/decisions.md``).
+    unchanged, ``docs/decisions.md``). ``typo_words`` needs the embedding's dictionary of English
+    words: with ``near_words=0`` it is off too.
     """
 
     name = "vilingmmt"
@@ -90,8 +91,8 @@ class ViLingPolicy(Policy):
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
         self.near_words, self.clean_speech, self.typo_words = near_words, clean_speech, typo_words
         nearest = NearestWords(self.vocab, near_words / 100) if near_words else None
-        words = dictionary if nearest else frozenset  # English's words, with the embedding
-        misspelt = Misspellings(self.vocab, words, nearest) if typo_words else None
+        # English's words come with the embedding: without them any word could read as a slip
+        misspelt = Misspellings(self.vocab, dictionary, nearest) if typo_words and nearest else None
         self.nearest, self.misspelt = nearest, misspelt  # the readers (None: off)
         self.near = misspelt or nearest  # what reads a word the vocabulary and stems do not
         self.checkpoint = Path(checkpoint)
