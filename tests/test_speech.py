@@ -34,6 +34,7 @@ SENTENCES = (
         ("um, so, I think I need a cup, you know", "so, I think I need a cup,"),
         ("Milk like goes in next.", "Milk goes in next."),
         ("uh I mean the mug", "the mug"),
+        ("um\u2026 the kettle", "the kettle"),  # a pause trailing off in one ellipsis character
     ],
 )
 def test_disfluencies_are_left_out(heard, meant):

@@ -49,7 +49,7 @@ MIN_LETTERS = 3
 
 def _bare(word: str) -> str:
     """``word`` in lower case without the punctuation around it (for comparing words)."""
-    return word.lower().replace("\u2019", "'").strip(".,;:!?\"'()")  # "I’d" as tokenize reads it
+    return word.lower().replace("\u2019", "'").strip(".,;:!?\"'()\u2026")  # "I’d" as tokenize does
 
 
 def _fragment(word: str) -> bool:
