@@ -5,7 +5,8 @@
 2. The new task's ``--split`` (``--seeds`` episodes) with the checkpoint before and after, and the
    six shipped tasks' same split (``--shipped-seeds`` episodes each) before and after, side by
    side: proactive F1 of each, and the shipped tasks' drop. ``--split test`` (the default) gives
-   the figures to report; choose adapt options on ``--split val`` (the val paraphrases and seeds).
+   the figures to report; choose adapt options on ``--split val`` (the val paraphrases and seeds)
+   or ``val_noisy`` (the same with speech noise); ``test_noisy`` reports under noise.
    ``--no-adapt`` evaluates an ``--out`` folder's checkpoint again (another split) without
    training it again.
 
@@ -54,7 +55,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--shipped-seeds", type=int, default=4)
     ap.add_argument("--checkpoint", type=Path, default=POLICIES_DIR / "vilingmmt.pt")
-    ap.add_argument("--split", choices=("test", "val"), default="test")
+    ap.add_argument("--split", choices=("test", "val", "test_noisy", "val_noisy"), default="test")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "adapt-bench")
     ap.add_argument("--no-adapt", action="store_true", help="evaluate --out's checkpoint again")
     ap.add_argument("train_options", nargs="*", help="after --: options of train --adapt")
