@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from hri_demo.model.vocabulary import Vocabulary, porter_stem
 from hri_demo.model.word_neighbours import may_read_as
+from hri_demo.vocab.text import tokenize
 
 #: Filled pauses: sounds a speaker makes while thinking, never a word of the request.
 FILLED_PAUSES = frozenset("um umm uh uhh uhm er erm ah hmm mm".split())
@@ -48,8 +49,9 @@ MIN_LETTERS = 3
 
 
 def _bare(word: str) -> str:
-    """``word`` in lower case without the punctuation around it (for comparing words)."""
-    return word.lower().replace("\u2019", "'").strip(".,;:!?\"'()\u2026")  # "I’d" as tokenize does
+    """``word`` as the project's tokenization reads it (for comparing words): lower case, its
+    punctuation and typographic apostrophe as :func:`~hri_demo.vocab.text.tokenize` has them."""
+    return " ".join(tokenize(word))
 
 
 def _fragment(word: str) -> bool:
