@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from urllib.parse import urlsplit
 
 from hri_demo.cli.errors import fail
 from hri_demo.harness.batch import MapJobs, process_map
@@ -45,13 +46,16 @@ def map_jobs_or_fail(args: argparse.Namespace, threads: int) -> MapJobs:
 
 def check_address(text: str) -> None:
     """A one-line error unless ``text`` is a Ray address: auto, local, HOST:PORT or
-    ray://HOST:PORT, an IPv6 host in brackets (whether a cluster answers there shows only when
-    it is joined)."""
+    ray://HOST:PORT, an IPv6 host in brackets (read by :func:`urllib.parse.urlsplit`; whether a
+    cluster answers there shows only when it is joined)."""
     if text in ("auto", "local"):
         return
-    host, _, port = text.removeprefix("ray://").rpartition(":")
-    bracketed = host.startswith("[") and host.endswith("]") and len(host) > 2  # "[::1]"
-    bad_host = not host or any(c.isspace() or c in "/[]" for c in host.strip("[]"))
-    bad_host = bad_host or (":" in host and not bracketed) or (host[:1] == "[") != bracketed
-    if bad_host or not (port.isascii() and port.isdigit() and 0 < int(port) < 65536):
+    try:
+        parts = urlsplit("//" + text.removeprefix("ray://"))
+        port = parts.port  # ValueError: not a number, or out of range (and "[::1": unclosed)
+        plain = not (parts.path or parts.query or parts.fragment or parts.username)
+        good = plain and parts.hostname and port and not any(c.isspace() for c in text)
+    except ValueError:
+        good = False
+    if not good:
         fail(f"--address: {quote(text)} is not auto, local, HOST:PORT or ray://HOST:PORT")

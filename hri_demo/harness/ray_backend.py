@@ -69,8 +69,9 @@ def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJ
                     logging_level=logging.WARNING,
                 )
             except (OSError, RuntimeError, ValueError) as err:  # refused, unknown host, timeout
-                what = f"--address {address}: cannot join that Ray cluster" if joining else ""
-                what = what or "--backend ray: Ray did not start"
+                what = "--backend ray: Ray did not start"
+                if joining:
+                    what = f"--address {address}: cannot join that Ray cluster"
                 raise RayStartError(f"{what} ({reason(err)})") from None
         try:
             task = ray.remote(num_cpus=1)(in_worker)
