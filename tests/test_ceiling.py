@@ -1,0 +1,92 @@
+"""The grammar's ceiling on unseen tasks (hri_demo.tasks.ceiling, benchmarks/unseen_ceiling.py)."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hri_demo.scoring.splits import library_files
+from hri_demo.tasks.ceiling import Odds, best_f1, draw_check, guess_odds, one_guess_f1
+from hri_demo.tasks.loader import load_task
+from hri_demo.vocab.paths import ROOT
+
+
+def brute_f1(odds: list[Odds]) -> float:
+    """The best expected F1 over every subset of guesses: 2C / (G + N)."""
+    chances = [c for o in odds for c in o.chances.values()]
+    n = sum(o.opportunities for o in odds)
+    best = 0.0
+    for k in range(len(chances) + 1):
+        for pick in itertools.combinations(chances, k):
+            best = max(best, 2 * sum(pick) / (k + n))
+    return best
+
+
+chance = st.floats(0.01, 1.0, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.integers(1, 3), st.lists(chance, min_size=1, max_size=4)),
+        min_size=1,
+        max_size=3,
+    )
+)
+def test_best_f1_is_the_best_subset(tasks):
+    odds = [
+        Odds(f"t{i}", n, {(f"o{j}", "tray"): c for j, c in enumerate(cs)}, (1,) * n)
+        for i, (n, cs) in enumerate(tasks)
+    ]
+    assert best_f1(odds) == pytest.approx(brute_f1(odds))
+
+
+def test_hand_counted_task():
+    # a hand-written hot drink: its helpable steps read as the hot-drink family's roles
+    task = load_task(ROOT / "examples/tasks/warm_milk.toml")
+    odds = guess_odds(task)
+    # mug: the hot drink's vessel (cup or mug, either counter); sugar: either counter or the
+    # tray; spoon: the stirrer (tray or right counter)
+    assert odds.pairs == (4, 3, 2)
+    assert one_guess_f1([odds]) == pytest.approx((1 / 4 + 1 / 3 + 1 / 2) / 3)
+    assert odds.chances[("mug", "counter_left")] == pytest.approx(1 / 4)
+    # taking the spoon's two (1/2 each) and then the sugar's three (1/3 > F1/2) is best
+    assert best_f1([odds]) == pytest.approx(brute_f1([odds]))
+
+
+def test_a_step_outside_the_grammar_is_named():
+    with pytest.raises(ValueError, match="jam_sandwich: helpable step 'get_knife'"):
+        guess_odds(load_task(ROOT / "examples/tasks/jam_sandwich.toml"))
+
+
+def test_library_ceiling_below_the_issue_target():
+    odds = [guess_odds(load_task(p)) for p in library_files("unseen")]
+    assert sum(o.opportunities for o in odds) == sum(
+        s.helpable for p in library_files("unseen") for s in load_task(p).steps
+    )
+    one, best = one_guess_f1(odds), best_f1(odds)
+    assert 0 < one <= best < 0.85  # issue #33's unseen target is out of any observer's reach
+
+
+def test_uniform_reading_checked_on_fresh_draws():
+    uniform, mode, steps = draw_check(np.random.default_rng(0), 1500)
+    assert steps > 2500 and 0.6 < uniform < 0.85
+    assert 0 <= mode - uniform < 0.05  # near uniform per role (the mode is fitted in sample)
+
+
+def test_benchmark_writes_its_rows(tmp_path):
+    out = tmp_path / "ceiling.json"
+    cmd = [sys.executable, "benchmarks/unseen_ceiling.py", "--draws", "200", "--out", str(out)]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    rows = {r["tasks"]: r for r in json.loads(out.read_text())["rows"]}
+    assert rows["library unseen"]["best_f1"] < 0.85
+    assert rows["examples/tasks/jam_sandwich.toml"]["outside_grammar"]
+    assert "| library unseen | 26 |" in done.stdout
