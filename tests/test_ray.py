@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import socket
 import sys
 
 import pytest
@@ -14,9 +15,10 @@ from hri_demo.cli.backend import check_address
 from hri_demo.cli.evaluate import main as evaluate
 from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.envs.collab import CollabEnv
+from hri_demo.harness import ray_backend
 from hri_demo.harness.batch import Job, policy_for, process_map, read_rows, run_jobs
 from hri_demo.harness.episode import policy_rng
-from hri_demo.harness.ray_backend import ray_map
+from hri_demo.harness.ray_backend import RayStartError, check_reachable, ray_map
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.registry import make_policy
 from hri_demo.vocab.actions import encode
@@ -159,6 +161,7 @@ def test_a_cluster_that_cannot_be_joined_is_one_line_naming_the_address(
     def refused(**kwargs):
         raise error(f"no cluster at {kwargs['address']}")
 
+    monkeypatch.setattr(ray_backend, "check_reachable", lambda address: None)  # it answers
     monkeypatch.setattr(ray_shut_down, "init", refused)
     with pytest.raises(SystemExit):
         evaluate([*ARGS, "--backend", "ray", "--address", "10.0.0.9:6379", "--out", str(tmp_path)])
@@ -167,4 +170,28 @@ def test_a_cluster_that_cannot_be_joined_is_one_line_naming_the_address(
     assert err.rstrip("\n").split("\n")[-1] == (
         "error: --address 10.0.0.9:6379: cannot join that Ray cluster"
         f" ({error.__name__}: no cluster at 10.0.0.9:6379)"
+    )
+
+
+def test_the_probe_of_an_address_passes_a_listener_and_names_a_closed_port():
+    with socket.create_server(("127.0.0.1", 0)) as server:
+        port = server.getsockname()[1]
+        check_reachable(f"127.0.0.1:{port}")
+        check_reachable(f"ray://127.0.0.1:{port}")
+    with pytest.raises(RayStartError, match=f"--address 127.0.0.1:{port}: nothing answers there"):
+        check_reachable(f"127.0.0.1:{port}", timeout=2)  # closed now: refused
+
+
+def test_an_address_where_nothing_answers_fails_before_ray_starts(
+    ray_shut_down, monkeypatch, capsys, tmp_path
+):
+    with socket.create_server(("127.0.0.1", 0)) as server:
+        address = f"127.0.0.1:{server.getsockname()[1]}"  # closed once the block ends
+    monkeypatch.setattr(ray_shut_down, "init", lambda **kwargs: pytest.fail("Ray was started"))
+    with pytest.raises(SystemExit):
+        evaluate([*ARGS, "--backend", "ray", "--address", address, "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert (
+        err.rstrip("\n").split("\n")[-1].startswith(f"error: --address {address}: nothing answers")
     )

@@ -10,18 +10,23 @@ package afresh and loads a learned policy once, into its module-level cache
 By default the map starts a local Ray with ``cpus`` CPUs (``--workers``) and no dashboard, and
 shuts it down when done; with ``address`` it joins that cluster (``"auto"``, ``"HOST:PORT"`` or
 ``"ray://HOST:10001"``), whose nodes must have this package installed and the task and checkpoint
-files at the same paths. Ray is an optional extra: ``pip install -e '.[ray]'``.
+files at the same paths. A ``HOST:PORT`` where nothing accepts a connection is one error within
+``REACH_TIMEOUT_S`` (:func:`check_reachable`), before Ray starts retrying it. Ray is an optional
+extra: ``pip install -e '.[ray]'``.
 """
 
 from __future__ import annotations
 
 import logging
+import socket
 from collections.abc import Callable, Iterable, Iterator
+from urllib.parse import urlsplit
 
 from hri_demo.harness.batch import MapJobs, set_threads
 from hri_demo.vocab.errors import HriError, reason
 
 RAY_EXTRA = "pip install -e '.[ray]'"
+REACH_TIMEOUT_S = 5.0  # how long the probe of a HOST:PORT address waits for an answer
 
 
 class RayMissingError(HriError):
@@ -39,6 +44,19 @@ def import_ray():
     except ImportError:
         raise RayMissingError(f"--backend ray needs Ray: {RAY_EXTRA}") from None
     return ray
+
+
+def check_reachable(address: str, timeout: float = REACH_TIMEOUT_S) -> None:
+    """:class:`RayStartError` unless something accepts a TCP connection at ``address``
+    (``HOST:PORT`` or ``ray://HOST:PORT``) within ``timeout`` s: Ray itself retries a cluster
+    that is not there for minutes, printing as it goes, before it gives up."""
+    parts = urlsplit("//" + address.removeprefix("ray://"))
+    try:
+        with socket.create_connection((parts.hostname, parts.port), timeout=timeout):
+            pass
+    except OSError as err:  # refused, unknown host, unreachable, timed out
+        message = f"--address {address}: nothing answers there ({reason(err)})"
+        raise RayStartError(message) from None
 
 
 def in_worker(fn: Callable, job, threads: int):
@@ -59,6 +77,8 @@ def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJ
         if not jobs:
             return
         started = not ray.is_initialized()
+        if started and joining and address != "auto":
+            check_reachable(address)
         if started:
             try:
                 ray.init(
