@@ -318,3 +318,20 @@ def test_results_commands_name_one_evaluate_per_group_of_splits():
     assert f"python -m hri_demo.evaluate {one} --out e" in text
     assert "--tasks all --policies none,vilingmmt --seeds 0-1 --split unseen --out e" in text
     assert text.count("hri_demo.evaluate") == 2
+
+
+def test_parse_policies_takes_learned_variants_and_names_options_of_a_rule_policy(capsys):
+    from hri_demo.cli.evaluate import parse_policies
+    from hri_demo.policies.registry import policy_names
+
+    assert parse_policies("all") == list(policy_names())
+    text = "oracle, vilingmmt=runs/x.pt,vilingmmt:agree=1"
+    assert parse_policies(text) == ["oracle", "vilingmmt=runs/x.pt", "vilingmmt:agree=1"]
+    for bad, message in [
+        ("none,oracle:agree=1", "--policies: 'oracle:agree=1': oracle takes no options"),
+        ("oracle,psychic", "--policies: unknown psychic (known: "),
+        (" , ", "--policies: unknown empty list"),
+    ]:
+        with pytest.raises(SystemExit):
+            parse_policies(bad)
+        assert message in capsys.readouterr().err

@@ -33,16 +33,32 @@ MAX_PROCESSES = 64  # --workers and --threads: more is a typo, not a machine
 
 
 def parse_list(text: str, known: list[str], flag: str) -> list[str]:
+    """``"all"`` or comma-separated names of ``known``; one line naming ``flag`` otherwise."""
+    if text == "all":
+        return list(known)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        fail(f"{flag}: unknown {', '.join(unknown) or 'empty list'} (known: {', '.join(known)})")
+    return names
+
+
+def parse_policies(text: str) -> list[str]:
+    """``--policies``: as :func:`parse_list` over the registry's names, where a learned policy may
+    also carry a checkpoint or options (``vilingmmt=FILE``, ``vilingmmt:agree=1``: checked when
+    made) and a rule policy given options is named as taking none."""
+    known = policy_names()
     if text == "all":
         return list(known)
     names = [n.strip() for n in text.split(",") if n.strip()]
     unknown = [n for n in names if n not in known and not n.startswith("vilingmmt")]
-    optioned = [n for n in unknown if n.partition(":")[0] in known]  # "oracle:agree=1"
-    if optioned and flag == "--policies":
-        base = optioned[0].partition(":")[0]
-        fail(f"{flag}: {quote(optioned[0])}: {base} takes no options (the learned policies do)")
+    for name in unknown:
+        if name.partition(":")[0] in known:  # "oracle:agree=1"
+            base = name.partition(":")[0]
+            fail(f"--policies: {quote(name)}: {base} takes no options (the learned policies do)")
     if unknown or not names:
-        fail(f"{flag}: unknown {', '.join(unknown) or 'empty list'} (known: {', '.join(known)})")
+        what = ", ".join(unknown) or "empty list"
+        fail(f"--policies: unknown {what} (known: {', '.join(known)})")
     return names
 
 
@@ -107,7 +123,7 @@ def build_parser() -> ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     names = resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
-    policies = parse_list(args.policies, policy_names(), "--policies")
+    policies = parse_policies(args.policies)
     for name in policies:
         try:
             make_policy(name)
