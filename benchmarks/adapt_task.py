@@ -7,14 +7,16 @@
    side: proactive F1 of each, and the shipped tasks' drop. ``--split test`` (the default) gives
    the figures to report; choose adapt options on ``--split val`` (the val paraphrases and seeds)
    or ``val_noisy`` (the same with speech noise); ``test_noisy`` reports under noise.
-   ``--no-adapt`` evaluates an ``--out`` folder's checkpoint again (another split) without
-   training it again.
+   ``--no-adapt`` evaluates an ``--out`` folder's checkpoints again (another split) without
+   training them again. ``--adapt-seeds N`` fine-tunes with seeds 0..N-1 (the episodes are
+   generated once) and reports each seed and the mean ± sd: the figures of the recipe, not of
+   one draw.
 
 Targets (issue #33): adapting takes <= 15 min on 2 cores; F1 >= 0.95 on the new task's test
 seeds; F1 on the shipped tasks drops by <= 0.01.
 
     python benchmarks/adapt_task.py [--task examples/tasks/warm_milk.toml] [--seeds 8]
-        [--shipped-seeds 4] [--split test] [--checkpoint policies/vilingmmt.pt]
+        [--shipped-seeds 4] [--adapt-seeds 1] [--split test] [--checkpoint policies/vilingmmt.pt]
         [--out runs/adapt-bench] [--no-adapt] [-- TRAIN OPTIONS...]
 
 Options after ``--`` go to ``train --adapt`` (``-- --epochs 6``).
@@ -25,6 +27,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -49,55 +53,94 @@ def evaluate(policy: str, tasks: list[str], split: str, seeds: int, results: Pat
     return [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in keys]
 
 
+def seed_file(out: Path, seed: int) -> Path:
+    """The adapted checkpoint of ``seed``: ``OUT/adapted.pt`` for 0, ``OUT/adapted-sS.pt`` else.
+    A later seed's data folder starts as a copy of seed 0's episodes (they do not depend on the
+    seed), so only the fine-tuning runs again."""
+    path = out / ("adapted.pt" if seed == 0 else f"adapted-s{seed}.pt")
+    first, work = out / "adapted.adapt", path.with_suffix(".adapt")
+    if seed and first.is_dir() and not work.exists():
+        shutil.copytree(first, work, ignore=shutil.ignore_patterns("member*"))
+    return path
+
+
+def spread(values: list[float]) -> str:
+    """``mean ± sd`` (sample standard deviation; the mean alone for one value)."""
+    if len(values) == 1:
+        return f"{values[0]:.3f}"
+    return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", type=Path, default=ROOT / "examples" / "tasks" / "warm_milk.toml")
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--shipped-seeds", type=int, default=4)
+    ap.add_argument("--adapt-seeds", type=int, default=1, help="fine-tuning seeds 0..N-1")
     ap.add_argument("--checkpoint", type=Path, default=POLICIES_DIR / "vilingmmt.pt")
     ap.add_argument("--split", choices=("test", "val", "test_noisy", "val_noisy"), default="test")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "adapt-bench")
-    ap.add_argument("--no-adapt", action="store_true", help="evaluate --out's checkpoint again")
+    ap.add_argument("--no-adapt", action="store_true", help="evaluate --out's checkpoints again")
     ap.add_argument("train_options", nargs="*", help="after --: options of train --adapt")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    adapted = args.out / "adapted.pt"
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    command = [sys.executable, "-m", "hri_demo.train", "--adapt", str(args.checkpoint)]
-    command += ["--tasks", str(args.task), "--out", str(adapted), *args.train_options]
-    minutes = None
-    if not args.no_adapt:
-        print(" ".join(command[1:]))
-        t0 = time.perf_counter()
-        subprocess.run(command, check=True)
-        minutes = (time.perf_counter() - t0) / 60
-    extra = load_checkpoint(adapted)[1]["extra"]
-    seconds = extra.get("adapt_seconds")
-    print(f"adapt options {extra.get('adapt_options')}")
-    wall = "not timed (--no-adapt)" if minutes is None else f"{minutes:.1f} min wall"
-    print(f"adapt: {wall} ({seconds} s inside train --adapt)  target <= 15 min")
     new = add_task_file(args.task).name
     shipped = list(scan_tasks(TASKS_DIR).tasks)
     results = args.out / f"results-{args.split}.jsonl"
-    table = {}
-    for label, policy in (("before", "vilingmmt"), ("after", f"vilingmmt={adapted}")):
-        if label == "before" and args.checkpoint != POLICIES_DIR / "vilingmmt.pt":
-            policy = f"vilingmmt={args.checkpoint}"
-        table[label] = (
+
+    def scores(policy: str) -> tuple[float, float]:
+        return (
             f1(evaluate(policy, [new], args.split, args.seeds, results)),
             f1(evaluate(policy, shipped, args.split, args.shipped_seeds, results)),
         )
-    (b_new, b_old), (a_new, a_old) = table["before"], table["after"]
+
+    before = "vilingmmt"
+    if args.checkpoint != POLICIES_DIR / "vilingmmt.pt":
+        before = f"vilingmmt={args.checkpoint}"
+    b_new, b_old = scores(before)
+    runs = []
+    for seed in range(args.adapt_seeds):
+        adapted = seed_file(args.out, seed)
+        command = [sys.executable, "-m", "hri_demo.train", "--adapt", str(args.checkpoint)]
+        command += ["--tasks", str(args.task), "--out", str(adapted), "--seed", str(seed)]
+        command += args.train_options
+        minutes = None
+        if not args.no_adapt:
+            print(" ".join(command[1:]))
+            t0 = time.perf_counter()
+            subprocess.run(command, check=True)
+            minutes = (time.perf_counter() - t0) / 60
+        if not adapted.is_file():
+            sys.exit(f"--no-adapt: {adapted} is missing: run this seed without --no-adapt first")
+        extra = load_checkpoint(adapted)[1]["extra"]
+        seconds = extra.get("adapt_seconds")
+        print(f"seed {seed}: adapt options {extra.get('adapt_options')}")
+        wall = "not timed (--no-adapt)" if minutes is None else f"{minutes:.1f} min wall"
+        print(f"seed {seed}: adapt {wall} ({seconds} s inside train --adapt)  target <= 15 min")
+        a_new, a_old = scores(f"vilingmmt={adapted}")
+        print(
+            f"seed {seed}: new task {new} F1 {a_new:.3f}; shipped tasks {a_old:.3f},"
+            f" drop {b_old - a_old:+.3f}"
+        )
+        runs.append({"seed": seed, "adapt_minutes": minutes, "adapt_seconds": seconds})
+        runs[-1] |= {"new": a_new, "shipped": a_old, "drop": b_old - a_old}
+    after = [r["new"] for r in runs]
+    drops = [r["drop"] for r in runs]
+    label = f"{len(runs)} fine-tuning seed{'s' * (len(runs) > 1)}"
     print(
         f"new task {new}, {args.split} split, {args.seeds} seeds: F1 before {b_new:.3f}, after"
-        f" {a_new:.3f}  target >= 0.95"
+        f" {spread(after)} ({label})  target >= 0.95"
     )
     print(
-        f"shipped tasks, {args.split} split, {args.shipped_seeds} seeds each:"
-        f" F1 before {b_old:.3f}, after {a_old:.3f}, drop {b_old - a_old:+.3f}  target <= 0.01"
+        f"shipped tasks, {args.split} split, {args.shipped_seeds} seeds each: F1 before"
+        f" {b_old:.3f}, after {spread([r['shipped'] for r in runs])}, drop {spread(drops)}"
+        "  target <= 0.01"
     )
-    summary = {"split": args.split, "adapt_minutes": minutes, "adapt_seconds": seconds}
-    summary |= {"new": [b_new, a_new], "shipped": [b_old, a_old]}
+    summary = {"split": args.split, "before": {"new": b_new, "shipped": b_old}, "seeds": runs}
+    if len(runs) == 1:  # the one-seed form of earlier runs
+        summary |= {k: runs[0][k] for k in ("adapt_minutes", "adapt_seconds")}
+        summary |= {"new": [b_new, runs[0]["new"]], "shipped": [b_old, runs[0]["shipped"]]}
     (args.out / f"adapt_task-{args.split}.json").write_text(json.dumps(summary, indent=1) + "\n")
 
 

@@ -715,6 +715,30 @@ def test_adapting_again_with_the_same_command_resumes_to_the_same_weights(adapte
     assert all(torch.equal(first[k], again[k]) for k in first)
 
 
+def test_an_adapt_seed_draws_other_weights_and_never_resumes_another_seeds_run(
+    adapted, tmp_path, capsys
+):
+    import shutil
+
+    _, _, out, args = adapted
+    other = tmp_path / "seed1.pt"
+    shutil.copytree(
+        out.with_suffix(".adapt"),
+        other.with_suffix(".adapt"),
+        ignore=shutil.ignore_patterns("member*"),
+    )  # the same episodes: they do not depend on the seed
+    flags = [other if a == str(out) else a for a in args]
+    assert train([*map(str, flags), "--seed", "1"]) == 0
+    first, second = load_checkpoint(out)[0].state_dict(), load_checkpoint(other)[0].state_dict()
+    assert any(not torch.equal(first[k], second[k]) for k in first)
+    assert load_checkpoint(other)[1]["extra"]["adapt_options"]["seed"] == 1
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        train([*args, "--seed", "2"])  # seed 0's members are in out's folder
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "fine-tuned with --seed 0, not 2" in err, err
+
+
 def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_turn(
     data, trained, adapted, tmp_path
 ):

@@ -113,7 +113,6 @@ RECIPE_FLAGS = (
     "detector_only",
     "dagger",
     "members_in_turn",
-    "seed",
     "ship",
 )
 
@@ -162,6 +161,7 @@ def adapt_main(args) -> int:
         epochs=args.epochs,
         threads=args.threads,
         workers=args.workers,
+        seed=0 if args.seed is None else args.seed,
     )
     try:
         out = adapt(args.adapt, tasks, args.out, options)

@@ -9,7 +9,8 @@ ensemble trains ``options.epochs`` more stage-two epochs on both, at a lower lea
 checkpoint's frozen detector; with a thread for each (``options.threads``), the members train side
 by side, one process each, as ``train`` trains an ensemble. The data go to ``OUT.adapt/`` beside
 the output; running the same command again resumes: episodes on disk are kept and each member's
-epochs so far too.
+epochs so far too. ``options.seed`` (``--seed``) draws the fine-tuning's batches, word masks and
+dropout; the episodes do not depend on it.
 """
 
 from __future__ import annotations
@@ -71,6 +72,7 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
         ) from None
     own = [t for t in scan_tasks(TASKS_DIR).tasks if t not in tasks]  # the tasks it knows
     work = out.with_name(out.stem + ".adapt")
+    _check_seed(work, options.seed)
     new_data = _generate(work / "new", tasks, options.episodes, options.workers)
     data = new_data
     if options.replay:
@@ -105,6 +107,23 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     }
     save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
     return out
+
+
+def _check_seed(work: Path, seed: int) -> None:
+    """Before any work: every member ``work`` holds is readable and was fine-tuned with this
+    ``seed`` (a run resumes only its own seed's epochs)."""
+    for path in sorted(work.glob("member*.pt")):
+        try:
+            done = load_checkpoint(path)[1]["extra"].get("seed", 0)
+        except CHECKPOINT_ERRORS as err:
+            raise TrainingError(
+                f"{path}: not a readable member ({reason(err)}): delete it to fine-tune it afresh"
+            ) from None
+        if done != seed:
+            raise TrainingError(
+                f"{path}: fine-tuned with --seed {done}, not {seed}: give this seed another"
+                " --out, or the same seed to resume"
+            )
 
 
 def _generate(root: Path, tasks: list[str], episodes: int, workers: int) -> SimDataset:
@@ -171,7 +190,7 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, pos
     torch.manual_seed(int(rng.integers(2**62)))  # the model's dropout: from the one seed too
 
     def save(epoch: int) -> None:
-        extra = {"epoch": done + epoch}
+        extra = {"epoch": done + epoch, "seed": options.seed}
         save_checkpoint(path, member, vocab.to_json(), prior.to_dict(), extra)
 
     train_encoder_decoder(
