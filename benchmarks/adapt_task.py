@@ -34,6 +34,7 @@ import sys
 import time
 from pathlib import Path
 
+from hri_demo.cli.errors import fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.model.vilingmmt import load_checkpoint
 from hri_demo.scoring.outcomes import Counts, decision_metrics
@@ -53,13 +54,13 @@ def evaluate(policy: str, tasks: list[str], split: str, seeds: int, results: Pat
     return [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in keys]
 
 
-def seed_file(out: Path, seed: int) -> Path:
+def seed_file(out: Path, seed: int, copy: bool = True) -> Path:
     """The adapted checkpoint of ``seed``: ``OUT/adapted.pt`` for 0, ``OUT/adapted-sS.pt`` else.
-    A later seed's data folder starts as a copy of seed 0's episodes (they do not depend on the
-    seed), so only the fine-tuning runs again."""
+    With ``copy``, a later seed's data folder starts as a copy of seed 0's episodes (they do not
+    depend on the seed), so only the fine-tuning runs again."""
     path = out / ("adapted.pt" if seed == 0 else f"adapted-s{seed}.pt")
     first, work = out / "adapted.adapt", path.with_suffix(".adapt")
-    if seed and first.is_dir() and not work.exists():
+    if copy and seed and first.is_dir() and not work.exists():
         shutil.copytree(first, work, ignore=shutil.ignore_patterns("member*"))
     return path
 
@@ -83,6 +84,12 @@ def main() -> None:
     ap.add_argument("--no-adapt", action="store_true", help="evaluate --out's checkpoints again")
     ap.add_argument("train_options", nargs="*", help="after --: options of train --adapt")
     args = ap.parse_args()
+    if args.adapt_seeds < 1:
+        fail("--adapt-seeds: must be >= 1")
+    missing = [seed_file(args.out, s, copy=False) for s in range(args.adapt_seeds)]
+    missing = [p for p in missing if not p.is_file()]
+    if args.no_adapt and missing:
+        fail(f"--no-adapt: {missing[0]} is missing: run that seed without --no-adapt first")
     args.out.mkdir(parents=True, exist_ok=True)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     new = add_task_file(args.task).name
@@ -101,7 +108,7 @@ def main() -> None:
     b_new, b_old = scores(before)
     runs = []
     for seed in range(args.adapt_seeds):
-        adapted = seed_file(args.out, seed)
+        adapted = seed_file(args.out, seed, copy=not args.no_adapt)
         command = [sys.executable, "-m", "hri_demo.train", "--adapt", str(args.checkpoint)]
         command += ["--tasks", str(args.task), "--out", str(adapted), "--seed", str(seed)]
         command += args.train_options
@@ -111,8 +118,6 @@ def main() -> None:
             t0 = time.perf_counter()
             subprocess.run(command, check=True)
             minutes = (time.perf_counter() - t0) / 60
-        if not adapted.is_file():
-            sys.exit(f"--no-adapt: {adapted} is missing: run this seed without --no-adapt first")
         extra = load_checkpoint(adapted)[1]["extra"]
         seconds = extra.get("adapt_seconds")
         print(f"seed {seed}: adapt options {extra.get('adapt_options')}")

@@ -1,26 +1,29 @@
-"""The highest proactive F1 any observer can reach on tasks it never saw (issue #33's target).
+"""The highest proactive F1 an observer can expect on tasks it never saw (issue #33's target).
 
-For every task of the generated library's task splits (and any ``--tasks`` files) it counts the
-(object, place) pairs each helpable step's role leaves open and gives two ceilings of expected
-F1 (:mod:`hri_demo.tasks.ceiling`, every assumption generous to the observer): one guess per
-helpable step, the likeliest; and the best choice of any number of guesses. No model, however
-trained, beats them on expectation: before a helpable step's window closes nothing in view or
-said tells which of its role's objects and places the task drew. Beside them, the issue's
-target (0.85). A task outside the grammar (a hand-written file whose helpable step no role of
-its family can draw) is listed with the step that is not the grammar's.
+For every task of the generated library's task splits it counts the (object, place) pairs each
+helpable step's role leaves open and gives two ceilings of expected F1 over the split
+(:mod:`hri_demo.tasks.ceiling`, under the uniform reading, which grants the observer the
+activity, which steps are helpable and every other step): one guess per helpable step, the
+likeliest; and the best fixed choice of any number of guesses. Before a helpable step's window
+closes nothing in view or said tells which of its role's objects and places the task drew.
+Beside them, the issue's target (0.85). ``--tasks`` files (default: the two hand-written ones of
+``examples/tasks/``) get the same figures under the grammar's prior, read by their opening
+step's family: what an observer that learnt only the grammar may expect of them, not a ceiling
+(a file is written, not drawn); one whose helpable step no role of that family can draw is
+listed with that step.
 
     python benchmarks/unseen_ceiling.py [--tasks FILE,...] [--draws 6000] [--seed 0]
         [--out runs/unseen_ceiling.json]
 
-The ceilings read each role's draw as uniform over the pairs left; ``--draws`` fresh tasks of the
-grammar check that reading (:func:`hri_demo.tasks.ceiling.draw_check`). Counting only, no
-simulator: about 10 s.
+``--draws`` fresh tasks of the grammar measure how far its draws are from the uniform reading
+(:func:`hri_demo.tasks.ceiling.draw_check`). Counting only, no simulator: about 10 s.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -28,20 +31,24 @@ import numpy as np
 
 from hri_demo.scoring.splits import TASK_SPLITS, library_files
 from hri_demo.tasks.ceiling import best_f1, draw_check, guess_odds, one_guess_f1
-from hri_demo.tasks.loader import load_task
+from hri_demo.tasks.loader import TaskFileError, load_task
 from hri_demo.vocab.paths import ROOT
 
 TARGET = 0.85  # issue #33: F1 on the unseen split and on hand-written task files
-EXAMPLES = ("examples/tasks/warm_milk.toml", "examples/tasks/jam_sandwich.toml")
+EXAMPLES = (ROOT / "examples/tasks/warm_milk.toml", ROOT / "examples/tasks/jam_sandwich.toml")
 
 
 def row(name: str, paths) -> dict:
     odds, outside = [], []
     for path in paths:
         try:
-            odds.append(guess_odds(load_task(Path(path))))
-        except ValueError as e:
-            outside.append(str(e))
+            task = load_task(Path(path))
+        except TaskFileError as err:
+            sys.exit(f"error: --tasks: {err}")
+        try:
+            odds.append(guess_odds(task))
+        except ValueError as err:  # a step no role of the grammar draws
+            outside.append(str(err))
     pairs = Counter(m for o in odds for m in o.pairs)
     out = {"tasks": name, "files": len(odds), "outside_grammar": outside}
     if odds:
@@ -54,21 +61,26 @@ def row(name: str, paths) -> dict:
     return out
 
 
+def shown(path: Path) -> str:
+    """``path`` relative to the repository when inside it (the rows' names)."""
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--tasks", default=",".join(EXAMPLES), help="task files besides the library")
+    ap.add_argument("--tasks", default=",".join(map(str, EXAMPLES)), help="task files (paths)")
     ap.add_argument("--draws", type=int, default=6000, help="fresh draws checking the reading")
     ap.add_argument("--seed", type=int, default=0, help="of the fresh draws")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "unseen_ceiling.json")
     args = ap.parse_args(argv)
     rows = [row(f"library {s}", library_files(s)) for s in TASK_SPLITS]
-    rows += [row(p, [ROOT / p]) for p in filter(None, args.tasks.split(","))]
-    print(
-        "| tasks | files | helpable steps | pairs left per step (1/2/3/4) | one guess | best |",
-        end="",
-    )
-    print(" target |")
-    print("|---|---|---|---|---|---|---|")
+    rows += [row(shown(Path(p)), [Path(p)]) for p in filter(None, args.tasks.split(","))]
+    columns = ("tasks", "files", "helpable steps", "pairs left per step (1/2/3/4)", "one guess")
+    print("| " + " | ".join((*columns, "best", "target")) + " |")
+    print("|---" * (len(columns) + 2) + "|")
     for r in rows:
         if "best_f1" not in r:
             print(f"| {r['tasks']} | outside the grammar: {'; '.join(r['outside_grammar'])} ||||||")

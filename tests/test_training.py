@@ -779,6 +779,7 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--dagger", "d"], "--dagger"),
         (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
+        (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--seed", "-1"], "--seed"),
     ],
 )
 def test_adapt_refuses_bad_arguments_in_one_line(trained, tmp_path, capsys, extra, message):

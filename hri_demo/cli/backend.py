@@ -46,8 +46,9 @@ def map_jobs_or_fail(args: argparse.Namespace, threads: int) -> MapJobs:
 
 def check_address(text: str) -> None:
     """A one-line error unless ``text`` is a Ray address: auto, local, HOST:PORT or
-    ray://HOST:PORT, an IPv6 host in brackets (read by :func:`urllib.parse.urlsplit`; whether a
-    cluster answers there shows only when it is joined)."""
+    ray://HOST:PORT, an IPv6 host in brackets (read by :func:`urllib.parse.urlsplit`; whether
+    anything answers there is probed when the map starts, by
+    :func:`hri_demo.harness.ray_backend.check_reachable`)."""
     if text in ("auto", "local"):
         return
     try:

@@ -103,7 +103,7 @@ def _stage_flags(ap: ArgumentParser) -> None:
         "--seed",
         type=int,
         help="the recipe's seed (default: the config's, 0): anchors, detector, stage two and init"
-        " all draw from it",
+        " all draw from it; with --adapt, the fine-tuning's (default 0)",
     )
 
 
@@ -118,7 +118,10 @@ RECIPE_FLAGS = (
 
 
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+    ap = parser()
+    args = ap.parse_args(argv)
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        ap.error("argument --seed: must be >= 0 and < 2**63")
     if args.adapt is not None or args.tasks is not None:
         return adapt_main(args)
     if args.detector_only and (args.detector or args.ship is not None):

@@ -48,8 +48,9 @@ def import_ray():
 
 def check_reachable(address: str, timeout: float = REACH_TIMEOUT_S) -> None:
     """:class:`RayStartError` unless something accepts a TCP connection at ``address``
-    (``HOST:PORT`` or ``ray://HOST:PORT``) within ``timeout`` s: Ray itself retries a cluster
-    that is not there for minutes, printing as it goes, before it gives up."""
+    (``HOST:PORT`` or ``ray://HOST:PORT``) within ``timeout`` s (the host name's lookup comes
+    before it): Ray itself retries a cluster that is not there for minutes, printing as it goes,
+    before it gives up."""
     parts = urlsplit("//" + address.removeprefix("ray://"))
     try:
         with socket.create_connection((parts.hostname, parts.port), timeout=timeout):

@@ -1,20 +1,26 @@
-"""How well any observer can help on generated tasks it never saw: the grammar's ceiling.
+"""How well an observer can help on generated tasks it never saw: the grammar's ceiling.
 
-A generated task fills each of its roles by drawing the object and the place uniformly among
-those the role allows (:mod:`hri_demo.tasks.generator`, ``_fill``). Task objects start in storage,
-out of the camera's view, and the person names a step's object when starting it, which closes
-that step's window (SPEC §3, §6). So before a helpable step's window closes nothing an observer
-sees or hears tells which of its role's objects and places the task drew: a robot that knows the
+A generated task fills each of its roles by drawing the object and the place among those the
+role allows (:mod:`hri_demo.tasks.generator`, ``_fill``). Task objects start in storage, out of
+the camera's view, and the person names a step's object when starting it, which closes that
+step's window (SPEC §3, §6). So before a helpable step's window closes the frames and the words
+do not show which of its role's objects and places the task drew: a robot that knows the
 grammar, the task's activity, which of its steps are helpable and every other step's object and
 place still guesses among the role's remaining (object, place) pairs.
 
 :func:`guess_odds` gives, for one task, each such pair's chance of being one of the task's
-helpable moves, with every generous assumption above (a step matching several roles counts as
-the role with the fewest pairs; chances of one pair over several steps are added, at most 1).
-:func:`best_f1` is the highest expected proactive F1 (SPEC §6, micro over the tasks) any choice
-of guesses reaches with those chances, ignoring timing and the robot's speed: a guess is worth
-making while its chance exceeds half the F1 reached so far. No learned model can beat it on
-expectation, however it is trained. ``benchmarks/unseen_ceiling.py`` reports it per task split.
+helpable moves under the **uniform reading**: every pair left to the role equally likely (a step
+matching several roles counts as the role with the fewest pairs; chances of one pair over
+several steps are added, at most 1). :func:`best_f1` is the highest expected proactive F1
+(SPEC §6, micro over the tasks) a fixed choice of guesses reaches with those chances, ignoring
+timing and the robot's speed: a guess is worth making while its chance exceeds half the F1
+reached so far.
+
+It is an estimate, not a proof, in two ways. The grammar's draws are not exactly uniform given
+the other steps (roles filled and then left out still took objects and places, so what is seen
+says a little about the draw: :func:`draw_check` measures the skew on fresh draws, coarsely).
+And an observer may learn by acting: a move of an object that is not in storage fails at once,
+at the price of a wrong move. ``benchmarks/unseen_ceiling.py`` reports it per task split.
 """
 
 from __future__ import annotations
