@@ -739,6 +739,23 @@ def test_an_adapt_seed_draws_other_weights_and_never_resumes_another_seeds_run(
     assert len(err.splitlines()) == 1 and "fine-tuned with --seed 0, not 2" in err, err
 
 
+def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path):
+    import shutil
+
+    _, _, out, args = adapted
+    other = tmp_path / "masked.pt"
+    shutil.copytree(
+        out.with_suffix(".adapt"),
+        other.with_suffix(".adapt"),
+        ignore=shutil.ignore_patterns("member*"),
+    )
+    flags = [other if a == str(out) else a for a in args]
+    assert train([*map(str, flags), "--word-dropout", "0.9"]) == 0
+    first, second = load_checkpoint(out)[0].state_dict(), load_checkpoint(other)[0].state_dict()
+    assert any(not torch.equal(first[k], second[k]) for k in first)  # the tiny recipe masks none
+    assert load_checkpoint(other)[1]["extra"]["adapt_options"]["word_dropout"] == 0.9
+
+
 def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_turn(
     data, trained, adapted, tmp_path
 ):
@@ -780,6 +797,10 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--seed", "-1"], "--seed"),
+        (
+            ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "2"],
+            "between",
+        ),
     ],
 )
 def test_adapt_refuses_bad_arguments_in_one_line(trained, tmp_path, capsys, extra, message):

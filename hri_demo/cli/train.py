@@ -66,6 +66,14 @@ def _adapt_flags(ap: ArgumentParser) -> None:
         ap.add_argument(
             flag, type=int, default=default, help=f"with --adapt: {what} (default {default})"
         )
+    ap.add_argument(
+        "--word-dropout",
+        type=float,
+        metavar="P",
+        default=d.word_dropout,
+        help="with --adapt: every member's utterance words masked at a per-sample rate from"
+        f" U(0, P) (default {d.word_dropout}; chosen on val, docs/decisions.md)",
+    )
 
 
 def _stage_flags(ap: ArgumentParser) -> None:
@@ -122,6 +130,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.seed is not None and not 0 <= args.seed < 2**63:
         ap.error("argument --seed: must be >= 0 and < 2**63")
+    if not 0 <= args.word_dropout <= 1:
+        ap.error("argument --word-dropout: must be between 0 and 1")
     if args.adapt is not None or args.tasks is not None:
         return adapt_main(args)
     if args.detector_only and (args.detector or args.ship is not None):
@@ -165,6 +175,7 @@ def adapt_main(args) -> int:
         threads=args.threads,
         workers=args.workers,
         seed=0 if args.seed is None else args.seed,
+        word_dropout=args.word_dropout,
     )
     try:
         out = adapt(args.adapt, tasks, args.out, options)

@@ -5,7 +5,8 @@ the first ``options.replay`` episodes of the training split of the checkpoint's 
 six in ``tasks/``: the replay that keeps what it knew). The vocabulary grows by the new words
 (old words keep their ids; a new word's embedding starts at the mean of the old words'), the
 relation prior adds the new episodes' co-occurrence counts, and every encoder-decoder of the
-ensemble trains ``options.epochs`` more stage-two epochs on both, at a lower learning rate, on the
+ensemble trains ``options.epochs`` more stage-two epochs on both, at a lower learning rate, with
+its utterance words masked at a per-sample rate from U(0, ``options.word_dropout``), on the
 checkpoint's frozen detector; with a thread for each (``options.threads``), the members train side
 by side, one process each, as ``train`` trains an ensemble. The data go to ``OUT.adapt/`` beside
 the output; running the same command again resumes: episodes on disk are kept and each member's
@@ -56,6 +57,7 @@ class AdaptOptions:
     threads: int = 2  # torch threads
     workers: int = 2  # data-generation processes
     seed: int = 0
+    word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
@@ -88,6 +90,8 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     recipe = blob["extra"].get("train_config", {})
     dropouts = [recipe.get("word_dropout", 0.0), *recipe.get("ensemble_word_dropout", ())]
     dropouts += [0.0] * (len(members) - len(dropouts))
+    if options.word_dropout is not None:
+        dropouts = [options.word_dropout] * len(members)
     rngs = np.random.default_rng(options.seed).spawn(len(members))
     jobs = [
         (member, i, work, cached, vocab, prior, options, dropout, rng)
