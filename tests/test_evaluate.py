@@ -8,10 +8,12 @@ from types import SimpleNamespace
 import pytest
 
 from hri_demo.cli.evaluate import main as evaluate
+from hri_demo.cli.evaluate import parse_policies
 from hri_demo.cli.results import commands, targets_table
 from hri_demo.harness import batch
 from hri_demo.harness.batch import read_rows
 from hri_demo.harness.summary import summarize
+from hri_demo.policies.registry import policy_names
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 
 ARGS = [
@@ -321,9 +323,6 @@ def test_results_commands_name_one_evaluate_per_group_of_splits():
 
 
 def test_parse_policies_takes_learned_variants_and_names_options_of_a_rule_policy(capsys):
-    from hri_demo.cli.evaluate import parse_policies
-    from hri_demo.policies.registry import policy_names
-
     assert parse_policies("all") == list(policy_names())
     text = "oracle, vilingmmt=runs/x.pt,vilingmmt:agree=1"
     assert parse_policies(text) == ["oracle", "vilingmmt=runs/x.pt", "vilingmmt:agree=1"]

@@ -715,20 +715,32 @@ def test_adapting_again_with_the_same_command_resumes_to_the_same_weights(adapte
     assert all(torch.equal(first[k], again[k]) for k in first)
 
 
-def test_an_adapt_seed_draws_other_weights_and_never_resumes_another_seeds_run(
-    adapted, tmp_path, capsys
-):
+def copy_episodes(out: Path, other: Path) -> None:
+    """``out``'s adapt episodes beside ``other`` (not its fine-tuned members): another run of
+    ``train --adapt --out other`` fine-tunes on the same data without generating them again."""
     import shutil
 
-    _, _, out, args = adapted
-    other = tmp_path / "seed1.pt"
     shutil.copytree(
         out.with_suffix(".adapt"),
         other.with_suffix(".adapt"),
         ignore=shutil.ignore_patterns("member*"),
-    )  # the same episodes: they do not depend on the seed
-    flags = [other if a == str(out) else a for a in args]
-    assert train([*map(str, flags), "--seed", "1"]) == 0
+    )
+
+
+def adapt_beside(adapted, other: Path, *flags: str) -> None:
+    """The ``adapted`` fixture's command again with ``--out other`` and ``flags``, on its
+    episodes."""
+    _, _, out, args = adapted
+    copy_episodes(out, other)  # the same episodes: they depend on neither seed nor masking
+    assert train([*(str(other) if a == str(out) else a for a in args), *flags]) == 0
+
+
+def test_an_adapt_seed_draws_other_weights_and_never_resumes_another_seeds_run(
+    adapted, tmp_path, capsys
+):
+    _, _, out, args = adapted
+    other = tmp_path / "seed1.pt"
+    adapt_beside(adapted, other, "--seed", "1")
     first, second = load_checkpoint(out)[0].state_dict(), load_checkpoint(other)[0].state_dict()
     assert any(not torch.equal(first[k], second[k]) for k in first)
     assert load_checkpoint(other)[1]["extra"]["adapt_options"]["seed"] == 1
@@ -740,19 +752,11 @@ def test_an_adapt_seed_draws_other_weights_and_never_resumes_another_seeds_run(
 
 
 def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path):
-    import shutil
-
-    _, _, out, args = adapted
+    out = adapted[2]
     other = tmp_path / "masked.pt"
-    shutil.copytree(
-        out.with_suffix(".adapt"),
-        other.with_suffix(".adapt"),
-        ignore=shutil.ignore_patterns("member*"),
-    )
-    flags = [other if a == str(out) else a for a in args]
-    assert train([*map(str, flags), "--word-dropout", "0.9"]) == 0
+    adapt_beside(adapted, other, "--word-dropout", "0.9")
     first, second = load_checkpoint(out)[0].state_dict(), load_checkpoint(other)[0].state_dict()
-    assert any(not torch.equal(first[k], second[k]) for k in first)  # the tiny recipe masks none
+    assert any(not torch.equal(first[k], second[k]) for k in first)  # the fixture masked at 0.6
     assert load_checkpoint(other)[1]["extra"]["adapt_options"]["word_dropout"] == 0.9
 
 
@@ -761,8 +765,6 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
 ):
     """With --threads 2 the members of an ensemble fine-tune at once, one process each, to the
     very weights --threads 1 (one after another) gives; the same seed, the same weights."""
-    import shutil
-
     _, new, _, args = adapted
     ensemble = tmp_path / "ensemble.pt"
     recipe = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(ensemble)]
@@ -770,11 +772,7 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
 
     def adapt(name: str, threads: str) -> list[dict]:
         out = tmp_path / name
-        shutil.copytree(
-            Path(args[args.index("--out") + 1]).with_suffix(".adapt"),
-            out.with_suffix(".adapt"),
-            ignore=shutil.ignore_patterns("member*"),
-        )  # the episodes, not the fine-tuned members
+        copy_episodes(Path(args[args.index("--out") + 1]), out)
         flags = ["--adapt", str(ensemble), "--tasks", str(new), "--out", str(out)]
         flags += ["--episodes", "1", "--replay", "1", "--epochs", "1", "--workers", "1"]
         assert train([*flags, "--threads", threads]) == 0

@@ -37,10 +37,14 @@ def parse_list(text: str, known: list[str], flag: str) -> list[str]:
     if text == "all":
         return list(known)
     names = [n.strip() for n in text.split(",") if n.strip()]
-    unknown = [n for n in names if n not in known]
+    _known_or_fail(names, [n for n in names if n not in known], known, flag)
+    return names
+
+
+def _known_or_fail(names: list[str], unknown: list[str], known, flag: str) -> None:
+    """One line naming ``flag`` when ``unknown`` names are given, or no name at all."""
     if unknown or not names:
         fail(f"{flag}: unknown {', '.join(unknown) or 'empty list'} (known: {', '.join(known)})")
-    return names
 
 
 def parse_policies(text: str) -> list[str]:
@@ -53,12 +57,10 @@ def parse_policies(text: str) -> list[str]:
     names = [n.strip() for n in text.split(",") if n.strip()]
     unknown = [n for n in names if n not in known and not n.startswith("vilingmmt")]
     for name in unknown:
-        if name.partition(":")[0] in known:  # "oracle:agree=1"
-            base = name.partition(":")[0]
+        base = name.partition(":")[0]
+        if base in known:  # "oracle:agree=1"
             fail(f"--policies: {quote(name)}: {base} takes no options (the learned policies do)")
-    if unknown or not names:
-        what = ", ".join(unknown) or "empty list"
-        fail(f"--policies: unknown {what} (known: {', '.join(known)})")
+    _known_or_fail(names, unknown, known, "--policies")
     return names
 
 
