@@ -49,7 +49,10 @@ def f1(rows: list[dict]) -> float:
 
 def evaluate(policy: str, tasks: list[str], split: str, seeds: int, results: Path) -> list[dict]:
     jobs = [Job(t, policy, split, i) for t in tasks for i in range(seeds)]
-    rows = run_jobs(jobs, results, workers=2)
+    try:
+        rows = run_jobs(jobs, results, workers=2)
+    except ValueError as err:  # a broken results file, or rows of another checkpoint
+        fail(str(err))
     keys = {j.key() for j in jobs}
     return [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in keys]
 

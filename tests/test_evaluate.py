@@ -334,3 +334,30 @@ def test_parse_policies_takes_learned_variants_and_names_options_of_a_rule_polic
         with pytest.raises(SystemExit):
             parse_policies(bad)
         assert message in capsys.readouterr().err
+
+
+def test_rows_of_a_learned_policy_name_its_checkpoint_and_another_file_is_refused(tmp_path):
+    import hashlib
+
+    checkpoint = tmp_path / "c.pt"
+    checkpoint.write_bytes(b"not a checkpoint")
+    policy = f"vilingmmt={checkpoint}"
+    row = batch.run_job(batch.Job("make_tea", policy, "test", 0))
+    assert row["status"] == "error"  # the file loads no model; the row still names it
+    assert row["checkpoint_sha256"] == hashlib.sha256(b"not a checkpoint").hexdigest()
+    assert "checkpoint_sha256" not in batch.run_job(batch.Job("make_tea", "none", "test", 0))
+    results = tmp_path / "results.jsonl"
+    old = {**row, "status": "ok", "seed": 1}  # from before rows kept digests: still reused
+    old.pop("checkpoint_sha256")
+    results.write_text(json.dumps({**row, "status": "ok"}) + "\n" + json.dumps(old) + "\n")
+    jobs = [batch.Job("make_tea", policy, "test", 0)]
+
+    def nothing(fn, todo):  # the rows are reused: no episode may run
+        assert not list(todo)
+        return iter(())
+
+    assert len(batch.run_jobs(jobs, results, 1, map_jobs=nothing)) == 2
+    checkpoint.write_bytes(b"another checkpoint")
+    with pytest.raises(ValueError, match=r"1 rows of 'vilingmmt=.*' ran another checkpoint"):
+        batch.run_jobs(jobs, results, 1, map_jobs=nothing)
+    assert len(read_rows(results)) == 2  # nothing lost

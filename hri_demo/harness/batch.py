@@ -2,7 +2,9 @@
 
 Each finished episode is appended to ``results.jsonl`` at once (one JSON object a line); an
 episode that raises becomes an error row and the rest go on. Running again with the same output
-folder skips episodes that already have an ``ok`` row and retries error rows.
+folder skips episodes that already have an ``ok`` row and retries error rows. A learned policy's
+rows record the SHA-256 of the checkpoint they ran (``checkpoint_sha256``): a folder whose rows
+ran another file under the same policy name is refused, not silently reused.
 
 Where the episodes run is a ``map_jobs`` (:data:`MapJobs`): worker processes on this machine
 (:func:`process_map`, the default) or Ray tasks (:mod:`hri_demo.harness.ray_backend`). A learned
@@ -11,6 +13,7 @@ policy is loaded once per worker process and reused across its episodes (:func:`
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
 import os
@@ -59,6 +62,9 @@ def run_job(job: Job) -> dict:
         "index": job.index,
         "seed": job.seed,
     }
+    digest = checkpoint_digest(job.policy)
+    if digest is not None:
+        base["checkpoint_sha256"] = digest
     try:
         record = run_episode(job.task, policy_for(job.policy), job.seed, job.split).record
     except Exception as err:  # noqa: BLE001 - any failure of one episode becomes its error row
@@ -85,6 +91,22 @@ def policy_for(name: str) -> str | Policy:
 @lru_cache(maxsize=4)
 def _learned(name: str, stamp: tuple | None) -> Policy:
     return make_policy(name)
+
+
+def checkpoint_digest(policy: str) -> str | None:
+    """The SHA-256 (hex) of the checkpoint file a learned policy loads; None for a rule-based
+    policy or a file that does not exist. Computed once per file, size and modification time."""
+    path = None if policy in POLICIES else checkpoint_of(policy)
+    if path is None or not path.is_file():
+        return None
+    stat = path.stat()
+    return _digest(str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+
+
+@lru_cache(maxsize=16)
+def _digest(path: str, size: int, mtime_ns: int) -> str:
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
 
 
 #: What every results row holds, and its type: what resuming and the summary read first.
@@ -123,6 +145,25 @@ def _row_problem(row) -> str | None:
         if not isinstance(row.get(key), kind) or isinstance(row.get(key), bool):
             return f"{key!r} missing or not a {kind.__name__}"
     return None
+
+
+def check_checkpoints(jobs: list[Job], rows: list[dict], results: Path) -> None:
+    """A ``ValueError`` when an ``ok`` row of a policy the jobs run was made with another
+    checkpoint file than the policy loads now (rows from before digests were kept pass)."""
+    for policy in sorted({j.policy for j in jobs}):
+        digest = checkpoint_digest(policy)
+        stale = [
+            r
+            for r in rows
+            if r["policy"] == policy
+            and r["status"] == "ok"
+            and r.get("checkpoint_sha256", digest) != digest
+        ]
+        if stale:
+            raise ValueError(
+                f"{results}: {len(stale)} rows of {policy!r} ran another checkpoint than"
+                f" {checkpoint_of(policy)} holds now (use another --out)"
+            )
 
 
 def pending_jobs(jobs: list[Job], rows: list[dict]) -> list[Job]:
@@ -182,6 +223,7 @@ def run_jobs(
     ``map_jobs``: where the episodes run (default: ``process_map(workers, threads)``).
     """
     rows = read_rows(results)
+    check_checkpoints(jobs, rows, results)
     _rewrite_clean(results, rows)
     todo = pending_jobs(jobs, rows)
     map_jobs = map_jobs or process_map(workers, threads)
