@@ -758,6 +758,11 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
     first, second = load_checkpoint(out)[0].state_dict(), load_checkpoint(other)[0].state_dict()
     assert any(not torch.equal(first[k], second[k]) for k in first)  # the fixture masked at 0.6
     assert load_checkpoint(other)[1]["extra"]["adapt_options"]["word_dropout"] == 0.9
+    recipe = tmp_path / "recipe.pt"
+    adapt_beside(adapted, recipe, "--word-dropout", "recipe")  # the tiny recipe's 0: no masking
+    third = load_checkpoint(recipe)[0].state_dict()
+    assert any(not torch.equal(first[k], third[k]) for k in first)
+    assert load_checkpoint(recipe)[1]["extra"]["adapt_options"]["word_dropout"] is None
 
 
 def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_turn(
@@ -798,6 +803,10 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "2"],
             "between",
+        ),
+        (
+            ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "most"],
+            "'most' is not a number or recipe",
         ),
     ],
 )

@@ -13,6 +13,7 @@ them with a replay of its own tasks' episodes.
 from __future__ import annotations
 
 import json
+from argparse import ArgumentTypeError
 from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail, file_or_fail
@@ -68,12 +69,23 @@ def _adapt_flags(ap: ArgumentParser) -> None:
         )
     ap.add_argument(
         "--word-dropout",
-        type=float,
-        metavar="P",
+        type=_dropout,
+        metavar="P|recipe",
         default=d.word_dropout,
         help="with --adapt: every member's utterance words masked at a per-sample rate from"
-        f" U(0, P) (default {d.word_dropout}; chosen on val, docs/decisions.md)",
+        f" U(0, P) (default {d.word_dropout}; chosen on val, docs/decisions.md); recipe: each"
+        " member at its own recipe's rate",
     )
+
+
+def _dropout(text: str) -> float | None:
+    """``--word-dropout``: a number, or ``recipe`` (None: each member's recipe rate)."""
+    if text == "recipe":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ArgumentTypeError(f"{text!r} is not a number or recipe") from None
 
 
 def _stage_flags(ap: ArgumentParser) -> None:
@@ -130,8 +142,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.seed is not None and not 0 <= args.seed < 2**63:
         ap.error("argument --seed: must be >= 0 and < 2**63")
-    if not 0 <= args.word_dropout <= 1:
-        ap.error("argument --word-dropout: must be between 0 and 1")
+    if args.word_dropout is not None and not 0 <= args.word_dropout <= 1:
+        ap.error("argument --word-dropout: must be between 0 and 1, or recipe")
     if args.adapt is not None or args.tasks is not None:
         return adapt_main(args)
     if args.detector_only and (args.detector or args.ship is not None):
