@@ -37,6 +37,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.model.detector import decode
 from hri_demo.model.inputs import images_tensor, utterance_ids
+from hri_demo.model.regions import motion_features
 from hri_demo.model.relation import relation_matrix
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
@@ -69,9 +70,14 @@ def one_decision(policy: ViLingPolicy, env: CollabEnv, parts: dict) -> None:
         return utterance_ids(vocab, policy.heard(SAID), limit, stems, near=policy.near)[None]
 
     words = timed(parts, "words", read)
-    memories = timed(
-        parts, "encoder", lambda: policy.memories(pooled[0], boxes, classes, rel, words, None, None)
-    )  # every ensemble member's
+    motion = timed(
+        parts,
+        "regions",
+        lambda: motion_features(boxes, classes, *policy.before, cfg.image_size),
+    )
+    policy.before = (boxes, classes)
+    inputs = (pooled[0], boxes, classes, rel, words, None, None, motion)
+    memories = timed(parts, "encoder", lambda: policy.memories(*inputs))  # every member's
     ids = timed(parts, "decoder", lambda: policy.decode(memories))  # drafted greedy decoding
     timed(parts, "parsing", lambda: parse_output(decode_words(ids, policy.vocab)))
 

@@ -1,7 +1,9 @@
 """``python -m hri_demo.describe``: run ViLing-MMT on any image sequence (e.g. a real recording).
 
 Prints per frame the description, the intent and the suggested move, and writes them as JSON.
-Images of any size are resized to the model's input size.
+Images of any size are resized to the model's input size. A model that reads motion
+(``ModelConfig.motion``) reads it between consecutive given frames; it was trained on frames
+0.5 s apart.
 """
 
 from __future__ import annotations

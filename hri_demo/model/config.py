@@ -47,6 +47,11 @@ class ModelConfig:
     # with robot_state: the object of the move the robot is carrying out, added to that token (the
     # policy started the move, so it knows; the camera often cannot see what is in the gripper)
     robot_object: bool = False
+    # --- what changed since the previous frame ---------------------------------------------------
+    # each region token also reads how its box moved since the previous decision's frame (the
+    # nearest box of its class there; none: new): a single frame often cannot tell reaching from
+    # carrying, or an idle person from one setting off (regions.motion_features)
+    motion: bool = False
     # --- encoder depths (ViLBERT-style co-attention) -------------------------------------------
     visual_layers: int = 1  # self-attention layers of the visual stream before co-attention
     language_layers: int = 2  # self-attention layers of the language stream before co-attention

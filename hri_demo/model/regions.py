@@ -7,8 +7,10 @@ pooling, ``Linear`` to ``region_dim`` (512 by default) and ``Linear`` to ``d_mod
 a position embedding, ``Linear`` of the box ``(x0, y0, x1, y1, w, h)`` divided by the image size
 (``config.image_size``, so values in [0, 1]), and, when classes are given, a learned embedding of
 the detected class (the detector's decision, which the pooled features carry only implicitly).
-Then LayerNorm and dropout. Tokens are padded to ``max_regions``; boxes beyond that are dropped,
-so pass them best first (as :func:`hri_demo.model.detector.decode` returns them).
+With ``config.motion``, also ``Linear`` of the region's motion since the previous decision's
+frame (:func:`motion_features`). Then LayerNorm and dropout. Tokens are padded to
+``max_regions``; boxes beyond that are dropped, so pass them best first (as
+:func:`hri_demo.model.detector.decode` returns them).
 
 Stage two of training (SPEC §5.7) freezes the detector: :meth:`RegionEncoder.pool` is the frozen
 part whose outputs can be cached, :meth:`RegionEncoder.tokens` the trained part.
@@ -24,6 +26,40 @@ from hri_demo.model.backbone import feature_channels
 from hri_demo.model.config import ModelConfig
 
 STRIDE = 8  # the feature map the regions are pooled from: c3
+MOTION_FEATURES = 5  # per region: centre and size change (4), whether its class was seen (1)
+MOTION_SCALE = 4.0  # box changes are in image sizes, times this (a step moves a few pixels)
+
+
+def motion_features(
+    boxes: torch.Tensor,
+    classes: torch.Tensor,
+    previous_boxes: torch.Tensor | None,
+    previous_classes: torch.Tensor | None,
+    image_size: int,
+) -> torch.Tensor:
+    """(K, 5) how each of a frame's K boxes (px) moved since the previous frame's detections.
+
+    Each box is matched to the previous frame's box of its class whose centre is nearest; the
+    features are that match's change of centre (x, y) and size (w, h), in image sizes times
+    :data:`MOTION_SCALE`, and 1; a box with no match (its class was not detected before, or
+    there is no previous frame: ``None``) gets zeros.
+    """
+    boxes = boxes.float().view(-1, 4)
+    out = torch.zeros(len(boxes), MOTION_FEATURES, device=boxes.device)
+    if previous_boxes is None or len(boxes) == 0 or len(previous_boxes) == 0:
+        return out
+    before = previous_boxes.to(boxes).view(-1, 4)
+    centre, size = (boxes[:, :2] + boxes[:, 2:]) / 2, boxes[:, 2:] - boxes[:, :2]  # (K, 2)
+    centre0, size0 = (before[:, :2] + before[:, 2:]) / 2, before[:, 2:] - before[:, :2]  # (P, 2)
+    distance = torch.cdist(centre, centre0)  # (K, P)
+    same = classes.view(-1, 1).long() == previous_classes.to(classes.device).view(1, -1).long()
+    distance = distance.masked_fill(~same, float("inf"))
+    nearest = distance.argmin(1)  # (K,)
+    found = same.any(1)  # (K,)
+    change = torch.cat([centre - centre0[nearest], size - size0[nearest]], 1)  # (K, 4)
+    out[:, :4] = change * MOTION_SCALE / image_size
+    out[:, 4] = 1.0
+    return out * found[:, None]
 
 
 class RegionEncoder(nn.Module):
@@ -42,6 +78,7 @@ class RegionEncoder(nn.Module):
         self.proj = nn.Linear(config.region_dim, config.d_model)
         self.position = nn.Linear(6, config.d_model)
         self.classes = nn.Embedding(config.num_classes, config.d_model)
+        self.motion = nn.Linear(MOTION_FEATURES, config.d_model) if config.motion else None
         self.norm = nn.LayerNorm(config.d_model)
         self.drop = nn.Dropout(config.dropout)
 
@@ -70,8 +107,12 @@ class RegionEncoder(nn.Module):
         pooled: list[torch.Tensor],
         boxes_list: list[torch.Tensor],
         classes_list: list[torch.Tensor] | None = None,
+        motion_list: list[torch.Tensor] | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Pooled features (per image (K_i, C3)) + boxes (+ classes) -> (tokens, mask), padded."""
+        """Pooled features (per image (K_i, C3)) + boxes (+ classes) -> (tokens, mask), padded.
+
+        ``motion_list``: per image (K_i, 5) :func:`motion_features`, read only with
+        ``config.motion`` (None, for all or one image: every region new)."""
         M, B = self.config.max_regions, len(pooled)
         dev = self.proj.weight.device
         tokens = torch.zeros(B, M, self.config.d_model, device=dev)  # (B, M, d)
@@ -85,6 +126,10 @@ class RegionEncoder(nn.Module):
             x = x + self.position(self.position_features(boxes))  # (k, d)
             if classes_list is not None:
                 x = x + self.classes(classes_list[b].to(dev, torch.long)[:k])  # (k, d)
+            if self.motion is not None:
+                moved = None if motion_list is None else motion_list[b]
+                moved = torch.zeros(k, MOTION_FEATURES) if moved is None else moved
+                x = x + self.motion(moved.to(dev, torch.float32)[:k])  # (k, d)
             tokens[b, :k] = self.drop(self.norm(x))
             mask[b, :k] = False
         return tokens, mask
@@ -94,5 +139,7 @@ class RegionEncoder(nn.Module):
         features,
         boxes_list: list[torch.Tensor],
         classes_list: list[torch.Tensor] | None = None,
+        motion_list: list[torch.Tensor] | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.tokens(self.pool(features, boxes_list), boxes_list, classes_list)
+        pooled = self.pool(features, boxes_list)
+        return self.tokens(pooled, boxes_list, classes_list, motion_list)

@@ -50,7 +50,9 @@ class ViLingMMT(nn.Module):
         self.encoder = CoattentionEncoder(config)
         self.decoder = Decoder(config)
 
-    def memory(self, pooled, boxes, classes, relations, words, busy=None, carrying=None):
+    def memory(
+        self, pooled, boxes, classes, relations, words, busy=None, carrying=None, motion=None
+    ):
         """Encoder memory (B, M, d) and its padding mask (B, M) from cached frame inputs.
 
         ``pooled``/``boxes``/``classes``: per frame (K_i, C3), (K_i, 4) px, (K_i,);
@@ -58,9 +60,11 @@ class ViLingMMT(nn.Module):
         ``busy``: (B,) bool, the robot carrying out a move (None: idle; read only with
         ``config.robot_state``); ``carrying``: (B,) long, the detector class of the object the
         robot's current move handles, -1 for none (None: none; read only with
-        ``config.robot_object``).
+        ``config.robot_object``); ``motion``: per frame (K_i, 5)
+        :func:`~hri_demo.model.regions.motion_features` (None: no previous frame; read only with
+        ``config.motion``).
         """
-        vis, vis_mask = self.regions.tokens(pooled, boxes, classes)  # (B, R, d), (B, R)
+        vis, vis_mask = self.regions.tokens(pooled, boxes, classes, motion)  # (B, R, d), (B, R)
         if self.relation is not None:
             vis, vis_mask = _prepend(self.relation(relations), vis, vis_mask)  # (B, 1 + R, d)
         if self.robot_state is not None:
@@ -81,10 +85,20 @@ class ViLingMMT(nn.Module):
         return self.robot_object(carrying.long().to(device) + 1)[:, None]  # (B, 1, d)
 
     def forward(
-        self, pooled, boxes, classes, relations, words, target_in, busy=None, carrying=None
+        self,
+        pooled,
+        boxes,
+        classes,
+        relations,
+        words,
+        target_in,
+        busy=None,
+        carrying=None,
+        motion=None,
     ) -> torch.Tensor:
         """Teacher-forced logits (B, T, V) for the target sequence shifted right."""
-        memory, mask = self.memory(pooled, boxes, classes, relations, words, busy, carrying)
+        inputs = (pooled, boxes, classes, relations, words, busy, carrying, motion)
+        memory, mask = self.memory(*inputs)
         return self.decoder(target_in, memory, mask)  # (B, T, V)
 
 

@@ -1,7 +1,8 @@
 """ViLing-MMT as a robot policy: frames and words in, description, intent and a move out.
 
 At each decision it sees only the camera image, the utterances and its own memory (the classes
-it detected in earlier frames of the episode); never simulator state or the task file.
+it detected in earlier frames of the episode, and the previous frame's boxes); never simulator
+state or the task file.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import torch
 from hri_demo.model.backbone import fuse_batchnorm
 from hri_demo.model.decoder import greedy_decode
 from hri_demo.model.inputs import CLASSES, class_index, detections, utterance_ids
+from hri_demo.model.regions import motion_features
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.speech import Misspellings, without_disfluencies
 from hri_demo.model.suggestion import decode_words, parse_output
@@ -102,6 +104,7 @@ class ViLingPolicy(Policy):
     def reset(self, task, rng: np.random.Generator) -> None:
         super().reset(task, rng)
         self.counts = CooccurrenceCounts.zeros(len(CLASSES))
+        self.before = (None, None)  # the previous frame's detected boxes and classes
         self.started: set = set()  # moves this policy started in this episode
         self.previous: list[int] = []  # the last output's ids: the next decoding's draft
         self.proposed: list = []  # the moves the rules let through at the last decisions
@@ -117,6 +120,8 @@ class ViLingPolicy(Policy):
         cfg = self.model.config
         ((boxes, classes, pooled),) = detections(self.model, [image])
         self.counts.add_frame(classes.tolist())
+        motion = motion_features(boxes, classes, *self.before, cfg.image_size)
+        self.before = (boxes, classes)
         rel = torch.from_numpy(relation_matrix(self.prior + self.counts))[None]  # (1, C, C)
         limit = cfg.max_utterance_tokens
         heard = self.heard(utterances)
@@ -126,7 +131,7 @@ class ViLingPolicy(Policy):
         blocks = [m.encoder.blocks[-1] for m in self.members if len(m.encoder.blocks)]
         for block in blocks:
             block.cross_v.keep_weights = block.cross_l.keep_weights = self.keep_attention
-        memories = self.memories(pooled, boxes, classes, rel, words, *state)
+        memories = self.memories(pooled, boxes, classes, rel, words, *state, motion)
         if self.keep_attention:
             self.attention = self._attention(blocks, boxes, classes, ids, image.shape[:2])
         parsed = parse_output(decode_words(self.decode(memories), self.vocab))
@@ -162,9 +167,12 @@ class ViLingPolicy(Policy):
         return Attention(regions, tuple(zip(words, map(float, word_w), strict=True)))
 
     @torch.no_grad()
-    def memories(self, pooled, boxes, classes, relations, words, busy, carrying) -> list[tuple]:
-        """Each member's encoder memory (1, M, d) and mask (1, M) for one frame's inputs."""
-        inputs = ([pooled], [boxes], [classes], relations, words, busy, carrying)
+    def memories(
+        self, pooled, boxes, classes, relations, words, busy, carrying, motion=None
+    ) -> list[tuple]:
+        """Each member's encoder memory (1, M, d) and mask (1, M) for one frame's inputs
+        (``motion``: the frame's (K, 5) motion features, None: every region new)."""
+        inputs = ([pooled], [boxes], [classes], relations, words, busy, carrying, [motion])
         return [m.memory(*inputs) for m in self.members]
 
     @torch.no_grad()

@@ -29,6 +29,7 @@ from hri_demo.model.inputs import (
     utterance_ids,
 )
 from hri_demo.model.language import PAD_ID
+from hri_demo.model.regions import motion_features
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
 from hri_demo.model.suggestion import encode_words, target_words
 from hri_demo.model.vilingmmt import ViLingMMT
@@ -115,6 +116,8 @@ class Cached:
     # MOVE, IGNORED a move the loss leaves out
     busy: bool = False  # the robot was carrying out a move (its own state, known at decision time)
     carrying: int = -1  # CLASSES index of the object of that move (-1: none), known as well
+    motion: torch.Tensor | None = None  # (K, 5) regions.motion_features since the episode's
+    # previous frame (None: not computed, every region new)
 
 
 def segments(target: list[int]) -> torch.Tensor:
@@ -159,13 +162,16 @@ def cache_split(
     take one (the policy's move is ignored then too), while the scene often looks like an idle
     frame whose target is a move; description and intent are still learned from those frames."""
     cfg, out = model.config, []
-    episode_counts, last_episode = None, None
+    episode_counts, last_episode, before = None, None, (None, None)
     bos, eos = vocab.ids["<bos>"], vocab.ids["<eos>"]
     for j, (boxes, classes, pooled) in enumerate(detected):
         s = data[j]
         episode, _ = data.index[j]
         if episode != last_episode:
             episode_counts, last_episode = CooccurrenceCounts.zeros(len(CLASSES)), episode
+            before = (None, None)
+        motion = motion_features(boxes, classes, *before, cfg.image_size)
+        before = (boxes, classes)
         episode_counts.add_frame(classes.tolist())
         rel = torch.from_numpy(relation_matrix(prior + episode_counts))
         words = target_words(s.references[0], s.intent, s.suggestion)
@@ -177,7 +183,8 @@ def cache_split(
             segment = ignore_move(segment)
         target = torch.tensor(target)
         carrying = class_index(s.meta.get("robot_object"))
-        out.append(Cached(pooled, boxes, classes, rel, words_in, target, segment, busy, carrying))
+        state = (busy, carrying, motion)
+        out.append(Cached(pooled, boxes, classes, rel, words_in, target, segment, *state))
     return out
 
 
@@ -194,6 +201,7 @@ def collate(items: list[Cached]):
         pad([c.words for c in items]),
         torch.tensor([c.busy for c in items]),  # (B,)
         torch.tensor([c.carrying for c in items]),  # (B,)
+        [c.motion for c in items],  # per frame (K_i, 5) or None
         target[:, :-1],
         t_out,
         segment,
@@ -256,9 +264,9 @@ def train_encoder_decoder(
 
 def _step(model, params, opt, schedule, rng, word_dropout: float, items: list[Cached]) -> float:
     """One optimiser step of stage two on ``items``; their summed loss (mean times count)."""
-    pooled, boxes, classes, rel, words, busy, carrying, t_in, t_out, _ = collate(items)
+    pooled, boxes, classes, rel, words, busy, carrying, motion, t_in, t_out, _ = collate(items)
     words = mask_words(words, rng, UNK_ID, word_dropout, PAD_ID)  # (B, L)
-    logits = model(pooled, boxes, classes, rel, words, t_in, busy, carrying)  # (B, T, V)
+    logits = model(pooled, boxes, classes, rel, words, t_in, busy, carrying, motion)  # (B, T, V)
     loss = token_loss(logits, t_out)
     opt.zero_grad()
     loss.backward()
