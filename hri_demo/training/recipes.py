@@ -1,6 +1,7 @@
 """The training recipes: what ``--config`` names, and how a checkpoint records the one it used.
 
-``default`` is the shipped checkpoints' recipe; ``tiny`` trains in about a minute (tests) and
+``default`` is the shipped checkpoints' recipe, ``motion`` the same reading motion (a candidate
+measured on val, not shipped); ``tiny`` trains in about a minute (tests) and
 ``tiny_ensemble`` is its two-member form (tests of ensemble training). Recipes tried and not
 adopted are listed in ``docs/decisions.md`` with the commit where each can still be run.
 """
@@ -66,6 +67,11 @@ CONFIGS: dict[str, TrainConfig] = {
     "default": DEFAULT,
     "tiny": TINY,
     "tiny_ensemble": replace(TINY, epochs=2, ensemble_word_dropout=(0.5,)),
+    # default, each region token also reading how its box moved since the previous frame
+    # (ModelConfig.motion): a candidate measured on val (docs/decisions.md), not the shipped pair's
+    "motion": replace(DEFAULT, model=replace(DEFAULT.model, motion=True)),
+    # default's first member alone: motion's comparison on one member each (docs/decisions.md)
+    "default_first": replace(DEFAULT, ensemble_word_dropout=()),
 }
 
 #: model config fields that come from the data or the flags, not from the recipe
