@@ -181,6 +181,31 @@ def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, caps
     assert "--exclude 'make_tea': expected TASK:OBJECT" in capsys.readouterr().err
 
 
+def test_breakdown_facts_tabulates_each_kind_of_fact_per_policy(tmp_path):
+    from hri_demo.cli.breakdown import main as breakdown_main
+
+    state = {
+        "t": 0.0, "at_places": {"stove": ["kettle"]}, "person_activity": "carrying",
+        "person_object": "milk", "person_destination": "counter_right", "robot_object": None,
+        "intent": "making tea",
+    }  # fmt: skip
+    said = "the kettle is on the stove the person is reaching for the milk the person is making tea"
+    row = {
+        "status": "ok", "split": "val", "task": "make_tea", "policy": "vilingmmt", "seed": 0,
+        "interventions": [], "opportunities": [],
+        "captions": [{"generated": said, "intent": "making tea", "state": state}] * 2,
+    }  # fmt: skip
+    (tmp_path / "results.jsonl").write_text(json.dumps(row) + "\n")
+    assert breakdown_main(["--eval", str(tmp_path), "--facts"]) == 0
+    text = (tmp_path / "breakdown.md").read_text()
+    assert "| val | vilingmmt | at | 2 | 2 | 2 | 1.000 | 1.000 |" in text
+    assert (
+        "| val | vilingmmt | person | 2 | 2 | 0 | 0.000 | 0.000 |" in text
+    )  # reaching, not carrying
+    assert "| val | vilingmmt | robot | 0 | 0 | 0 | — | — |" in text
+    assert "| val | vilingmmt | intent | 2 | 2 | 2 | 1.000 | 1.000 |" in text
+
+
 def test_decision_scores_leave_out_the_excluded_pairs_windows_and_moves():
     from hri_demo.harness.breakdown import POOLED, decision_scores
 

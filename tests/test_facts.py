@@ -13,7 +13,14 @@ from hri_demo.scoring.descriptions import (
     oracle_description,
     references,
 )
-from hri_demo.scoring.facts import fact_scores, parse_facts, scene_state_from_json, state_facts
+from hri_demo.scoring.facts import (
+    KINDS,
+    fact_kinds,
+    fact_scores,
+    parse_facts,
+    scene_state_from_json,
+    state_facts,
+)
 from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
 from hri_demo.vocab.text import tokenize
 
@@ -81,6 +88,29 @@ def test_a_wrong_intent_and_activity_are_false_facts():
     assert parse_facts(text, INTENTS) == {("person", "reaching", "milk"), ("intent", None)}
     text = "The person reaches for the milk. It looks like the person is making coffee."
     assert ("intent", ("making", "coffee")) in parse_facts(text, INTENTS)
+
+
+def test_facts_by_kind_add_up_to_the_whole_and_show_which_part_is_wrong():
+    right = (
+        "The kettle is on the stove, and the cup and the teabag are on the left counter. The "
+        "person is carrying the milk while the robot is moving the sugar; the person is making tea."
+    )
+    reaching = right.replace("carrying", "reaching for")  # the person clause wrong, all else right
+    texts, states = [right, reaching, None], [STATE, STATE, STATE]
+    kinds = fact_kinds(texts, states, INTENTS)
+    assert list(kinds) == list(KINDS)
+    assert [(k.said, k.true, k.right) for k in kinds.values()] == [
+        (6, 9, 6),  # at: three true facts a step, the third step says nothing
+        (2, 3, 1),  # person: one right of two said
+        (2, 3, 2),
+        (2, 3, 2),
+    ]
+    assert kinds["person"].precision == 0.5 and kinds["at"].recall == pytest.approx(6 / 9)
+    whole = fact_scores(texts, states, INTENTS)
+    assert sum(k.right for k in kinds.values()) == whole.right
+    assert sum(k.said for k in kinds.values()) == whole.said
+    assert sum(k.true for k in kinds.values()) == whole.true
+    assert fact_kinds([None], [STATE], INTENTS) == {}
 
 
 def _random_state(rng) -> SceneState:

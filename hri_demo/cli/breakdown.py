@@ -12,6 +12,7 @@ from pathlib import Path
 from hri_demo.cli.errors import ArgumentParser, fail, results_or_fail
 from hri_demo.harness.breakdown import (
     breakdown,
+    facts_markdown,
     scores_markdown,
     timing_markdown,
     to_markdown,
@@ -42,6 +43,11 @@ def main(argv=None) -> int:
         action="store_true",
         help="also tabulate each matched move's lead after its window opened (s)",
     )
+    ap.add_argument(
+        "--facts",
+        action="store_true",
+        help="also tabulate the description facts by kind: scene, person, robot, intent",
+    )
     args = ap.parse_args(argv)
     exclude = frozenset(_pair(e) for e in args.exclude)
     rows = latest_rows(results_or_fail(args.eval))
@@ -51,7 +57,9 @@ def main(argv=None) -> int:
         fail(f"--eval {args.eval}: no results.jsonl rows (for --policy {args.policy})")
     scores = ["# Decision metrics", "", *scores_markdown(rows, exclude), ""]
     timing = ["", "# Move timing", "", *timing_markdown(rows)] if args.timing else []
-    text = "\n".join([*scores, "# Errors by task", "", *to_markdown(breakdown(rows)), *timing])
+    facts = ["", "# Description facts by kind", "", *facts_markdown(rows)] if args.facts else []
+    errors = ["# Errors by task", "", *to_markdown(breakdown(rows))]
+    text = "\n".join([*scores, *errors, *timing, *facts])
     (args.eval / "breakdown.md").write_text(text)
     print(text)
     return 0

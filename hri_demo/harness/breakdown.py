@@ -8,7 +8,8 @@ leaving out the windows and moves of some (task, object) pairs: a judge that set
 run-to-run error apart (the val cue's cup-or-mug guess, policies/README.md). :func:`move_timing`
 gives how long after its window opened each move that matched a window started: a move that
 lands just after the opening on val may land before it where the person moves differently
-(the napkin of ``docs/decisions.md``).
+(the napkin of ``docs/decisions.md``). :func:`facts_markdown` gives each describing policy's
+description facts by kind (scene, person, robot, intent; :func:`hri_demo.scoring.facts.fact_kinds`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
+from hri_demo.scoring.facts import KINDS, fact_kinds, scene_state_from_json
 from hri_demo.scoring.outcomes import Counts, DecisionMetrics, decision_metrics
+from hri_demo.tasks.loader import load_tasks
 
 POOLED = "pooled"  # decision_scores' split name for the sum over the splits
 
@@ -145,4 +148,29 @@ def timing_markdown(rows: list[dict]) -> list[str]:
             f"| {split} | {policy} | {task} | {obj} | {len(leads)} | {median:+.2f} | {least:+.2f}"
             f" | {early} |"
         )
+    return lines
+
+
+def facts_markdown(rows: list[dict]) -> list[str]:
+    """A table of each describing policy's facts by kind per split: said, true, right, P, R."""
+    captions: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        if r["status"] == "ok":
+            captions.setdefault((r["split"], r["policy"]), []).extend(r.get("captions") or [])
+    known = {t.intent for t in load_tasks().values()}
+    lines = [
+        "| split | policy | facts | said | true | right | P | R |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (split, policy), caps in sorted(captions.items()):
+        caps = [c for c in caps if "state" in c]
+        states = [scene_state_from_json(c["state"]) for c in caps]
+        intents = sorted(i for i in known | {c.get("intent") for c in caps} if i)
+        kinds = fact_kinds([c.get("generated") for c in caps], states, intents)
+        for kind in KINDS if kinds else ():
+            k = kinds[kind]
+            p, r = (f"{v:.3f}" if v is not None else "—" for v in (k.precision, k.recall))
+            lines.append(
+                f"| {split} | {policy} | {kind} | {k.said} | {k.true} | {k.right} | {p} | {r} |"
+            )
     return lines

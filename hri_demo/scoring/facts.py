@@ -261,6 +261,34 @@ def fact_scores(
     for text, state in zip(descriptions, states, strict=True):
         got, want = parse_facts(text or "", intents), state_facts(state)
         said, true, right = said + len(got), true + len(want), right + len(got & want)
+    return _scores(said, true, right)
+
+
+#: the kinds of fact, in the order :func:`fact_kinds` lists them (a fact's first element)
+KINDS = ("at", "person", "robot", "intent")
+
+
+def fact_kinds(
+    descriptions: Sequence[str | None], states: Sequence[SceneState], intents: Iterable[str]
+) -> dict[str, FactScores]:
+    """:func:`fact_scores` for each kind of fact alone (:data:`KINDS`): where the scene part,
+    the person clause, the robot clause or the intent goes wrong. Their counts add up to
+    :func:`fact_scores`'; empty for a policy that does not describe."""
+    if len(descriptions) != len(states):
+        raise ValueError(f"fact_kinds: {len(descriptions)} descriptions, {len(states)} states")
+    if not descriptions or all(d is None for d in descriptions):
+        return {}
+    intents = tuple(intents)
+    counts = {kind: [0, 0, 0] for kind in KINDS}  # said, true, right
+    for text, state in zip(descriptions, states, strict=True):
+        got, want = parse_facts(text or "", intents), state_facts(state)
+        for i, facts in enumerate((got, want, got & want)):
+            for fact in facts:
+                counts[fact[0]][i] += 1
+    return {kind: _scores(*counts[kind]) for kind in KINDS}
+
+
+def _scores(said: int, true: int, right: int) -> FactScores:
     p = right / said if said else None
     r = right / true if true else None
     f1 = None if p is None or r is None else (2 * p * r / (p + r) if p + r else 0.0)
