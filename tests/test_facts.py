@@ -18,6 +18,7 @@ from hri_demo.scoring.facts import (
     fact_kinds,
     fact_scores,
     parse_facts,
+    person_misses,
     scene_state_from_json,
     state_facts,
 )
@@ -111,6 +112,9 @@ def test_facts_by_kind_add_up_to_the_whole_and_show_which_part_is_wrong():
     assert sum(k.said for k in kinds.values()) == whole.said
     assert sum(k.true for k in kinds.values()) == whole.true
     assert fact_kinds([None], [STATE], INTENTS) == {}
+    silent = "The kettle is on the stove."
+    misses = person_misses([right, reaching, silent, None], [STATE] * 4, INTENTS)
+    assert misses == {("carrying", "reaching", True): 1, ("carrying", None, False): 1}
 
 
 def _random_state(rng) -> SceneState:

@@ -19,7 +19,7 @@ import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
-from hri_demo.scoring.facts import KINDS, fact_kinds, scene_state_from_json
+from hri_demo.scoring.facts import KINDS, fact_kinds, person_misses, scene_state_from_json
 from hri_demo.scoring.outcomes import Counts, DecisionMetrics, decision_metrics
 from hri_demo.tasks.loader import load_tasks
 
@@ -151,26 +151,36 @@ def timing_markdown(rows: list[dict]) -> list[str]:
     return lines
 
 
-def facts_markdown(rows: list[dict]) -> list[str]:
-    """A table of each describing policy's facts by kind per split: said, true, right, P, R."""
+def facts_markdown(rows: list[dict], top: int = 5) -> list[str]:
+    """Each describing policy's facts by kind per split (said, true, right, P, R), then its
+    ``top`` most frequent person-clause misses (:func:`~hri_demo.scoring.facts.person_misses`)."""
     captions: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
         if r["status"] == "ok":
             captions.setdefault((r["split"], r["policy"]), []).extend(r.get("captions") or [])
     known = {t.intent for t in load_tasks().values()}
-    lines = [
-        "| split | policy | facts | said | true | right | P | R |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    kinds_table = ["| split | policy | facts | said | true | right | P | R |", "|" + "---|" * 8]
+    misses_table = ["| split | policy | person was | said | object | steps |", "|" + "---|" * 6]
     for (split, policy), caps in sorted(captions.items()):
         caps = [c for c in caps if "state" in c]
         states = [scene_state_from_json(c["state"]) for c in caps]
         intents = sorted(i for i in known | {c.get("intent") for c in caps} if i)
-        kinds = fact_kinds([c.get("generated") for c in caps], states, intents)
+        said = [c.get("generated") for c in caps]
+        kinds = fact_kinds(said, states, intents)
         for kind in KINDS if kinds else ():
             k = kinds[kind]
             p, r = (f"{v:.3f}" if v is not None else "—" for v in (k.precision, k.recall))
-            lines.append(
-                f"| {split} | {policy} | {kind} | {k.said} | {k.true} | {k.right} | {p} | {r} |"
+            row = f"| {split} | {policy} | {kind} | {k.said} | {k.true} | {k.right} | {p} | {r} |"
+            kinds_table.append(row)
+        for (was, read, same), n in person_misses(said, states, intents).most_common(top):
+            obj = "right" if same else "wrong"
+            misses_table.append(
+                f"| {split} | {policy} | {was} | {read or 'nothing'} | {obj} | {n} |"
             )
-    return lines
+    return [
+        *kinds_table,
+        "",
+        "Person clauses that were wrong, most frequent first:",
+        "",
+        *misses_table,
+    ]

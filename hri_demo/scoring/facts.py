@@ -35,6 +35,7 @@ precision = true facts said / facts said, recall = true facts said / true facts,
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -286,6 +287,24 @@ def fact_kinds(
             for fact in facts:
                 counts[fact[0]][i] += 1
     return {kind: _scores(*counts[kind]) for kind in KINDS}
+
+
+def person_misses(
+    descriptions: Sequence[str | None], states: Sequence[SceneState], intents: Iterable[str]
+) -> Counter:
+    """The steps whose person clause is wrong, counted by (true activity, said activity, whether
+    the object is the true one): ``("carrying", "reaching", True)`` reads carrying as reaching
+    the right object; a said activity of ``None`` is a description with no person clause."""
+    intents, out = tuple(intents), Counter()
+    for text, state in zip(descriptions, states, strict=True):
+        if text is None:
+            continue
+        (want,) = [f for f in state_facts(state) if f[0] == "person"]
+        got = [f for f in parse_facts(text, intents) if f[0] == "person"]
+        if got != [want]:
+            said = got[0] if got else ("person", None, None)
+            out[(want[1], said[1], said[2] == want[2])] += 1
+    return out
 
 
 def _scores(said: int, true: int, right: int) -> FactScores:
