@@ -88,7 +88,7 @@ def test_the_policy_tells_the_model_its_own_state(busy, monkeypatch):
     assert policy.model.config.robot_state  # the shipped recipe reads it
     policy.reset(None, None)
     seen = []
-    monkeypatch.setattr(policy.model, "memory", lambda *a: seen.append(a[-2:]) or _stop())
+    monkeypatch.setattr(policy.model, "memory", lambda *a: seen.append(a[5:7]) or _stop())
     with pytest.raises(_Stop):
         policy.act({"image": torch.zeros(128, 128, 3, dtype=torch.uint8).numpy(),
                     "utterances": "", "robot_busy": busy})  # fmt: skip
