@@ -18,6 +18,7 @@ from hri_demo.scoring.facts import (
     fact_kinds,
     fact_scores,
     parse_facts,
+    parsed_facts,
     person_misses,
     scene_state_from_json,
     state_facts,
@@ -98,7 +99,7 @@ def test_facts_by_kind_add_up_to_the_whole_and_show_which_part_is_wrong():
     )
     reaching = right.replace("carrying", "reaching for")  # the person clause wrong, all else right
     texts, states = [right, reaching, None], [STATE, STATE, STATE]
-    kinds = fact_kinds(texts, states, INTENTS)
+    kinds = fact_kinds(parsed_facts(texts, states, INTENTS))
     assert list(kinds) == list(KINDS)
     assert [(k.said, k.true, k.right) for k in kinds.values()] == [
         (6, 9, 6),  # at: three true facts a step, the third step says nothing
@@ -111,9 +112,9 @@ def test_facts_by_kind_add_up_to_the_whole_and_show_which_part_is_wrong():
     assert sum(k.right for k in kinds.values()) == whole.right
     assert sum(k.said for k in kinds.values()) == whole.said
     assert sum(k.true for k in kinds.values()) == whole.true
-    assert fact_kinds([None], [STATE], INTENTS) == {}
+    assert fact_kinds(parsed_facts([None], [STATE], INTENTS)) == {}
     silent = "The kettle is on the stove."
-    misses = person_misses([right, reaching, silent, None], [STATE] * 4, INTENTS)
+    misses = person_misses(parsed_facts([right, reaching, silent, None], [STATE] * 4, INTENTS))
     assert misses == {("carrying", "reaching", True): 1, ("carrying", None, False): 1}
 
 

@@ -19,9 +19,15 @@ import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
-from hri_demo.scoring.facts import KINDS, fact_kinds, person_misses, scene_state_from_json
+from hri_demo.harness.summary import fact_intents
+from hri_demo.scoring.facts import (
+    KINDS,
+    fact_kinds,
+    parsed_facts,
+    person_misses,
+    scene_state_from_json,
+)
 from hri_demo.scoring.outcomes import Counts, DecisionMetrics, decision_metrics
-from hri_demo.tasks.loader import load_tasks
 
 POOLED = "pooled"  # decision_scores' split name for the sum over the splits
 
@@ -158,21 +164,19 @@ def facts_markdown(rows: list[dict], top: int = 5) -> list[str]:
     for r in rows:
         if r["status"] == "ok":
             captions.setdefault((r["split"], r["policy"]), []).extend(r.get("captions") or [])
-    known = {t.intent for t in load_tasks().values()}
     kinds_table = ["| split | policy | facts | said | true | right | P | R |", "|" + "---|" * 8]
     misses_table = ["| split | policy | person was | said | object | steps |", "|" + "---|" * 6]
     for (split, policy), caps in sorted(captions.items()):
         caps = [c for c in caps if "state" in c]
         states = [scene_state_from_json(c["state"]) for c in caps]
-        intents = sorted(i for i in known | {c.get("intent") for c in caps} if i)
-        said = [c.get("generated") for c in caps]
-        kinds = fact_kinds(said, states, intents)
+        parsed = parsed_facts([c.get("generated") for c in caps], states, fact_intents(caps))
+        kinds = fact_kinds(parsed)
         for kind in KINDS if kinds else ():
             k = kinds[kind]
             p, r = (f"{v:.3f}" if v is not None else "—" for v in (k.precision, k.recall))
             row = f"| {split} | {policy} | {kind} | {k.said} | {k.true} | {k.right} | {p} | {r} |"
             kinds_table.append(row)
-        for (was, read, same), n in person_misses(said, states, intents).most_common(top):
+        for (was, read, same), n in person_misses(parsed).most_common(top):
             obj = "right" if same else "wrong"
             misses_table.append(
                 f"| {split} | {policy} | {was} | {read or 'nothing'} | {obj} | {n} |"

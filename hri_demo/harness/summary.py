@@ -90,6 +90,13 @@ def _policy_summary(rows: list[dict], speedups: dict) -> dict:
 FAMILIES = {"references": "training_family", "references_heldout": "heldout_family"}
 
 
+def fact_intents(captions: list[dict]) -> list[str]:
+    """The intent phrases a description may name, for the fact parser: every task's intent
+    and the captions' own (a task file outside the registry)."""
+    intents = {t.intent for t in load_tasks().values()} | {c["intent"] for c in captions}
+    return sorted(i for i in intents if i)
+
+
 def _description_scores(captions: list[dict]) -> dict:
     """The description metrics beyond BLEU (module docstring) of a policy that describes."""
     generated = [c["generated"] for c in captions]
@@ -104,8 +111,7 @@ def _description_scores(captions: list[dict]) -> dict:
     out["cider_d"] = out["training_family"]["cider_d"]
     if all("state" in c for c in captions):
         states = [scene_state_from_json(c["state"]) for c in captions]
-        intents = {t.intent for t in load_tasks().values()} | {c["intent"] for c in captions}
-        facts = fact_scores(generated, states, sorted(i for i in intents if i))
+        facts = fact_scores(generated, states, fact_intents(captions))
         out |= {"fact_precision": facts.precision, "fact_recall": facts.recall}
         out["fact_f1"] = facts.f1
     return out

@@ -248,62 +248,66 @@ class FactScores:
     right: int  # facts said that are true
 
 
+def parsed_facts(
+    descriptions: Sequence[str | None], states: Sequence[SceneState], intents: Iterable[str]
+) -> list[tuple[set[Fact] | None, set[Fact]]]:
+    """Per step, the facts its description says (``None`` where the policy did not describe)
+    and the true facts: what :func:`fact_scores`, :func:`fact_kinds` and :func:`person_misses`
+    count, parsed once."""
+    if len(descriptions) != len(states):
+        raise ValueError(f"fact_scores: {len(descriptions)} descriptions, {len(states)} states")
+    intents = tuple(intents)
+    return [
+        (None if text is None else parse_facts(text, intents), state_facts(state))
+        for text, state in zip(descriptions, states, strict=True)
+    ]
+
+
 def fact_scores(
     descriptions: Sequence[str | None], states: Sequence[SceneState], intents: Iterable[str]
 ) -> FactScores:
     """Micro precision, recall and F1 of the descriptions' facts over all steps; all ``None``
     for a policy that does not describe (``None`` at every step)."""
-    if len(descriptions) != len(states):
-        raise ValueError(f"fact_scores: {len(descriptions)} descriptions, {len(states)} states")
-    intents = tuple(intents)
-    if not descriptions or all(d is None for d in descriptions):
+    kinds = fact_kinds(parsed_facts(descriptions, states, intents))
+    if not kinds:
         return FactScores(None, None, None, 0, 0, 0)
-    said = true = right = 0
-    for text, state in zip(descriptions, states, strict=True):
-        got, want = parse_facts(text or "", intents), state_facts(state)
-        said, true, right = said + len(got), true + len(want), right + len(got & want)
-    return _scores(said, true, right)
+    return _scores(*(sum(getattr(k, n) for k in kinds.values()) for n in ("said", "true", "right")))
 
 
 #: the kinds of fact, in the order :func:`fact_kinds` lists them (a fact's first element)
 KINDS = ("at", "person", "robot", "intent")
 
 
-def fact_kinds(
-    descriptions: Sequence[str | None], states: Sequence[SceneState], intents: Iterable[str]
-) -> dict[str, FactScores]:
-    """:func:`fact_scores` for each kind of fact alone (:data:`KINDS`): where the scene part,
-    the person clause, the robot clause or the intent goes wrong. Their counts add up to
+def fact_kinds(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> dict[str, FactScores]:
+    """:func:`fact_scores` for each kind of fact alone (:data:`KINDS`) over
+    :func:`parsed_facts`' steps: where the scene part, the person clause, the robot clause or
+    the intent goes wrong (a step without a description says nothing). Their counts add up to
     :func:`fact_scores`'; empty for a policy that does not describe."""
-    if len(descriptions) != len(states):
-        raise ValueError(f"fact_kinds: {len(descriptions)} descriptions, {len(states)} states")
-    if not descriptions or all(d is None for d in descriptions):
+    if all(got is None for got, _ in parsed):
         return {}
-    intents = tuple(intents)
     counts = {kind: [0, 0, 0] for kind in KINDS}  # said, true, right
-    for text, state in zip(descriptions, states, strict=True):
-        got, want = parse_facts(text or "", intents), state_facts(state)
+    for got, want in parsed:
+        got = got or set()
         for i, facts in enumerate((got, want, got & want)):
             for fact in facts:
                 counts[fact[0]][i] += 1
     return {kind: _scores(*counts[kind]) for kind in KINDS}
 
 
-def person_misses(
-    descriptions: Sequence[str | None], states: Sequence[SceneState], intents: Iterable[str]
-) -> Counter:
-    """The steps whose person clause is wrong, counted by (true activity, said activity, whether
-    the object is the true one): ``("carrying", "reaching", True)`` reads carrying as reaching
-    the right object; a said activity of ``None`` is a description with no person clause."""
-    intents, out = tuple(intents), Counter()
-    for text, state in zip(descriptions, states, strict=True):
-        if text is None:
+def person_misses(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> Counter:
+    """The :func:`parsed_facts` steps whose person clause is wrong, counted by (true activity,
+    said activity, whether the object is the true one): ``("carrying", "reaching", True)``
+    reads carrying as reaching the right object; a said activity of ``None`` is a description
+    with no person clause. Steps without a description are left out."""
+    out = Counter()
+    for got, want in parsed:
+        if got is None:
             continue
-        (want,) = [f for f in state_facts(state) if f[0] == "person"]
-        got = [f for f in parse_facts(text, intents) if f[0] == "person"]
-        if got != [want]:
-            said = got[0] if got else ("person", None, None)
-            out[(want[1], said[1], said[2] == want[2])] += 1
+        (true,) = [f for f in want if f[0] == "person"]
+        said = [f for f in got if f[0] == "person"]
+        if said != [true]:
+            first = said[0] if said else ("person", None, None)
+            out[(true[1], first[1], first[2] == true[2])] += 1
     return out
 
 
