@@ -1,11 +1,12 @@
-"""What several test files share: the fuzzing cases' time bound, the browser's launch, and the
-stub that stands for a command's work in the bad-input tests."""
+"""What several test files share: the fuzzing cases' time bound, the browser's launch, the
+stub that stands for a command's work in the bad-input tests, and a model's cached inputs."""
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
 
+import torch
 from hypothesis import HealthCheck, settings
 
 from hri_demo.cli import evaluate, run
@@ -70,3 +71,16 @@ def stub_the_work(monkeypatch) -> None:
     monkeypatch.setattr(evaluate, "run_jobs", stop)
     monkeypatch.setattr(ViLingPolicy, "describe", stop)
     monkeypatch.setenv(TASK_FILES_VAR, "")
+
+
+def model_inputs(cfg, b: int = 2) -> tuple:
+    """Stage two's cached inputs for ``b`` frames of a tiny model of ``cfg``, and a target: per
+    frame three regions (16 pooled channels), relation matrices, 7 words, 9 target tokens."""
+    torch.manual_seed(1)
+    pooled = [torch.randn(3, 16) for _ in range(b)]
+    boxes = [torch.tensor([[1.0, 2, 20, 30], [5, 5, 9, 9], [30, 30, 60, 50]])] * b
+    classes = [torch.tensor([0, 4, 18])] * b
+    rel = torch.rand(b, cfg.num_classes, cfg.num_classes)
+    words = torch.randint(1, cfg.vocab_size, (b, 7))
+    target = torch.randint(1, cfg.vocab_size, (b, 9))
+    return pooled, boxes, classes, rel, words, target

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from hri_demo.cli.breakdown import main as breakdown_main
 from hri_demo.cli.evaluate import main as evaluate
 from hri_demo.cli.evaluate import parse_policies
 from hri_demo.cli.results import commands, targets_table
@@ -148,7 +149,6 @@ def test_regression_compare_flags_what_moved_beyond_tolerance():
 
 
 def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, capsys):
-    from hri_demo.cli.breakdown import main as breakdown_main
 
     def row(policy, seed, interventions, missed):
         return {
@@ -182,8 +182,6 @@ def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, caps
 
 
 def test_breakdown_facts_tabulates_each_kind_of_fact_per_policy(tmp_path):
-    from hri_demo.cli.breakdown import main as breakdown_main
-
     state = {
         "t": 0.0, "at_places": {"stove": ["kettle"]}, "person_activity": "carrying",
         "person_object": "milk", "person_destination": "counter_right", "robot_object": None,
@@ -237,7 +235,6 @@ def test_decision_scores_leave_out_the_excluded_pairs_windows_and_moves():
 
 
 def test_move_timing_measures_each_matched_moves_lead_after_its_window_opened(tmp_path):
-    from hri_demo.cli.breakdown import main as breakdown_main
     from hri_demo.harness.breakdown import move_timing
 
     keys = ("t", "object", "outcome", "step")

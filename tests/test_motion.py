@@ -4,6 +4,7 @@ cached for stage two from the previous frame of the same episode, kept by the po
 import numpy as np
 import pytest
 import torch
+from helpers import model_inputs
 
 import hri_demo.policies.learned as learned
 from hri_demo.cli.generate_data import main as generate_data
@@ -41,20 +42,9 @@ def test_without_a_previous_frame_every_box_is_new():
     assert motion_features(empty, torch.zeros(0), now, torch.tensor([1]), SIZE).shape == (0, 5)
 
 
-def _inputs(cfg, b=2):
-    torch.manual_seed(1)
-    pooled = [torch.randn(3, 16) for _ in range(b)]
-    boxes = [torch.tensor([[1.0, 2, 20, 30], [5, 5, 9, 9], [30, 30, 60, 50]])] * b
-    classes = [torch.tensor([0, 4, 18])] * b
-    rel = torch.rand(b, cfg.num_classes, cfg.num_classes)
-    words = torch.randint(1, cfg.vocab_size, (b, 7))
-    target = torch.randint(1, cfg.vocab_size, (b, 9))
-    return pooled, boxes, classes, rel, words, target
-
-
 def test_motion_is_read_only_by_models_built_with_it():
     cfg = ModelConfig.tiny(vocab_size=50, robot_state=True)
-    inputs = _inputs(cfg)
+    inputs = model_inputs(cfg)
     still = [torch.zeros(3, 5), torch.zeros(3, 5)]
     moved = [torch.tensor([[0.5, 0, 0, 0, 1]] * 3), torch.zeros(3, 5)]
     with torch.no_grad():

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from helpers import model_inputs
 
 from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.cli.train import main as train
@@ -15,6 +16,7 @@ from hri_demo.model.inputs import CLASSES
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
 from hri_demo.model.vocabulary import SPECIALS
+from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +64,7 @@ def test_rerun_resumes_and_ship_writes_a_compact_float16_copy(data, trained, tmp
     )
     assert shipped.stat().st_size < 0.6 * trained.stat().st_size
     with torch.no_grad():
-        a, b = full(*_inputs(full.config)), compact(*_inputs(full.config))
+        a, b = full(*model_inputs(full.config)), compact(*model_inputs(full.config))
     assert torch.allclose(a, b, atol=0.05, rtol=0.05) and not torch.equal(a, b)
 
 
@@ -171,18 +173,6 @@ def test_seed_flag_is_stored_in_the_recipe_and_resuming_with_another_seed_is_ref
     assert out.read_bytes() == before
 
 
-def _inputs(cfg, b=2):
-    torch.manual_seed(1)
-    c3 = 16
-    pooled = [torch.randn(3, c3) for _ in range(b)]
-    boxes = [torch.tensor([[1.0, 2, 20, 30], [5, 5, 9, 9], [30, 30, 60, 50]])] * b
-    classes = [torch.tensor([0, 4, 18])] * b
-    rel = torch.rand(b, cfg.num_classes, cfg.num_classes)
-    words = torch.randint(1, cfg.vocab_size, (b, 7))
-    target = torch.randint(1, cfg.vocab_size, (b, 9))
-    return pooled, boxes, classes, rel, words, target
-
-
 def test_saved_and_reloaded_checkpoint_gives_identical_outputs(tmp_path):
     cfg = ModelConfig.tiny(vocab_size=50)
     model = ViLingMMT(cfg).eval()
@@ -191,7 +181,7 @@ def test_saved_and_reloaded_checkpoint_gives_identical_outputs(tmp_path):
     save_checkpoint(tmp_path / "m.pt", model, vocab, prior)
     again, blob = load_checkpoint(tmp_path / "m.pt")
     with torch.no_grad():
-        assert torch.equal(model(*_inputs(cfg)), again(*_inputs(cfg)))
+        assert torch.equal(model(*model_inputs(cfg)), again(*model_inputs(cfg)))
     assert blob["vocab"] == vocab
 
 
@@ -289,7 +279,6 @@ def test_stage_one_runs_on_randomised_frames(data, trained):
     from hri_demo.data.dataset import SimDataset
     from hri_demo.training import stages
     from hri_demo.training.augment import Randomisation
-    from hri_demo.training.recipes import CONFIGS
 
     assert CONFIGS["default"].detector_randomisation is not None
     model, _ = load_checkpoint(trained)
@@ -326,8 +315,6 @@ def test_stage_two_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, tra
 def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
     from dataclasses import replace
 
-    from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
-
     recipe = recipe_of(CONFIGS["default"])
     older = {k: v for k, v in recipe.items() if k != "word_dropout"}
     assert same_recipe(older, recipe)
@@ -341,7 +328,6 @@ def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
 
 
 def test_the_motion_recipe_is_default_reading_motion():
-    from hri_demo.training.recipes import CONFIGS, recipe_of
 
     default, motion = recipe_of(CONFIGS["default"]), recipe_of(CONFIGS["motion"])
     assert motion["model"].pop("motion") and not default["model"].pop("motion")
@@ -349,7 +335,6 @@ def test_the_motion_recipe_is_default_reading_motion():
 
 
 def test_a_stored_recipe_with_a_retired_field_is_the_same_only_at_its_kept_value():
-    from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
     recipe = recipe_of(CONFIGS["default"])
     assert same_recipe({**recipe, "settle_frames": 0, "loss_weights": (1.0, 1.0, 1.0)}, recipe)
@@ -358,7 +343,7 @@ def test_a_stored_recipe_with_a_retired_field_is_the_same_only_at_its_kept_value
 
 
 def test_the_robot_state_token_is_read_only_by_models_built_with_it():
-    inputs = _inputs(ModelConfig.tiny(vocab_size=50))
+    inputs = model_inputs(ModelConfig.tiny(vocab_size=50))
     busy, idle = torch.tensor([True, False]), torch.tensor([False, False])
     with torch.no_grad():
         stateful = ViLingMMT(ModelConfig.tiny(vocab_size=50, robot_state=True)).eval()
@@ -370,7 +355,7 @@ def test_the_robot_state_token_is_read_only_by_models_built_with_it():
 
 
 def test_the_carried_object_is_read_only_by_models_built_with_it():
-    inputs = _inputs(ModelConfig.tiny(vocab_size=50))
+    inputs = model_inputs(ModelConfig.tiny(vocab_size=50))
     busy = torch.tensor([True, True])
     milk, sugar = CLASSES.index("milk"), CLASSES.index("sugar")
     with torch.no_grad():
