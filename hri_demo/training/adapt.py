@@ -87,11 +87,7 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     frames = len(new_data)  # the new episodes' frames come first
     prior = CooccurrenceCounts.from_dict(blob["prior"]) + prior_from(detected[:frames])
     cached = cache_split(members[0], data, vocab, prior, detected)
-    recipe = blob["extra"].get("train_config", {})
-    dropouts = [recipe.get("word_dropout", 0.0), *recipe.get("ensemble_word_dropout", ())]
-    dropouts += [0.0] * (len(members) - len(dropouts))
-    if options.word_dropout is not None:
-        dropouts = [options.word_dropout] * len(members)
+    dropouts = _word_dropouts(blob["extra"].get("train_config", {}), len(members), options)
     rngs = np.random.default_rng(options.seed).spawn(len(members))
     jobs = [
         (member, i, work, cached, vocab, prior, options, dropout, rng)
@@ -111,6 +107,15 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     }
     save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
     return out
+
+
+def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[float]:
+    """Each member's word-masking rate: ``--word-dropout``'s, or (``recipe``) the one the
+    checkpoint's recipe trained it with (0 for a member the recipe does not list)."""
+    if options.word_dropout is not None:
+        return [options.word_dropout] * members
+    rates = [recipe.get("word_dropout", 0.0), *recipe.get("ensemble_word_dropout", ())]
+    return (rates + [0.0] * members)[:members]
 
 
 def _check_seed(work: Path, seed: int) -> None:
