@@ -203,6 +203,7 @@ def test_breakdown_facts_tabulates_each_kind_of_fact_per_policy(tmp_path):
     assert "| val | vilingmmt | robot | 0 | 0 | 0 | — | — |" in text
     assert "| val | vilingmmt | intent | 2 | 2 | 2 | 1.000 | 1.000 |" in text
     assert "| val | vilingmmt | carrying | reaching | right | 2 |" in text  # the misses, counted
+    assert "| val | vilingmmt | 0 | 0 | 0 | 0 |" in text  # the object was right: none counted
 
 
 def test_decision_scores_leave_out_the_excluded_pairs_windows_and_moves():

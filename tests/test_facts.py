@@ -20,6 +20,8 @@ from hri_demo.scoring.facts import (
     parse_facts,
     parsed_facts,
     person_misses,
+    person_object_pairs,
+    person_object_timing,
     scene_state_from_json,
     state_facts,
 )
@@ -116,6 +118,29 @@ def test_facts_by_kind_add_up_to_the_whole_and_show_which_part_is_wrong():
     silent = "The kettle is on the stove."
     misses = person_misses(parsed_facts([right, reaching, silent, None], [STATE] * 4, INTENTS))
     assert misses == {("carrying", "reaching", True): 1, ("carrying", None, False): 1}
+
+
+def test_a_wrong_object_in_the_person_clause_is_counted_as_lagging_running_ahead_or_neither():
+    from dataclasses import replace
+
+    def holding(obj):  # the person carrying obj (None: idle)
+        activity = "idle" if obj is None else "carrying"
+        return replace(STATE, person_activity=activity, person_object=obj)
+
+    true = ["cup", "cup", None, "milk", "milk", "sugar", "sugar", "bowl"]
+    said = ["cup", "milk", "milk", "cup", "milk", "milk", "kettle", "cup"]
+    # step 1: milk is next (ahead); 2: idle, milk next (ahead); 3: cup was before (lag); 5: milk
+    # before (lag); 6: kettle never handled; 7: cup, handled but not the last before (sugar).
+    # Steps 0 and 4 are right.
+    texts = [f"The person is carrying the {o}." for o in said]
+    parsed = parsed_facts(texts, [holding(o) for o in true], INTENTS)
+    timing = person_object_timing(parsed)
+    assert timing == {"next": 2, "previous": 2, "never": 1, "elsewhere": 1}
+    pairs = person_object_pairs(parsed)
+    assert pairs == {("cup", "milk"): 1, (None, "milk"): 1, ("milk", "cup"): 1,
+                     ("sugar", "milk"): 1, ("sugar", "kettle"): 1, ("bowl", "cup"): 1}  # fmt: skip
+    idle = parsed_facts(["The person is idle.", None], [holding("cup")] * 2, INTENTS)
+    assert person_object_timing(idle) == {} == person_object_pairs(idle)  # no object named
 
 
 def _random_state(rng) -> SceneState:

@@ -9,7 +9,8 @@ run-to-run error apart (the val cue's cup-or-mug guess, policies/README.md). :fu
 gives how long after its window opened each move that matched a window started: a move that
 lands just after the opening on val may land before it where the person moves differently
 (the napkin of ``docs/decisions.md``). :func:`facts_markdown` gives each describing policy's
-description facts by kind (scene, person, robot, intent; :func:`hri_demo.scoring.facts.fact_kinds`).
+description facts by kind (scene, person, robot, intent; :func:`hri_demo.scoring.facts.fact_kinds`)
+and, where the person clause names the wrong object, which one it names.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ from hri_demo.scoring.facts import (
     fact_kinds,
     parsed_facts,
     person_misses,
+    person_object_pairs,
+    person_object_timing,
     scene_state_from_json,
 )
 from hri_demo.scoring.outcomes import Counts, DecisionMetrics, decision_metrics
@@ -158,18 +161,23 @@ def timing_markdown(rows: list[dict]) -> list[str]:
 
 
 def facts_markdown(rows: list[dict], top: int = 5) -> list[str]:
-    """Each describing policy's facts by kind per split (said, true, right, P, R), then its
-    ``top`` most frequent person-clause misses (:func:`~hri_demo.scoring.facts.person_misses`)."""
-    captions: dict[tuple[str, str], list[dict]] = {}
+    """Each describing policy's facts by kind per split (said, true, right, P, R), its ``top``
+    most frequent person-clause misses (:func:`~hri_demo.scoring.facts.person_misses`), and
+    which object a person clause names when it names the wrong one
+    (:func:`~hri_demo.scoring.facts.person_object_timing`, ``person_object_pairs``)."""
+    episodes: dict[tuple[str, str], list[list[dict]]] = {}
     for r in rows:
-        if r["status"] == "ok":
-            captions.setdefault((r["split"], r["policy"]), []).extend(r.get("captions") or [])
+        if r["status"] == "ok" and r.get("captions"):
+            caps = [c for c in r["captions"] if "state" in c]
+            episodes.setdefault((r["split"], r["policy"]), []).append(caps)
     kinds_table = ["| split | policy | facts | said | true | right | P | R |", "|" + "---|" * 8]
     misses_table = ["| split | policy | person was | said | object | steps |", "|" + "---|" * 6]
-    for (split, policy), caps in sorted(captions.items()):
-        caps = [c for c in caps if "state" in c]
-        states = [scene_state_from_json(c["state"]) for c in caps]
-        parsed = parsed_facts([c.get("generated") for c in caps], states, fact_intents(caps))
+    timing_table = ["| split | policy | previous | next | elsewhere | never |", "|" + "---|" * 6]
+    pairs_table = ["| split | policy | person's object | said | steps |", "|" + "---|" * 5]
+    for (split, policy), runs in sorted(episodes.items()):
+        intents = fact_intents([c for caps in runs for c in caps])
+        parsed_runs = [_parsed(caps, intents) for caps in runs]
+        parsed = [step for run in parsed_runs for step in run]
         kinds = fact_kinds(parsed)
         for kind in KINDS if kinds else ():
             k = kinds[kind]
@@ -181,10 +189,30 @@ def facts_markdown(rows: list[dict], top: int = 5) -> list[str]:
             misses_table.append(
                 f"| {split} | {policy} | {was} | {read or 'nothing'} | {obj} | {n} |"
             )
+        if kinds:
+            timing = sum((person_object_timing(run) for run in parsed_runs), Counter())
+            counts = " | ".join(str(timing[k]) for k in ("previous", "next", "elsewhere", "never"))
+            timing_table.append(f"| {split} | {policy} | {counts} |")
+        for (was, said), n in person_object_pairs(parsed).most_common(top):
+            pairs_table.append(f"| {split} | {policy} | {was or 'none (idle)'} | {said} | {n} |")
     return [
         *kinds_table,
         "",
         "Person clauses that were wrong, most frequent first:",
         "",
         *misses_table,
+        "",
+        "Person clauses naming another object than the person's: the one they handled before, the"
+        " one they handle next, one they handle at another time, or one they never handle:",
+        "",
+        *timing_table,
+        "",
+        "The objects most often named in place of the person's:",
+        "",
+        *pairs_table,
     ]
+
+
+def _parsed(caps: list[dict], intents: list[str]) -> list:
+    states = [scene_state_from_json(c["state"]) for c in caps]
+    return parsed_facts([c.get("generated") for c in caps], states, intents)

@@ -311,6 +311,42 @@ def person_misses(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> Counter:
     return out
 
 
+def person_object_timing(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> Counter:
+    """One episode's :func:`parsed_facts` steps whose person clause names an object that is not
+    the one the person handles, counted by which object it is: ``"previous"``, the last other
+    object the person handled before the step; ``"next"``, the first other one they handle
+    after it; ``"elsewhere"``, one they handle at another time; ``"never"``, one they never
+    handle in the episode. "previous" is a description that lags, "next" one that runs ahead
+    (the task's order guessed before the person turns to it), "never" one that misreads."""
+    true = [next(f[2] for f in want if f[0] == "person") for _, want in parsed]
+    out = Counter()
+    for i, (got, _) in enumerate(parsed):
+        said = [f[2] for f in got or () if f[0] == "person" and f[2] is not None]
+        if not said or said[0] == true[i]:
+            continue
+        before = [o for o in true[:i] if o is not None and o != true[i]]
+        after = [o for o in true[i + 1 :] if o is not None and o != true[i]]
+        if before and said[0] == before[-1]:
+            out["previous"] += 1
+        elif after and said[0] == after[0]:
+            out["next"] += 1
+        else:
+            out["elsewhere" if said[0] in true else "never"] += 1
+    return out
+
+
+def person_object_pairs(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> Counter:
+    """The steps whose person clause names another object than the person's, counted by
+    (the person's object, the one said); the person's is ``None`` while they are idle."""
+    out = Counter()
+    for got, want in parsed:
+        (true,) = [f[2] for f in want if f[0] == "person"]
+        said = [f[2] for f in got or () if f[0] == "person" and f[2] is not None]
+        if said and said[0] != true:
+            out[(true, said[0])] += 1
+    return out
+
+
 def _scores(said: int, true: int, right: int) -> FactScores:
     p = right / said if said else None
     r = right / true if true else None
