@@ -139,6 +139,9 @@ def test_a_wrong_object_in_the_person_clause_is_counted_as_lagging_running_ahead
     pairs = person_object_pairs(parsed)
     assert pairs == {("cup", "milk"): 1, (None, "milk"): 1, ("milk", "cup"): 1,
                      ("sugar", "milk"): 1, ("sugar", "kettle"): 1, ("bowl", "cup"): 1}  # fmt: skip
+    lag = parsed_facts([f"The person is carrying the {o}." for o in ("milk", "sugar", "milk")],
+                       [holding(o) for o in ("milk", "sugar", "sugar")], INTENTS)  # fmt: skip
+    assert person_object_timing(lag) == {"previous": 1}  # before step 2's sugar: milk
     idle = parsed_facts(["The person is idle.", None], [holding("cup")] * 2, INTENTS)
     assert person_object_timing(idle) == {} == person_object_pairs(idle)  # no object named
 

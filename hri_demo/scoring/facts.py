@@ -298,13 +298,14 @@ def person_misses(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> Counter:
     """The :func:`parsed_facts` steps whose person clause is wrong, counted by (true activity,
     said activity, whether the object is the true one): ``("carrying", "reaching", True)``
     reads carrying as reaching the right object; a said activity of ``None`` is a description
-    with no person clause. Steps without a description are left out."""
+    with no person clause. Steps without a description are left out; of two person clauses the
+    first in sorted order counts (as in :func:`person_object_timing`, ``person_object_pairs``)."""
     out = Counter()
     for got, want in parsed:
         if got is None:
             continue
         (true,) = [f for f in want if f[0] == "person"]
-        said = [f for f in got if f[0] == "person"]
+        said = sorted((f for f in got if f[0] == "person"), key=repr)  # set order varies by run
         if said != [true]:
             first = said[0] if said else ("person", None, None)
             out[(true[1], first[1], first[2] == true[2])] += 1
@@ -321,7 +322,7 @@ def person_object_timing(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> Co
     true = [next(f[2] for f in want if f[0] == "person") for _, want in parsed]
     out = Counter()
     for i, (got, _) in enumerate(parsed):
-        said = [f[2] for f in got or () if f[0] == "person" and f[2] is not None]
+        said = sorted(f[2] for f in got or () if f[0] == "person" and f[2] is not None)
         if not said or said[0] == true[i]:
             continue
         before = [o for o in true[:i] if o is not None and o != true[i]]
@@ -341,7 +342,7 @@ def person_object_pairs(parsed: list[tuple[set[Fact] | None, set[Fact]]]) -> Cou
     out = Counter()
     for got, want in parsed:
         (true,) = [f[2] for f in want if f[0] == "person"]
-        said = [f[2] for f in got or () if f[0] == "person" and f[2] is not None]
+        said = sorted(f[2] for f in got or () if f[0] == "person" and f[2] is not None)
         if said and said[0] != true:
             out[(true, said[0])] += 1
     return out

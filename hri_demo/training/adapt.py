@@ -115,7 +115,11 @@ def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[fl
     if options.word_dropout is not None:
         return [options.word_dropout] * members
     rates = [recipe.get("word_dropout", 0.0), *recipe.get("ensemble_word_dropout", ())]
-    return (rates + [0.0] * members)[:members]
+    if len(rates) > members:
+        raise TrainingError(
+            f"--adapt: the checkpoint's recipe lists {len(rates)} members, the file holds {members}"
+        )
+    return rates + [0.0] * (members - len(rates))
 
 
 def _check_seed(work: Path, seed: int) -> None:
