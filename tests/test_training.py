@@ -760,6 +760,20 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
     assert load_checkpoint(recipe)[1]["extra"]["adapt_options"]["word_dropout"] is None
 
 
+def test_adapt_gives_each_member_its_recipe_rate_or_the_flag_s():
+    from hri_demo.training.adapt import AdaptOptions, _word_dropouts
+    from hri_demo.vocab.errors import TrainingError
+
+    recipe = {"word_dropout": 0.1, "ensemble_word_dropout": [0.6]}
+    by_recipe = AdaptOptions(word_dropout=None)
+    assert _word_dropouts(recipe, 2, by_recipe) == [0.1, 0.6]
+    assert _word_dropouts(recipe, 3, by_recipe) == [0.1, 0.6, 0.0]  # a member it does not list
+    assert _word_dropouts({}, 1, by_recipe) == [0.0]  # a recipe stored without the fields
+    assert _word_dropouts(recipe, 2, AdaptOptions(word_dropout=0.5)) == [0.5, 0.5]
+    with pytest.raises(TrainingError, match="lists 2 members, the file holds 1"):
+        _word_dropouts(recipe, 1, by_recipe)
+
+
 def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_turn(
     data, trained, adapted, tmp_path
 ):
