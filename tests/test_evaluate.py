@@ -68,6 +68,19 @@ def test_killed_half_way_and_rerun_gives_the_same_summary(full, tmp_path):
     assert len(read_rows(tmp_path / "results.jsonl")) == 6
 
 
+def test_a_run_into_a_shared_folder_summarises_its_own_episodes_and_says_so(full, tmp_path, capsys):
+    out, summary = full
+    (tmp_path / "results.jsonl").write_text((out / "results.jsonl").read_text())
+    one_task = ["--tasks", "make_tea", *ARGS[2:]]
+    assert evaluate([*one_task, "--workers", "1", "--out", str(tmp_path)]) == 0
+    mine = json.loads((tmp_path / "summary.json").read_text())
+    tea = [r for r in read_rows(out / "results.jsonl") if r["task"] == "make_tea"]
+    assert mine == summarize(tea)
+    assert "also holds 3 episodes of other runs" in capsys.readouterr().out
+    assert evaluate([*ARGS, "--workers", "1", "--out", str(tmp_path)]) == 0
+    assert "also holds" not in capsys.readouterr().out  # the whole folder: nothing to add
+
+
 def test_two_workers_give_the_same_rows_as_one(full, tmp_path):
     out, _ = full
     _run(tmp_path, workers=2)

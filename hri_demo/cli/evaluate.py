@@ -152,6 +152,7 @@ def main(argv=None) -> int:
     except (ValueError, RayStartError) as err:
         fail(str(err))
     wanted = {j.key() for j in jobs}
+    held = len(rows)
     rows = [r for r in rows if (r["split"], r["task"], r["policy"], r["seed"]) in wanted]
     summary = summarize(rows)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -162,6 +163,11 @@ def main(argv=None) -> int:
     for r in errors:
         print(f"error: {r['task']} {r['policy']} seed {r['seed']}: {r['error']}", file=sys.stderr)
     print(f"wrote {args.out / 'summary.md'} ({len(rows)} episodes, {len(errors)} errors)")
+    if held > len(rows):  # a folder shared by several runs (held-out splits, then unseen)
+        print(
+            f"{args.out / 'results.jsonl'} also holds {held - len(rows)} episodes of other runs:"
+            f" summary.md is this run's; python -m hri_demo.results --eval {args.out} tabulates all"
+        )
     return 0
 
 
