@@ -20,7 +20,7 @@ from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
 MB = 1 << 20
 # the name the shipped pair was trained under; its recipe is --config default's
-SHIPPED_CONFIG = "shift_detector_long"
+SHIPPED_CONFIG = "motion"
 RERUN = (("make_tea", 0), ("set_table", 0))  # (task, test-split index) rerun per checkpoint
 
 
@@ -86,6 +86,7 @@ def test_the_policy_tells_the_model_its_own_state(busy, monkeypatch):
 
     policy = make_policy("vilingmmt")
     assert policy.model.config.robot_state  # the shipped recipe reads it
+    assert policy.model.config.motion  # and how each box moved since the previous frame
     policy.reset(None, None)
     seen = []
     monkeypatch.setattr(policy.model, "memory", lambda *a: seen.append(a[5:7]) or _stop())

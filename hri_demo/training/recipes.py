@@ -1,7 +1,6 @@
 """The training recipes: what ``--config`` names, and how a checkpoint records the one it used.
 
-``default`` is the shipped checkpoints' recipe, ``motion`` the same reading motion (a candidate
-measured on val, not shipped); ``tiny`` trains in about a minute (tests) and
+``default`` is the shipped checkpoints' recipe; ``tiny`` trains in about a minute (tests) and
 ``tiny_ensemble`` is its two-member form (tests of ensemble training). Recipes tried and not
 adopted are listed in ``docs/decisions.md`` with the commit where each can still be run.
 """
@@ -38,7 +37,8 @@ class TrainConfig:
     model: ModelConfig = ModelConfig()
 
 
-# the robot's own state (idle / carrying out a move) as a visual token, training data with
+# the robot's own state (idle / carrying out a move) as a visual token, each region token also
+# reading how its box moved since the previous frame (ModelConfig.motion), training data with
 # randomised looks (generate_data's default for the train split: half the episodes re-coloured,
 # lit and seen from a moved camera), stage one 8 epochs with half its frames randomised in image
 # space as well, and an ensemble of two encoder-decoders on its detector: this one and one with
@@ -49,7 +49,7 @@ DEFAULT = TrainConfig(
     detector_randomisation=Randomisation(probability=0.5),
     randomise_look=0.5,
     ensemble_word_dropout=(0.6,),
-    model=ModelConfig(robot_state=True),
+    model=ModelConfig(robot_state=True, motion=True),
 )
 
 TINY = TrainConfig(
@@ -67,11 +67,6 @@ CONFIGS: dict[str, TrainConfig] = {
     "default": DEFAULT,
     "tiny": TINY,
     "tiny_ensemble": replace(TINY, epochs=2, ensemble_word_dropout=(0.5,)),
-    # default, each region token also reading how its box moved since the previous frame
-    # (ModelConfig.motion): a candidate measured on val (docs/decisions.md), not the shipped pair's
-    "motion": replace(DEFAULT, model=replace(DEFAULT.model, motion=True)),
-    # default's first member alone: motion's comparison on one member each (docs/decisions.md)
-    "default_first": replace(DEFAULT, ensemble_word_dropout=()),
 }
 
 #: model config fields that come from the data or the flags, not from the recipe
