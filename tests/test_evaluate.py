@@ -69,7 +69,7 @@ def test_killed_half_way_and_rerun_gives_the_same_summary(full, tmp_path):
 
 
 def test_a_run_into_a_shared_folder_summarises_its_own_episodes_and_says_so(full, tmp_path, capsys):
-    out, summary = full
+    out, _ = full
     (tmp_path / "results.jsonl").write_text((out / "results.jsonl").read_text())
     one_task = ["--tasks", "make_tea", *ARGS[2:]]
     assert evaluate([*one_task, "--workers", "1", "--out", str(tmp_path)]) == 0

@@ -325,8 +325,9 @@ def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
     assert same_recipe(no_model, recipe_of(stateless)) and not same_recipe(no_model, recipe)
     older_model = {**recipe, "model": {k: v for k, v in recipe["model"].items() if k != "motion"}}
     assert recipe["model"]["motion"] and not same_recipe(older_model, recipe)
-    still = recipe_of(replace(CONFIGS["default"], model=replace(stateless.model, robot_state=True)))
-    assert same_recipe(older_model, still)  # a checkpoint from before motion: off
+    default = CONFIGS["default"]
+    before = recipe_of(replace(default, model=replace(default.model, motion=False)))
+    assert same_recipe(older_model, before)  # a checkpoint from before motion: off
 
 
 def test_a_stored_recipe_with_a_retired_field_is_the_same_only_at_its_kept_value():
