@@ -272,6 +272,90 @@ def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, ca
     assert exit_.value.code == 2 and "--eval" in capsys.readouterr().err
 
 
+def _reseeded(trained, path, seed, **changes):
+    """A copy of ``trained`` whose stored recipe says ``seed`` (and ``changes``)."""
+    blob = torch.load(trained, map_location="cpu", weights_only=True)
+    blob["extra"]["train_config"] |= {"seed": seed, **changes}
+    torch.save(blob, path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def tea_rows(trained):
+    """``trained``'s and ``none``'s rows of one make_tea test episode."""
+    from hri_demo.harness.batch import Job, run_job
+
+    return [run_job(Job("make_tea", p, "test", 0)) for p in (f"vilingmmt={trained}", "none")]
+
+
+def test_results_tabulate_other_training_seeds_beside_the_shipped_file(
+    data, trained, tea_rows, tmp_path
+):
+    import statistics
+
+    from hri_demo.cli.results import main as results
+    from hri_demo.scoring.outcomes import Counts, decision_metrics
+
+    shipped = [{**tea_rows[0], "policy": "vilingmmt"}, tea_rows[1]]
+    files = [_reseeded(trained, tmp_path / f"s{s}.pt", s) for s in (2, 1)]
+    # the copies hold the same weights, so their episode is tea_rows[0]'s
+    theirs = [{**tea_rows[0], "policy": f"vilingmmt={f}"} for f in files]
+    tallies = [  # seed 2: half right; seed 1: all right (the rows' own tallies replaced)
+        Counts(interventions=2, correct=1, wrong=1, opportunities=2, helped=1, missed=1),
+        Counts(interventions=1, correct=1, opportunities=1, helped=1),
+    ]
+    for row, tally in zip(theirs, tallies, strict=True):
+        row["counts"] = tally.to_json()
+    for name, rows in (("eval", shipped), ("retrains", theirs)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    out = tmp_path / "results.md"
+    args = ["--eval", str(tmp_path / "eval"), "--checkpoint", str(trained), "--data", str(data)]
+    assert results([*args, "--out", str(out), "--retrains", str(tmp_path / "retrains")]) == 0
+    text = out.read_text()
+    f1 = [decision_metrics(Counts(**shipped[0]["counts"])).f1]
+    f1 += [decision_metrics(t).f1 for t in reversed(tallies)]  # seeds 1, 2
+    assert "| split | metric | seed 0 (shipped) | seed 1 | seed 2 | mean ± sd |" in text
+    row = next(line for line in text.splitlines() if line.startswith("| test | F1 | "))
+    mean, sd = statistics.fmean(f1), statistics.stdev(f1)
+    assert row == f"| test | F1 | {f1[0]:.3f} | 1.000 | 0.500 | **{mean:.3f} ± {sd:.3f}** |"
+    assert f"| test | proactive F1, mean of 3 training seeds (sd {sd:.3f}) | vilingmmt |" in text
+    assert f"--policies vilingmmt={files[1]},vilingmmt={files[0]} --seeds 0-0" in text
+    assert [r["seed"] for r in json.loads(out.with_suffix(".json").read_text())["retrains"]] == [
+        0,
+        1,
+        2,
+    ]
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"seed": 0}, "has training seed 0, as"),
+        ({"seed": 1, "lr": 0.5}, "train_config 'lr' differs from"),
+    ],
+)
+def test_results_refuse_a_retrain_of_another_recipe_or_a_seed_twice(
+    data, trained, tea_rows, tmp_path, capsys, change, message
+):
+    from hri_demo.cli.results import main as results
+
+    row = tea_rows[0]
+    (tmp_path / "eval").mkdir()
+    (tmp_path / "eval" / "results.jsonl").write_text(json.dumps({**row, "policy": "vilingmmt"}))
+    other = _reseeded(trained, tmp_path / "other.pt", **change)
+    (tmp_path / "retrains").mkdir()
+    (tmp_path / "retrains" / "results.jsonl").write_text(
+        json.dumps({**row, "policy": f"vilingmmt={other}"})
+    )
+    args = ["--eval", str(tmp_path / "eval"), "--checkpoint", str(trained), "--data", str(data)]
+    with pytest.raises(SystemExit) as exit_:
+        results([*args, "--out", str(tmp_path / "r.md"), "--retrains", str(tmp_path / "retrains")])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r.md").exists()
+
+
 def test_stage_one_runs_on_randomised_frames(data, trained):
     """``--config default``'s detector trains on randomised frames and boxes."""
     import numpy as np

@@ -5,12 +5,15 @@ summary is recomputed from the rows), measures the shipped detector's mAP@0.5 pe
 generated split, and writes the paper's Table 1 per split with our columns, the SPEC §8 targets
 with the measured values, the graph ablation's gap, and the detector table. ``results.json``
 keeps the summary and one compact row per learned-policy episode (no captions) so that CI can
-rerun a few episodes and compare.
+rerun a few episodes and compare. ``--retrains FOLDER`` adds how much the recipe varies: an
+evaluation folder of ``vilingmmt=FILE`` policies, each another training seed of the shipped file's
+recipe on the same episodes, tabulated beside the shipped file with their mean and sd.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 from pathlib import Path
 
@@ -20,6 +23,7 @@ from hri_demo.harness.regression import compact_row
 from hri_demo.harness.summary import latest_rows, summarize, to_markdown
 from hri_demo.scoring.splits import UNSEEN_SPLITS
 from hri_demo.training.detection import detector_map
+from hri_demo.training.recipes import same_recipe
 from hri_demo.vocab.paths import POLICIES_DIR, ROOT, RUNS_DIR
 
 DOCS = ROOT / "docs"
@@ -52,21 +56,103 @@ TARGETS = (
 )
 
 
-def targets_table(summary: dict) -> list[str]:
-    """A row per target and split the evaluation holds (with the target's policy)."""
+#: The metrics :func:`spread_lines` gives per training seed.
+SPREAD = (("f1", "F1"), ("fact_f1", "fact F1"), ("completion_rate", "completed"))
+
+
+def _mean_sd(values: list[float]) -> tuple[float, float]:
+    return statistics.fmean(values), statistics.stdev(values)
+
+
+def targets_table(summary: dict, retrains: list[dict] | None = None) -> list[str]:
+    """A row per target and split the evaluation holds (with the target's policy); with
+    ``retrains`` (:func:`retrain_runs`), the shipped policy's targets on the splits they ran
+    also as the mean over the training seeds."""
     out = ["| split | metric | policy | target | value | met |", "|---|---|---|---|---|---|"]
+    seeds = len(retrains or ())
     for label, policy, key, sense, thresholds in TARGETS:
         for split, threshold in thresholds.items():
             if policy not in summary.get(split, {}):
                 continue
-            value = measure(summary[split][policy], key)
-            ok = value is not None and (value >= threshold if sense == ">=" else value <= threshold)
-            met = "—" if value is None else ("yes" if ok else "**no**")
-            shown = "—" if value is None else f"{value:.3f}"
-            sign = "≥" if sense == ">=" else "≤"
-            out.append(
-                f"| {split} | {label} | {policy} | {sign} {threshold:.2f} | {shown} | {met} |"
+            rows = [(label, policy, measure(summary[split][policy], key))]
+            values = [measure(r["summary"].get(split, {}), key) for r in retrains or ()]
+            if policy == "vilingmmt" and seeds > 1 and None not in values:
+                mean, sd = _mean_sd(values)
+                over = f"{label}, mean of {seeds} training seeds (sd {sd:.3f})"
+                rows.append((over, policy, mean))
+            out += [_target_row(split, *r, sense, threshold) for r in rows]
+    return out
+
+
+def _target_row(split, label, policy, value, sense, threshold) -> str:
+    ok = value is not None and (value >= threshold if sense == ">=" else value <= threshold)
+    met = "—" if value is None else ("yes" if ok else "**no**")
+    shown = "—" if value is None else f"{value:.3f}"
+    sign = "≥" if sense == ">=" else "≤"
+    return f"| {split} | {label} | {policy} | {sign} {threshold:.2f} | {shown} | {met} |"
+
+
+def _seed_of(blob: dict) -> int | None:
+    return (blob.get("extra") or {}).get("train_config", {}).get("seed")
+
+
+def retrain_runs(folder: Path, rows: list[dict], shipped: dict, checkpoint: Path) -> list[dict]:
+    """The shipped file and each other training seed of its recipe that ``folder`` (an
+    ``evaluate --out`` of ``vilingmmt=FILE`` policies) ran, shipped first then by seed: each
+    ``{"policy", "file", "seed", "summary"}``, ``summary`` per split. A one-line error for a
+    policy that is not such a file, a file of another recipe, a seed given twice, or other
+    episodes than the shipped file's rows in ``--eval`` ran on that split."""
+    flag = f"--retrains {folder}"
+    theirs = latest_rows(results_or_fail(folder, "--retrains"))
+    if not theirs:
+        fail(f"{flag}: no results.jsonl rows (run python -m hri_demo.evaluate)")
+
+    recipe = dict((shipped.get("extra") or {}).get("train_config", {}), seed=None)
+    runs = [{"policy": "vilingmmt", "file": str(checkpoint), "seed": _seed_of(shipped)}]
+    for policy in sorted({r["policy"] for r in theirs}):
+        base, _, path = policy.partition("=")
+        if base != "vilingmmt" or not path or ":" in path:
+            fail(f"{flag}: policy {policy!r} is not vilingmmt=FILE (a retrain of the shipped file)")
+        _, blob = checkpoint_or_fail(Path(path), "--retrains")
+        config = dict((blob.get("extra") or {}).get("train_config", {}), seed=None)
+        if not same_recipe(recipe, config):
+            differ = sorted(
+                k for k in recipe.keys() | config.keys() if recipe.get(k) != config.get(k)
             )
+            field = f"train_config {differ[0]!r}" if differ else "train_config"
+            fail(f"{flag}: {path}: {field} differs from {checkpoint}'s recipe")
+        seed = _seed_of(blob)
+        twin = next((r["file"] for r in runs if r["seed"] == seed), None)
+        if twin is not None:
+            fail(f"{flag}: {path} has training seed {seed}, as {twin} does")
+        for split in sorted({r["split"] for r in theirs if r["policy"] == policy}):
+            if _episodes(theirs, split, policy) != _episodes(rows, split):
+                fail(f"{flag}: {policy} ran other {split} episodes than vilingmmt in --eval")
+        runs.append({"policy": policy, "file": path, "seed": seed})
+    ran = sorted({r["split"] for r in theirs})
+    by_policy = summarize(theirs)
+    shipped_summary = summarize([r for r in rows if r["split"] in ran])
+    for run in runs:
+        source = shipped_summary if run["policy"] == "vilingmmt" else by_policy
+        run["summary"] = {s: source[s][run["policy"]] for s in ran if run["policy"] in source[s]}
+    return [runs[0], *sorted(runs[1:], key=lambda r: r["seed"])]
+
+
+def spread_lines(retrains: list[dict]) -> list[str]:
+    """Per split and :data:`SPREAD` metric: each training seed's value, their mean and sd."""
+    heads = [f"seed {r['seed']}" + (" (shipped)" if i == 0 else "") for i, r in enumerate(retrains)]
+    out = [
+        "| split | metric | " + " | ".join(heads) + " | mean ± sd |",
+        "|---|---|" + "---|" * (len(heads) + 1),
+    ]
+    for split in retrains[0]["summary"]:
+        for key, label in SPREAD:
+            values = [r["summary"].get(split, {}).get(key) for r in retrains]
+            if None in values:
+                continue
+            mean, sd = _mean_sd(values)
+            cells = " | ".join(f"{v:.3f}" for v in values)
+            out.append(f"| {split} | {label} | {cells} | **{mean:.3f} ± {sd:.3f}** |")
     return out
 
 
@@ -106,9 +192,38 @@ def _span(indices: list[int]) -> str:
     return ",".join(map(str, indices))
 
 
-def commands(rows: list[dict], args) -> list[str]:
+def commands(rows: list[dict], args, retrains: list[dict] | None = None) -> list[str]:
     """The commands that wrote the rows and this document: one ``evaluate`` per group of splits
-    that ran the same tasks, policies and seeds (an unseen split runs other tasks)."""
+    that ran the same tasks, policies and seeds (an unseen split runs other tasks), and with
+    ``retrains`` the one that evaluated them."""
+    evaluate = _evaluates(rows, args.eval)
+    if retrains:
+        tasks = sorted({t for s in retrains[0]["summary"] for t, _ in _episodes(rows, s)})
+        indices = sorted({i for s in retrains[0]["summary"] for _, i in _episodes(rows, s)})
+        evaluate.append(
+            f"python -m hri_demo.evaluate --tasks {','.join(tasks)} --policies "
+            + ",".join(r["policy"] for r in retrains[1:])
+            + f" --seeds {_span(indices)} --split {','.join(retrains[0]['summary'])}"
+            f" --out {args.retrains}"
+        )
+    also = f" --retrains {args.retrains}" if retrains else ""
+    return [
+        "```",
+        f"python -m hri_demo.generate_data --split {args.split} --episodes "
+        f"{args.map_episodes or 'N'} --out {args.data}",
+        *evaluate,
+        f"python -m hri_demo.results --eval {args.eval} --data {args.data} --split {args.split}"
+        + also,
+        "```",
+    ]
+
+
+def _episodes(rows: list[dict], split: str, policy: str = "vilingmmt") -> set[tuple]:
+    """The (task, index) episodes ``policy`` ran on ``split``."""
+    return {(r["task"], r["index"]) for r in rows if (r["policy"], r["split"]) == (policy, split)}
+
+
+def _evaluates(rows: list[dict], folder: Path) -> list[str]:
     runs: dict[tuple, list[str]] = {}
     for split in sorted({r["split"] for r in rows}):
         mine = [r for r in rows if r["split"] == split]
@@ -122,15 +237,21 @@ def commands(rows: list[dict], args) -> list[str]:
             tasks = "all"  # the generated library's tasks of that split
         evaluate.append(
             f"python -m hri_demo.evaluate --tasks {tasks} --policies {policies} "
-            f"--seeds {seeds} --split {','.join(splits)} --out {args.eval}"
+            f"--seeds {seeds} --split {','.join(splits)} --out {folder}"
         )
+    return evaluate
+
+
+def _spread_section(retrains: list[dict]) -> list[str]:
+    files = ", ".join(f"seed {r['seed']}: `{r['file']}`" for r in retrains)
     return [
-        "```",
-        f"python -m hri_demo.generate_data --split {args.split} --episodes "
-        f"{args.map_episodes or 'N'} --out {args.data}",
-        *evaluate,
-        f"python -m hri_demo.results --eval {args.eval} --data {args.data} --split {args.split}",
-        "```",
+        "## How much a retrain varies (training seeds)",
+        "",
+        f"The shipped file's recipe trained with {len(retrains)} seeds on the same data, each"
+        f" evaluated on the shipped file's episodes ({files}); sd over the seeds.",
+        "",
+        *spread_lines(retrains),
+        "",
     ]
 
 
@@ -141,6 +262,11 @@ def build_parser() -> ArgumentParser:
     ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")
     ap.add_argument("--split", default="test", help="generated split for the detector's mAP")
     ap.add_argument("--out", type=Path, default=DOCS / "results.md")
+    ap.add_argument(
+        "--retrains",
+        type=Path,
+        help="evaluate's --out of vilingmmt=FILE policies: other training seeds of the recipe",
+    )
     return ap
 
 
@@ -154,7 +280,10 @@ def main(argv=None) -> int:
     except FileNotFoundError as err:
         fail(f"--data: {err}")
     args.map_episodes = len(data.episodes)
-    model, _ = checkpoint_or_fail(args.checkpoint, "--checkpoint")
+    model, shipped = checkpoint_or_fail(args.checkpoint, "--checkpoint")
+    retrains = None
+    if args.retrains:
+        retrains = retrain_runs(args.retrains, rows, shipped, args.checkpoint)
     summary = summarize(rows)
     detection = detector_map(model, data)
     lines = [
@@ -162,7 +291,7 @@ def main(argv=None) -> int:
         "",
         "Generated by `python -m hri_demo.results`; do not edit by hand. Reproduce with:",
         "",
-        *commands(rows, args),
+        *commands(rows, args, retrains),
         "",
         "Every episode here uses seeds of the held-out splits (SPEC §7): never used in training; "
         "models are chosen on the val splits, and the model card (`policies/README.md`) names "
@@ -172,7 +301,7 @@ def main(argv=None) -> int:
         "",
         "## Targets",
         "",
-        *targets_table(summary),
+        *targets_table(summary, retrains),
         "",
         "## Table 1 on our splits",
         "",
@@ -181,6 +310,7 @@ def main(argv=None) -> int:
         "",
         *ablation_lines(summary),
         "",
+        *(_spread_section(retrains) if retrains else []),
         "## Detector (stage one): AP@0.5 per class",
         "",
         *detector_lines(detection, args.checkpoint, args.data, args.split),
@@ -190,6 +320,7 @@ def main(argv=None) -> int:
     args.out.write_text("\n".join(lines))
     blob = {
         "summary": summary,
+        **({"retrains": retrains} if retrains else {}),
         "detector": detection,
         "episodes": [compact_row(r) for r in rows if r["policy"] in LEARNED],
     }
