@@ -59,6 +59,19 @@ def test_readme_performance_table_matches_docs_results_json():
             assert row[column] == expected, (row["policy"], row["split"], column)
 
 
+def test_readme_seed_spread_matches_docs_results_json():
+    """README's "Over N training seeds" line shows the mean ± sd of docs/results.json's retrains."""
+    import statistics
+
+    runs = json.loads(RESULTS_JSON.read_text(encoding="utf-8"))["retrains"]
+    line = next(x for x in README.read_text(encoding="utf-8").splitlines() if "training seeds" in x)
+    assert line.startswith(f"Over {len(runs)} training seeds:")
+    for split, label in (("test", "test F1"), ("shifted", "shifted")):
+        f1 = [r["summary"][split]["f1"] for r in runs]
+        shown = f"{label} {statistics.fmean(f1):.3f} ± {statistics.stdev(f1):.3f}"
+        assert shown in line
+
+
 def test_readme_is_at_most_150_lines():
     assert line_count(README) <= 150
 

@@ -306,7 +306,7 @@ def test_results_tabulate_other_training_seeds_beside_the_shipped_file(
     ]
     for row, tally in zip(theirs, tallies, strict=True):
         row["counts"] = tally.to_json()
-    for name, rows in (("eval", shipped), ("retrains", theirs)):
+    for name, rows in (("eval", shipped), ("retrains", [*theirs, tea_rows[1]])):
         (tmp_path / name).mkdir()
         (tmp_path / name / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     out = tmp_path / "results.md"

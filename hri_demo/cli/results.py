@@ -109,7 +109,7 @@ def retrain_runs(folder: Path, rows: list[dict], shipped: dict, checkpoint: Path
 
     recipe = dict((shipped.get("extra") or {}).get("train_config", {}), seed=None)
     runs = [{"policy": "vilingmmt", "file": str(checkpoint), "seed": _seed_of(shipped)}]
-    for policy in sorted({r["policy"] for r in theirs}):
+    for policy in sorted({r["policy"] for r in theirs} - {"none"}):  # none: evaluate's baseline
         base, _, path = policy.partition("=")
         if base != "vilingmmt" or not path or ":" in path:
             fail(f"{flag}: policy {policy!r} is not vilingmmt=FILE (a retrain of the shipped file)")
