@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import statistics
 import subprocess
 from pathlib import Path
 
@@ -61,8 +62,6 @@ def test_readme_performance_table_matches_docs_results_json():
 
 def test_readme_seed_spread_matches_docs_results_json():
     """README's "Over N training seeds" line shows the mean ± sd of docs/results.json's retrains."""
-    import statistics
-
     runs = json.loads(RESULTS_JSON.read_text(encoding="utf-8"))["retrains"]
     line = next(x for x in README.read_text(encoding="utf-8").splitlines() if "training seeds" in x)
     assert line.startswith(f"Over {len(runs)} training seeds:")

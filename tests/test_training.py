@@ -2,6 +2,7 @@
 
 import json
 import pickle
+import statistics
 from pathlib import Path
 
 import pytest
@@ -9,13 +10,17 @@ import torch
 from helpers import model_inputs
 
 from hri_demo.cli.generate_data import main as generate_data
+from hri_demo.cli.results import main as results
 from hri_demo.cli.train import main as train
 from hri_demo.data.card import split_digest
+from hri_demo.harness.batch import Job, run_job
+from hri_demo.harness.regression import compare, recorded_rows
 from hri_demo.model.config import ModelConfig
 from hri_demo.model.inputs import CLASSES
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
 from hri_demo.model.vocabulary import SPECIALS
+from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
 
@@ -249,10 +254,6 @@ def test_learned_policy_and_describe_run_on_a_trained_checkpoint(trained, tmp_pa
 
 
 def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, capsys):
-    from hri_demo.cli.results import main as results
-    from hri_demo.harness.batch import Job, run_job
-    from hri_demo.harness.regression import compare, recorded_rows
-
     rows = [run_job(Job("make_tea", p, "test", 0)) for p in (f"vilingmmt={trained}", "none")]
     rows[0]["policy"] = "vilingmmt"  # as the shipped checkpoint is named
     folder = tmp_path / "eval"
@@ -283,19 +284,12 @@ def _reseeded(trained, path, seed, **changes):
 @pytest.fixture(scope="module")
 def tea_rows(trained):
     """``trained``'s and ``none``'s rows of one make_tea test episode."""
-    from hri_demo.harness.batch import Job, run_job
-
     return [run_job(Job("make_tea", p, "test", 0)) for p in (f"vilingmmt={trained}", "none")]
 
 
 def test_results_tabulate_other_training_seeds_beside_the_shipped_file(
     data, trained, tea_rows, tmp_path
 ):
-    import statistics
-
-    from hri_demo.cli.results import main as results
-    from hri_demo.scoring.outcomes import Counts, decision_metrics
-
     shipped = [{**tea_rows[0], "policy": "vilingmmt"}, tea_rows[1]]
     files = [_reseeded(trained, tmp_path / f"s{s}.pt", s) for s in (2, 1)]
     # the copies hold the same weights, so their episode is tea_rows[0]'s
@@ -338,8 +332,6 @@ def test_results_tabulate_other_training_seeds_beside_the_shipped_file(
 def test_results_refuse_a_retrain_of_another_recipe_or_a_seed_twice(
     data, trained, tea_rows, tmp_path, capsys, change, message
 ):
-    from hri_demo.cli.results import main as results
-
     row = tea_rows[0]
     (tmp_path / "eval").mkdir()
     (tmp_path / "eval" / "results.jsonl").write_text(json.dumps({**row, "policy": "vilingmmt"}))

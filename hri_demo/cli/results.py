@@ -92,36 +92,40 @@ def _target_row(split, label, policy, value, sense, threshold) -> str:
     return f"| {split} | {label} | {policy} | {sign} {threshold:.2f} | {shown} | {met} |"
 
 
-def _seed_of(blob: dict) -> int | None:
-    return (blob.get("extra") or {}).get("train_config", {}).get("seed")
+def _recipe(blob: dict) -> dict:
+    """A checkpoint's stored training config (``extra["train_config"]``; empty when none)."""
+    return (blob.get("extra") or {}).get("train_config", {})
 
 
-def retrain_runs(folder: Path, rows: list[dict], shipped: dict, checkpoint: Path) -> list[dict]:
+def retrain_runs(
+    folder: Path, rows: list[dict], summary: dict, shipped: dict, checkpoint: Path
+) -> list[dict]:
     """The shipped file and each other training seed of its recipe that ``folder`` (an
     ``evaluate --out`` of ``vilingmmt=FILE`` policies) ran, shipped first then by seed: each
     ``{"policy", "file", "seed", "summary"}``, ``summary`` per split. A one-line error for a
     policy that is not such a file, a file of another recipe, a seed given twice, or other
-    episodes than the shipped file's rows in ``--eval`` ran on that split."""
+    episodes than the shipped file's rows in ``--eval`` ran on that split. ``summary`` is
+    ``summarize(rows)``: the shipped file's figures are taken from it."""
     flag = f"--retrains {folder}"
     theirs = latest_rows(results_or_fail(folder, "--retrains"))
     if not theirs:
         fail(f"{flag}: no results.jsonl rows (run python -m hri_demo.evaluate)")
 
-    recipe = dict((shipped.get("extra") or {}).get("train_config", {}), seed=None)
-    runs = [{"policy": "vilingmmt", "file": str(checkpoint), "seed": _seed_of(shipped)}]
+    recipe = dict(_recipe(shipped), seed=None)
+    runs = [{"policy": "vilingmmt", "file": str(checkpoint), "seed": _recipe(shipped).get("seed")}]
     for policy in sorted({r["policy"] for r in theirs} - {"none"}):  # none: evaluate's baseline
         base, _, path = policy.partition("=")
         if base != "vilingmmt" or not path or ":" in path:
             fail(f"{flag}: policy {policy!r} is not vilingmmt=FILE (a retrain of the shipped file)")
         _, blob = checkpoint_or_fail(Path(path), "--retrains")
-        config = dict((blob.get("extra") or {}).get("train_config", {}), seed=None)
+        config = dict(_recipe(blob), seed=None)
         if not same_recipe(recipe, config):
             differ = sorted(
                 k for k in recipe.keys() | config.keys() if recipe.get(k) != config.get(k)
             )
             field = f"train_config {differ[0]!r}" if differ else "train_config"
             fail(f"{flag}: {path}: {field} differs from {checkpoint}'s recipe")
-        seed = _seed_of(blob)
+        seed = _recipe(blob).get("seed")
         twin = next((r["file"] for r in runs if r["seed"] == seed), None)
         if twin is not None:
             fail(f"{flag}: {path} has training seed {seed}, as {twin} does")
@@ -131,9 +135,8 @@ def retrain_runs(folder: Path, rows: list[dict], shipped: dict, checkpoint: Path
         runs.append({"policy": policy, "file": path, "seed": seed})
     ran = sorted({r["split"] for r in theirs})
     by_policy = summarize(theirs)
-    shipped_summary = summarize([r for r in rows if r["split"] in ran])
     for run in runs:
-        source = shipped_summary if run["policy"] == "vilingmmt" else by_policy
+        source = summary if run["policy"] == "vilingmmt" else by_policy
         run["summary"] = {s: source[s][run["policy"]] for s in ran if run["policy"] in source[s]}
     return [runs[0], *sorted(runs[1:], key=lambda r: r["seed"])]
 
@@ -281,10 +284,10 @@ def main(argv=None) -> int:
         fail(f"--data: {err}")
     args.map_episodes = len(data.episodes)
     model, shipped = checkpoint_or_fail(args.checkpoint, "--checkpoint")
+    summary = summarize(rows)
     retrains = None
     if args.retrains:
-        retrains = retrain_runs(args.retrains, rows, shipped, args.checkpoint)
-    summary = summarize(rows)
+        retrains = retrain_runs(args.retrains, rows, summary, shipped, args.checkpoint)
     detection = detector_map(model, data)
     lines = [
         "# Results",
