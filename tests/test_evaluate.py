@@ -1,5 +1,6 @@
 """Batch evaluation: resumable results, error rows, summaries recomputed from the rows."""
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -16,6 +17,8 @@ from hri_demo.harness.batch import read_rows
 from hri_demo.harness.summary import summarize
 from hri_demo.policies.registry import policy_names
 from hri_demo.scoring.outcomes import Counts, decision_metrics
+from hri_demo.tasks.loader import TASK_FILES_VAR, add_task_file
+from hri_demo.vocab.paths import TASKS_DIR
 
 ARGS = [
     "--tasks",
@@ -396,5 +399,33 @@ def test_rows_of_a_learned_policy_name_its_checkpoint_and_another_file_is_refuse
     assert len(batch.run_jobs(jobs, results, 1, map_jobs=nothing)) == 2
     checkpoint.write_bytes(b"another checkpoint")
     with pytest.raises(ValueError, match=r"1 rows of 'vilingmmt=.*' ran another checkpoint"):
+        batch.run_jobs(jobs, results, 1, map_jobs=nothing)
+    assert len(read_rows(results)) == 2  # nothing lost
+
+
+def test_rows_name_their_task_file_and_a_changed_file_is_refused(tmp_path, monkeypatch):
+    monkeypatch.delenv(TASK_FILES_VAR, raising=False)
+    path = tmp_path / "my_tea.toml"
+    text = (TASKS_DIR / "make_tea.toml").read_text().replace('"make_tea"', '"my_tea"')
+    path.write_text(text)
+    add_task_file(path)
+    row = batch.run_job(batch.Job("my_tea", "none", "test", 0))
+    assert row["status"] == "ok" and row["task"] == "my_tea"
+    assert row["task_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    results = tmp_path / "results.jsonl"
+    old = {**row, "seed": 1}  # from before rows kept digests: still reused
+    old.pop("task_sha256")
+    results.write_text(json.dumps(row) + "\n" + json.dumps(old) + "\n")
+    jobs = [batch.Job("my_tea", "none", "test", 0)]
+
+    def nothing(fn, todo):  # the rows are reused: no episode may run
+        assert not list(todo)
+        return iter(())
+
+    assert len(batch.run_jobs(jobs, results, 1, map_jobs=nothing)) == 2
+    path.write_text(text.replace("time_limit_s = 150", "time_limit_s = 140"))
+    with pytest.raises(
+        ValueError, match=r"1 rows of task 'my_tea' ran another version of .*my_tea"
+    ):
         batch.run_jobs(jobs, results, 1, map_jobs=nothing)
     assert len(read_rows(results)) == 2  # nothing lost

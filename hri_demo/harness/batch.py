@@ -9,6 +9,9 @@ ran another file under the same policy name is refused, not silently reused.
 Where the episodes run is a ``map_jobs`` (:data:`MapJobs`): worker processes on this machine
 (:func:`process_map`, the default) or Ray tasks (:mod:`hri_demo.harness.ray_backend`). A learned
 policy is loaded once per worker process and reused across its episodes (:func:`policy_for`).
+Every row records the SHA-256 of its task's file too (``task_sha256``): rows of a task whose file
+has changed since are refused in the same way (a task is named by its name, so an edited or
+regenerated file would otherwise resume past episodes of the old task).
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from hri_demo.harness.episode import run_episode
 from hri_demo.policies.base import Policy
 from hri_demo.policies.registry import POLICIES, checkpoint_of, make_policy
 from hri_demo.scoring.splits import episode_seed
-from hri_demo.tasks.loader import TASK_FILES_VAR
+from hri_demo.tasks.loader import TASK_FILES_VAR, added_task_files
+from hri_demo.vocab import paths as locations
 from hri_demo.vocab.errors import reason
 
 #: ``map_jobs(fn, jobs)``: ``fn(job)`` for every job, somewhere, each result yielded as it
@@ -65,6 +69,9 @@ def run_job(job: Job) -> dict:
     digest = checkpoint_digest(job.policy)
     if digest is not None:
         base["checkpoint_sha256"] = digest
+    task_sha = task_digest(job.task)
+    if task_sha is not None:
+        base["task_sha256"] = task_sha
     try:
         record = run_episode(job.task, policy_for(job.policy), job.seed, job.split).record
     except Exception as err:  # noqa: BLE001 - any failure of one episode becomes its error row
@@ -103,7 +110,25 @@ def checkpoint_digest(policy: str) -> str | None:
     return _digest(str(path.resolve()), stat.st_size, stat.st_mtime_ns)
 
 
-@lru_cache(maxsize=16)
+def task_file(task: str) -> Path | None:
+    """The file the registry runs for the task named ``task`` (``tasks/NAME.toml`` or a file
+    :func:`~hri_demo.tasks.loader.add_task_file` added), or None when there is none."""
+    for path in (locations.TASKS_DIR / f"{task}.toml", *added_task_files()):
+        if path.stem == task and path.is_file():
+            return path
+    return None
+
+
+def task_digest(task: str) -> str | None:
+    """The SHA-256 (hex) of :func:`task_file`'s file; None when there is none."""
+    path = task_file(task)
+    if path is None:
+        return None
+    stat = path.stat()
+    return _digest(str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+
+
+@lru_cache(maxsize=256)
 def _digest(path: str, size: int, mtime_ns: int) -> str:
     with open(path, "rb") as f:
         return hashlib.file_digest(f, "sha256").hexdigest()
@@ -166,6 +191,23 @@ def check_checkpoints(jobs: list[Job], rows: list[dict], results: Path) -> None:
             )
 
 
+def check_tasks(jobs: list[Job], rows: list[dict], results: Path) -> None:
+    """A ``ValueError`` when an ``ok`` row of a task the jobs run was made from another version
+    of the task's file than the registry holds now (rows from before digests were kept pass)."""
+    for task in sorted({j.task for j in jobs}):
+        digest = task_digest(task)
+        stale = [
+            r
+            for r in rows
+            if r["task"] == task and r["status"] == "ok" and r.get("task_sha256", digest) != digest
+        ]
+        if stale:
+            raise ValueError(
+                f"{results}: {len(stale)} rows of task {task!r} ran another version of"
+                f" {task_file(task)} (it changed since; use another --out)"
+            )
+
+
 def pending_jobs(jobs: list[Job], rows: list[dict]) -> list[Job]:
     done = {(r["split"], r["task"], r["policy"], r["seed"]) for r in rows if r["status"] == "ok"}
     return [j for j in jobs if j.key() not in done]
@@ -224,6 +266,7 @@ def run_jobs(
     """
     rows = read_rows(results)
     check_checkpoints(jobs, rows, results)
+    check_tasks(jobs, rows, results)
     _rewrite_clean(results, rows)
     todo = pending_jobs(jobs, rows)
     map_jobs = map_jobs or process_map(workers, threads)
