@@ -4,13 +4,13 @@ For every task of the generated library's task splits it counts the (object, pla
 helpable step's role leaves open and gives two ceilings of expected F1 over the split
 (:mod:`hri_demo.tasks.ceiling`, under the uniform reading, which grants the observer the
 activity, which steps are helpable and every other step): one guess per helpable step, the
-likeliest; and the best fixed choice of any number of guesses. Before a helpable step's window
-closes nothing in view or said tells which of its role's objects and places the task drew.
-Beside them, the issue's target (0.85). ``--tasks`` files (default: the two hand-written ones of
-``examples/tasks/``) get the same figures under the grammar's prior, read by their opening
-step's family: what an observer that learnt only the grammar may expect of them, not a ceiling
-(a file is written, not drawn); one whose helpable step no role of that family can draw is
-listed with that step.
+likeliest; and the best fixed choice of any number of guesses. The grammar fixes each helpable
+step's object and place by the activity, so on the library both are 1.000 (one pair per step);
+a grammar change that leaves a pair open shows here. Beside them, the issue's target (0.85).
+``--tasks`` files (default: the two hand-written ones of ``examples/tasks/``) get the same
+figures under the grammar's prior, read by their opening step's family: what an observer that
+learnt only the grammar may expect of them, not a ceiling (a file is written, not drawn); one
+whose helpable step no role of that family can draw is listed with that step.
 
     python benchmarks/unseen_ceiling.py [--tasks FILE,...] [--draws 6000] [--seed 0]
         [--out runs/unseen_ceiling.json]
@@ -32,7 +32,7 @@ import numpy as np
 from hri_demo.scoring.splits import TASK_SPLITS, library_files
 from hri_demo.tasks.ceiling import best_f1, draw_check, guess_odds, one_guess_f1
 from hri_demo.tasks.loader import TaskFileError, load_task
-from hri_demo.vocab.paths import ROOT
+from hri_demo.vocab.paths import ROOT, shown
 
 TARGET = 0.85  # issue #33: F1 on the unseen split and on hand-written task files
 EXAMPLES = (ROOT / "examples/tasks/warm_milk.toml", ROOT / "examples/tasks/jam_sandwich.toml")
@@ -59,14 +59,6 @@ def row(name: str, paths) -> dict:
             "best_f1": round(best_f1(odds), 3),
         }
     return out
-
-
-def shown(path: Path) -> str:
-    """``path`` relative to the repository when inside it (the rows' names)."""
-    try:
-        return str(path.resolve().relative_to(ROOT))
-    except ValueError:
-        return str(path)
 
 
 def main(argv=None) -> int:

@@ -49,16 +49,18 @@ def test_best_f1_is_the_best_subset(tasks):
 
 
 def test_hand_counted_task():
-    # a hand-written hot drink: its helpable steps read as the hot-drink family's roles
+    # a hand-written hot drink: its helpable steps read as the hot-drink family's roles, each
+    # of which names one object and one place (coffee's vessel: the mug on the left counter;
+    # the sugar on the right counter; the stirrer on the tray)
     task = load_task(ROOT / "examples/tasks/warm_milk.toml")
     odds = guess_odds(task)
-    # mug: the hot drink's vessel (cup or mug, either counter); sugar: either counter or the
-    # tray; spoon: the stirrer (tray or right counter)
-    assert odds.pairs == (4, 3, 2)
-    assert one_guess_f1([odds]) == pytest.approx((1 / 4 + 1 / 3 + 1 / 2) / 3)
-    assert odds.chances[("mug", "counter_left")] == pytest.approx(1 / 4)
-    # taking the spoon's two (1/2 each) and then the sugar's three (1/3 > F1/2) is best
-    assert best_f1([odds]) == pytest.approx(brute_f1([odds]))
+    assert odds.pairs == (1, 1, 1)
+    assert odds.chances == {
+        ("mug", "counter_left"): 1.0,
+        ("sugar", "counter_right"): 1.0,
+        ("spoon", "tray"): 1.0,
+    }
+    assert one_guess_f1([odds]) == best_f1([odds]) == 1.0
 
 
 def test_a_step_outside_the_grammar_is_named():
@@ -66,19 +68,21 @@ def test_a_step_outside_the_grammar_is_named():
         guess_odds(load_task(ROOT / "examples/tasks/jam_sandwich.toml"))
 
 
-def test_library_ceiling_below_the_issue_target():
-    odds = [guess_odds(load_task(p)) for p in library_files("unseen")]
-    assert sum(o.opportunities for o in odds) == sum(
-        s.helpable for p in library_files("unseen") for s in load_task(p).steps
-    )
-    one, best = one_guess_f1(odds), best_f1(odds)
-    assert 0 < one <= best < 0.85  # issue #33's unseen target is out of any observer's reach
+def test_the_library_leaves_no_helpable_step_open():
+    # the activity fixes every helpable step's object and place: an observer that knows the
+    # grammar and tells the activity can reach F1 1 (issue #33's unseen target is 0.85)
+    for split in ("train", "val", "unseen"):
+        odds = [guess_odds(load_task(p)) for p in library_files(split)]
+        assert sum(o.opportunities for o in odds) == sum(
+            s.helpable for p in library_files(split) for s in load_task(p).steps
+        )
+        assert {m for o in odds for m in o.pairs} == {1}
+        assert one_guess_f1(odds) == best_f1(odds) == 1.0
 
 
 def test_uniform_reading_checked_on_fresh_draws():
     uniform, mode, steps = draw_check(np.random.default_rng(0), 1500)
-    assert steps > 2500 and 0.6 < uniform < 0.85
-    assert mode - uniform < 0.05  # near uniform per role (the mode is fitted in sample)
+    assert steps > 2500 and uniform == mode == 1.0  # one pair per helpable step, on any draw
 
 
 def test_benchmark_writes_its_rows(tmp_path):
@@ -87,7 +91,7 @@ def test_benchmark_writes_its_rows(tmp_path):
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     rows = {r["tasks"]: r for r in json.loads(out.read_text())["rows"]}
-    assert rows["library unseen"]["best_f1"] < 0.85
+    assert rows["library unseen"]["best_f1"] == 1.0
     assert rows["examples/tasks/jam_sandwich.toml"]["outside_grammar"]
     assert "| library unseen | 26 |" in done.stdout
 

@@ -99,6 +99,21 @@ def test_a_generated_task_is_one_coherent_activity(name):
 
 
 @pytest.mark.parametrize("name", sorted(LIBRARY))
+def test_the_activity_fixes_which_steps_are_helpable_and_their_moves(name):
+    # every helpable role of the activity is in the task, at its one place, with its one object
+    # (the washing up's second dish: the one the opening did not take), and nothing else is
+    task = LIBRARY[name]
+    activity = _activity(task)
+    roles = [r for r in activity.roles if r.helpable]
+    assert all(len(r.places) == 1 for r in roles)
+    assert all(len(r.objects) == 1 or r.objects == ("bowl", "plate") for r in roles)
+    used = {task.steps[0].object, task.steps[1].object}
+    expected = {(next(o for o in r.objects if o not in used), r.places[0]) for r in roles}
+    assert {(s.object, s.destination) for s in task.helpable_steps} == expected
+    assert len(task.helpable_steps) == len(roles)
+
+
+@pytest.mark.parametrize("name", sorted(LIBRARY))
 def test_a_generated_task_follows_the_design_rules(name):
     task = LIBRARY[name]
     ids = [s.id for s in task.steps]

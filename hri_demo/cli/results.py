@@ -24,7 +24,7 @@ from hri_demo.harness.summary import latest_rows, summarize, to_markdown
 from hri_demo.scoring.splits import UNSEEN_SPLITS
 from hri_demo.training.detection import detector_map
 from hri_demo.training.recipes import same_recipe
-from hri_demo.vocab.paths import POLICIES_DIR, ROOT, RUNS_DIR
+from hri_demo.vocab.paths import POLICIES_DIR, ROOT, RUNS_DIR, shown
 
 DOCS = ROOT / "docs"
 LEARNED = ("vilingmmt", "vilingmmt_nograph")
@@ -112,7 +112,9 @@ def retrain_runs(
         fail(f"{flag}: no results.jsonl rows (run python -m hri_demo.evaluate)")
 
     recipe = dict(_recipe(shipped), seed=None)
-    runs = [{"policy": "vilingmmt", "file": str(checkpoint), "seed": _recipe(shipped).get("seed")}]
+    runs = [
+        {"policy": "vilingmmt", "file": shown(checkpoint), "seed": _recipe(shipped).get("seed")}
+    ]
     for policy in sorted({r["policy"] for r in theirs} - {"none"}):  # none: evaluate's baseline
         base, _, path = policy.partition("=")
         if base != "vilingmmt" or not path or ":" in path:

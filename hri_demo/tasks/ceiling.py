@@ -4,9 +4,12 @@ A generated task fills each of its roles by drawing the object and the place amo
 role allows (:mod:`hri_demo.tasks.generator`, ``_fill``). Task objects start in storage, out of
 the camera's view, and the person names a step's object when starting it, which closes that
 step's window (SPEC §3, §6). So before a helpable step's window closes the frames and the words
-do not show which of its role's objects and places the task drew: a robot that knows the
+show a helpable step's object and place only where the grammar fixes them: a robot that knows the
 grammar, the task's activity, which of its steps are helpable and every other step's object and
-place still guesses among the role's remaining (object, place) pairs.
+place still guesses among the role's remaining (object, place) pairs. The grammar gives every
+helpable role one object and one place and puts all of an activity's helpable roles in each of
+its tasks, so on the library one pair is left to each step and the ceiling is F1 1; the counting
+is kept to show it, and for task files written by hand, read by their family's roles.
 
 :func:`guess_odds` gives, for one task, each such pair's chance of being one of the task's
 helpable moves under the **uniform reading**: every pair left to the role equally likely (a step
@@ -16,11 +19,11 @@ several steps are added, at most 1). :func:`best_f1` is the highest expected pro
 timing and the robot's speed: a guess is worth making while its chance exceeds half the F1
 reached so far.
 
-It is an estimate, not a proof, in two ways. The grammar's draws are not exactly uniform given
-the other steps (roles filled and then left out still took objects and places, so what is seen
-says a little about the draw: :func:`draw_check` measures the skew on fresh draws, coarsely).
-And an observer may learn by acting: a move of an object that is not in storage fails at once,
-at the price of a wrong move. ``benchmarks/unseen_ceiling.py`` reports it per task split.
+Where a role leaves several pairs, it is an estimate, not a proof, in two ways. The grammar's
+draws need not be uniform given the other steps (:func:`draw_check` measures the skew on fresh
+draws, coarsely). And an observer may learn by acting: a move of an object that is not in
+storage fails at once, at the price of a wrong move. ``benchmarks/unseen_ceiling.py`` reports it
+per task split.
 """
 
 from __future__ import annotations

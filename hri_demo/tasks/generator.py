@@ -5,13 +5,19 @@ activities open with the same step (boiling water, a plate on the counter, a gla
 the person's intent stays ambiguous until the activity's *cue* step (teabag or coffee jar). The
 activity then lists the *roles* it may need: which objects can fill each, where they go, whether
 the robot may do it unasked (``helpable``: a cup is right for tea and coffee alike; the milk is a
-preference) and which earlier roles make help appropriate (``after``). A task draws an activity,
-fills the opening, the cue and three to five roles, orders them so every helpable step leaves
-the robot a window (no helpable step directly after the step its window opens with), turns one
-of the person's own steps into an explicit request on some tasks, and words each step from
-phrase pools that are split once, here, into training, val and test wording: a test sentence of
-one task is never a training sentence of another. Distractors are catalogue objects the task
-does not use, sibling activities' first.
+preference) and which earlier roles make help appropriate (``after``). A helpable role names one
+object and one place (the washing up's second dish: the one of two the opening did not take), and
+every task of an activity holds all of its helpable roles: what the robot may do unasked follows
+from the activity, as it would for a person who knows the household, so an observer that tells
+the activity can help on a task it never saw (``benchmarks/unseen_ceiling.py``: F1 1 at best).
+Tasks differ in the person's own roles (which ones, their objects and places), the order, the
+wording, the requests and the distractors. A task draws an activity, fills the opening, the cue,
+the helpable roles and enough of the others for three to five roles in all, orders them (drawn
+among every order that leaves each helpable step a window: no helpable step directly after the
+step its window opens with), turns one of the person's own steps into an explicit request on
+some tasks, and words each step from phrase pools that are split once, here, into training, val
+and test wording: a test sentence of one task is never a training sentence of another.
+Distractors are catalogue objects the task does not use, sibling activities' first.
 
 Every move the grammar can make (:func:`grammar_moves`) was tried in the simulator: the robot
 carries the object there from the nearest and the farthest storage slot, and the person alone
@@ -27,6 +33,7 @@ drawn from the ``i``-th child of it, so the first tasks do not change with ``cou
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import dataclass, field
@@ -73,9 +80,9 @@ class Role:
     """Something an activity may need: the objects that can fill it and where they go."""
 
     name: str  # unique within the activity; named by other roles' ``after``
-    objects: tuple[str, ...]  # catalogue objects that fill it (one is drawn)
+    objects: tuple[str, ...]  # catalogue objects that fill it (one not yet moved is drawn)
     places: tuple[str, ...]  # where it goes (one is drawn among those with room)
-    helpable: bool = False  # the robot may do it unasked
+    helpable: bool = False  # the robot may do it unasked; then one place, one object in reach
     after: tuple[str, ...] = ("cue",)  # roles whose completion makes help appropriate
     words: Words = Words()  # what the person says for this role, besides the object's words
     step_id: str = "get_{object}"
@@ -115,7 +122,6 @@ def _shared(role: Role, helpable: bool = True) -> Role:
 
 
 HOT_DRINK_ROLES = (
-    Role("vessel", ("cup", "mug"), COUNTERS, True, ("opening",)),
     Role(
         "milk",
         ("milk",),
@@ -125,18 +131,24 @@ HOT_DRINK_ROLES = (
     Role(
         "sugar",
         ("sugar",),
-        COUNTERS + (TRAY,),
+        (RIGHT,),
         True,
         words=_w(["One sugar for me.", "I'll sweeten it."], ["Two sugars, I think."], []),
     ),
     Role(
         "stirrer",
         ("spoon",),
-        (TRAY, RIGHT),
+        (TRAY,),
         True,
         words=_w(["It will need a stir.", "A spoon to stir it."], ["Give it a stir."], []),
     ),
     _shared(NAPKIN, helpable=False),
+    Role(
+        "side_plate",
+        ("plate",),
+        COUNTERS,
+        words=_w(["A biscuit on the side.", "Something to nibble with it."], ["A plate too."], []),
+    ),
 )
 
 BREAKFAST_SIDES = (
@@ -144,16 +156,24 @@ BREAKFAST_SIDES = (
     Role("glass", ("glass",), (TRAY, RIGHT)),
     Role(
         "drink",
-        ("juice", "milk"),
-        (TRAY, RIGHT),
+        ("juice",),
+        (TRAY,),
         True,
-        ("cue", "glass"),
+        ("cue",),
         _w(
             ["Juice with breakfast, I think.", "A bit of juice too."],
             ["Juice to wash it down."],
             [],
         ),
     ),
+)
+
+COLD_DRINK_ROLES = (
+    _shared(NAPKIN),
+    Role("snack_plate", ("plate",), COUNTERS),
+    Role("snack", ("bread",), (LEFT,), True, ("cue",)),
+    Role("spread", ("jam",), COUNTERS),
+    Role("spreader", ("knife",), (TRAY, LEFT)),
 )
 
 FAMILIES: tuple[Family, ...] = (
@@ -188,7 +208,7 @@ FAMILIES: tuple[Family, ...] = (
                         ["Nothing beats a hot tea.", "A brew would be good."],
                     ),
                 ),
-                HOT_DRINK_ROLES,
+                (Role("vessel", ("cup",), (LEFT,), True, ("opening",)), *HOT_DRINK_ROLES),
             ),
             Activity(
                 "coffee",
@@ -203,7 +223,7 @@ FAMILIES: tuple[Family, ...] = (
                         ["I could murder a coffee.", "I need my morning coffee."],
                     ),
                 ),
-                HOT_DRINK_ROLES,
+                (Role("vessel", ("mug",), (LEFT,), True, ("opening",)), *HOT_DRINK_ROLES),
             ),
         ),
     ),
@@ -240,7 +260,7 @@ FAMILIES: tuple[Family, ...] = (
                     Role(
                         "spreader",
                         ("knife",),
-                        (LEFT, TRAY),
+                        (LEFT,),
                         True,
                         ("cue",),
                         _w(["I'll need to spread it.", "A knife to spread with."], [], []),
@@ -262,7 +282,7 @@ FAMILIES: tuple[Family, ...] = (
                     ),
                 ),
                 (
-                    Role("cereal", ("cereal_box",), (RIGHT,)),
+                    Role("cereal", ("cereal_box",), (RIGHT, LEFT)),
                     Role(
                         "sugar",
                         ("sugar",),
@@ -279,11 +299,11 @@ FAMILIES: tuple[Family, ...] = (
                     Role(
                         "eater",
                         ("spoon",),
-                        (TRAY, LEFT),
+                        (TRAY,),
                         True,
                         words=_w(["A spoon to eat with.", "I'll eat it with a spoon."], [], []),
                     ),
-                    *BREAKFAST_SIDES,
+                    *BREAKFAST_SIDES[:2],
                 ),
             ),
             Activity(
@@ -300,11 +320,10 @@ FAMILIES: tuple[Family, ...] = (
                     ),
                 ),
                 (
-                    Role("bread", ("bread",), (LEFT,), words=_w(["Two slices of bread."], [], [])),
-                    Role("spreader", ("knife",), (LEFT, TRAY), True, ("cue", "bread")),
-                    _shared(NAPKIN),
-                    Role("glass", ("glass",), (TRAY, RIGHT)),
-                    Role("drink", ("juice", "milk"), (TRAY, RIGHT), True, ("cue", "glass")),
+                    Role("bread", ("bread",), COUNTERS, words=_w(["Two slices of bread."], [], [])),
+                    Role("spreader", ("knife",), (LEFT,), True),
+                    Role("hot_drink", ("cup", "mug"), (RIGHT, TRAY)),
+                    *BREAKFAST_SIDES,
                 ),
             ),
         ),
@@ -331,13 +350,7 @@ FAMILIES: tuple[Family, ...] = (
                         ["Something fruity to drink."],
                     ),
                 ),
-                (
-                    _shared(NAPKIN),
-                    Role("snack_plate", ("plate",), (LEFT,)),
-                    Role("snack", ("bread",), (LEFT,), True, ("cue",)),
-                    Role("spread", ("jam",), (LEFT, RIGHT)),
-                    Role("spreader", ("knife",), (TRAY,), True, ("cue", "snack")),
-                ),
+                COLD_DRINK_ROLES,
             ),
             Activity(
                 "milk",
@@ -353,11 +366,8 @@ FAMILIES: tuple[Family, ...] = (
                     ),
                 ),
                 (
-                    _shared(NAPKIN),
-                    Role("snack_plate", ("plate",), (LEFT,)),
-                    Role("snack", ("bread", "cereal_box"), (LEFT,), True, ("cue",)),
-                    Role("spread", ("jam",), (LEFT, RIGHT)),
-                    Role("spreader", ("knife",), (TRAY,), True, ("cue", "snack")),
+                    *COLD_DRINK_ROLES,
+                    Role("cereal", ("cereal_box",), COUNTERS),
                 ),
             ),
             Activity(
@@ -378,8 +388,8 @@ FAMILIES: tuple[Family, ...] = (
                     Role("bowl", ("bowl",), (LEFT,)),
                     Role("fork", ("fork",), (TRAY,), True),
                     Role("knife", ("knife",), (TRAY,), True),
-                    Role("spoon", ("spoon",), (TRAY, RIGHT), True),
-                    Role("cup", ("cup", "mug"), (RIGHT,)),
+                    Role("spoon", ("spoon",), COUNTERS),
+                    Role("cup", ("cup", "mug"), (RIGHT, LEFT)),
                 ),
             ),
         ),
@@ -409,11 +419,19 @@ FAMILIES: tuple[Family, ...] = (
                     step_id="wash_{object}",
                 ),
                 (
-                    Role("dish", ("bowl", "plate"), (SINK,), True, step_id="wash_{object}"),
-                    Role("cutlery", ("fork", "knife", "spoon"), (TRAY,), True),
-                    Role("cutlery2", ("spoon", "fork", "knife"), (TRAY,), True),
+                    Role(
+                        "dish",
+                        ("bowl", "plate"),
+                        (SINK,),
+                        True,
+                        ("opening",),
+                        step_id="wash_{object}",
+                    ),
+                    Role("cutlery", ("fork",), (TRAY,), True),
+                    Role("cutlery2", ("spoon",), (TRAY,), True),
+                    Role("knife", ("knife",), (TRAY,)),
                     Role("glass", ("glass",), (SINK,), step_id="wash_{object}"),
-                    Role("dry", ("napkin",), (RIGHT,)),
+                    Role("dry", ("napkin",), (RIGHT, LEFT)),
                 ),
             ),
             Activity(
@@ -430,11 +448,11 @@ FAMILIES: tuple[Family, ...] = (
                     ),
                 ),
                 (
-                    Role("dish", ("bowl", "plate", "cup"), (SINK,), True, step_id="wash_{object}"),
+                    Role("dish", ("cup",), (SINK,), True, ("opening",), step_id="wash_{object}"),
                     Role("milk", ("milk",), (RIGHT,), True),
-                    Role("bread", ("bread",), (LEFT,), False),
-                    Role("cutlery", ("spoon", "knife"), (SINK,), True, step_id="wash_{object}"),
-                    Role("napkin", ("napkin",), (LEFT,), False),
+                    Role("bread", ("bread",), COUNTERS, False),
+                    Role("cutlery", ("spoon", "knife"), (SINK,), step_id="wash_{object}"),
+                    Role("napkin", ("napkin",), COUNTERS, False),
                 ),
             ),
         ),
@@ -486,11 +504,11 @@ FAMILIES: tuple[Family, ...] = (
                     step_id="pack_{object}",
                 ),
                 (
-                    Role("cups", ("cup", "glass"), (TRAY,), True, step_id="pack_{object}"),
-                    Role("plate", ("plate",), (RIGHT,), True),
-                    Role("fork", ("fork",), (RIGHT,), True),
-                    Role("bread", ("bread",), (LEFT,), False),
-                    Role("jam", ("jam",), (LEFT,), False),
+                    Role("cups", ("cup",), (TRAY,), True, step_id="pack_{object}"),
+                    Role("plate", ("plate",), (RIGHT,), True, ("opening",)),
+                    Role("fork", ("fork",), COUNTERS),
+                    Role("bread", ("bread",), (LEFT, RIGHT, TRAY), False),
+                    Role("jam", ("jam",), COUNTERS, False),
                 ),
             ),
         ),
@@ -669,14 +687,15 @@ def _ready_after(order: list[_Filled], k: int) -> list[int] | None:
 
 
 def _order(rng, opening: _Filled, cue: _Filled, extras: list[_Filled]):
-    """The steps in an order that leaves every helpable step a window, or None."""
-    for _ in range(30):
-        order = [opening, cue, *(extras[i] for i in rng.permutation(len(extras)))]
+    """The steps in an order, drawn among all that leave every helpable step a window, or None."""
+    valid = []
+    for perm in itertools.permutations(range(len(extras))):
+        order = [opening, cue, *(extras[i] for i in perm)]
         helpable = [k for k in range(2, len(order)) if order[k].role.helpable]
         graph = {k: _ready_after(order, k) for k in helpable}
         if helpable and all(after is not None for after in graph.values()):
-            return order, graph
-    return None
+            valid.append((order, graph))
+    return valid[int(rng.integers(len(valid)))] if valid else None
 
 
 def _steps(rng, order: list[_Filled], graph: dict[int, list[int]]) -> list[dict]:
@@ -722,21 +741,30 @@ def time_limit(steps: list[dict]) -> float:
     return float(10 * math.ceil(TIME_MARGIN * alone / 10))
 
 
-def _extras(rng, activity: Activity, taken: list[_Filled]) -> list[_Filled]:
-    """Three to five of the activity's roles, filled, with at most one helpable step more than
-    the person's own (helpable steps are never next to each other)."""
-    helpable, own = [], []
+def _extras(rng, activity: Activity, taken: list[_Filled]) -> list[_Filled] | None:
+    """Every helpable role of the activity, filled first, and enough of its other roles to give
+    each a window (three to five in all); None when a helpable role does not fit."""
+    helpable = []
+    for role in activity.roles:
+        if role.helpable:
+            filled = _fill(rng, role, [*taken, *helpable])
+            if filled is None:
+                return None
+            helpable.append(filled)
+    own = []
     for i in rng.permutation(len(activity.roles)):
-        filled = _fill(rng, activity.roles[i], [*taken, *helpable, *own])
-        if filled is not None:
-            (helpable if filled.role.helpable else own).append(filled)
-    wanted = int(rng.integers(MIN_EXTRAS, MAX_EXTRAS, endpoint=True))
-    shared = [f for f in helpable if f.role.after == ("opening",)]  # may come right after the cue
-    n_help = min(len(helpable), len(own) + bool(shared), (wanted + bool(shared)) // 2)
-    chosen = helpable[:n_help]
-    if shared and n_help > len(own) and not set(shared) & set(chosen):
-        chosen[-1] = shared[0]
-    return chosen + own[: min(len(own), wanted - n_help)]
+        if not activity.roles[i].helpable:
+            filled = _fill(rng, activity.roles[i], [*taken, *helpable, *own])
+            if filled is not None:
+                own.append(filled)
+    # helpable steps are never next to each other: one of the person's own steps before each,
+    # but for one that waits only for the opening (it may come right after the cue)
+    shared = any(f.role.after == ("opening",) for f in helpable)
+    least = max(MIN_EXTRAS - len(helpable), len(helpable) - shared)
+    most = min(len(own), MAX_EXTRAS - len(helpable))
+    if least > most:
+        return None
+    return helpable + own[: int(rng.integers(least, most, endpoint=True))]
 
 
 def draw_task(rng: np.random.Generator, activity: Activity, name: str) -> dict | None:
@@ -747,7 +775,7 @@ def draw_task(rng: np.random.Generator, activity: Activity, name: str) -> dict |
     if cue is None:
         return None
     extras = _extras(rng, activity, [opening, cue])
-    ordered = _order(rng, opening, cue, extras) if len(extras) >= MIN_EXTRAS else None
+    ordered = _order(rng, opening, cue, extras) if extras is not None else None
     if ordered is None:
         return None
     steps = _steps(rng, *ordered)
