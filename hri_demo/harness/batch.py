@@ -103,11 +103,7 @@ def _learned(name: str, stamp: tuple | None) -> Policy:
 def checkpoint_digest(policy: str) -> str | None:
     """The SHA-256 (hex) of the checkpoint file a learned policy loads; None for a rule-based
     policy or a file that does not exist. Computed once per file, size and modification time."""
-    path = None if policy in POLICIES else checkpoint_of(policy)
-    if path is None or not path.is_file():
-        return None
-    stat = path.stat()
-    return _digest(str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+    return file_digest(None if policy in POLICIES else checkpoint_of(policy))
 
 
 def task_file(task: str) -> Path | None:
@@ -121,8 +117,13 @@ def task_file(task: str) -> Path | None:
 
 def task_digest(task: str) -> str | None:
     """The SHA-256 (hex) of :func:`task_file`'s file; None when there is none."""
-    path = task_file(task)
-    if path is None:
+    return file_digest(task_file(task))
+
+
+def file_digest(path: Path | None) -> str | None:
+    """The SHA-256 (hex) of the file at ``path``; None for no path or no such file. Computed
+    once per file, size and modification time."""
+    if path is None or not path.is_file():
         return None
     stat = path.stat()
     return _digest(str(path.resolve()), stat.st_size, stat.st_mtime_ns)
@@ -176,17 +177,10 @@ def check_checkpoints(jobs: list[Job], rows: list[dict], results: Path) -> None:
     """A ``ValueError`` when an ``ok`` row of a policy the jobs run was made with another
     checkpoint file than the policy loads now (rows from before digests were kept pass)."""
     for policy in sorted({j.policy for j in jobs}):
-        digest = checkpoint_digest(policy)
-        stale = [
-            r
-            for r in rows
-            if r["policy"] == policy
-            and r["status"] == "ok"
-            and r.get("checkpoint_sha256", digest) != digest
-        ]
+        stale = _stale(rows, "policy", policy, "checkpoint_sha256", checkpoint_digest(policy))
         if stale:
             raise ValueError(
-                f"{results}: {len(stale)} rows of {policy!r} ran another checkpoint than"
+                f"{results}: {stale} rows of {policy!r} ran another checkpoint than"
                 f" {checkpoint_of(policy)} holds now (use another --out)"
             )
 
@@ -195,17 +189,20 @@ def check_tasks(jobs: list[Job], rows: list[dict], results: Path) -> None:
     """A ``ValueError`` when an ``ok`` row of a task the jobs run was made from another version
     of the task's file than the registry holds now (rows from before digests were kept pass)."""
     for task in sorted({j.task for j in jobs}):
-        digest = task_digest(task)
-        stale = [
-            r
-            for r in rows
-            if r["task"] == task and r["status"] == "ok" and r.get("task_sha256", digest) != digest
-        ]
+        stale = _stale(rows, "task", task, "task_sha256", task_digest(task))
         if stale:
             raise ValueError(
-                f"{results}: {len(stale)} rows of task {task!r} ran another version of"
+                f"{results}: {stale} rows of task {task!r} ran another version of"
                 f" {task_file(task)} (it changed since; use another --out)"
             )
+
+
+def _stale(rows: list[dict], key: str, value: str, field: str, digest: str | None) -> int:
+    """How many ``ok`` rows with ``row[key] == value`` recorded another ``field`` digest than
+    ``digest`` (a row that recorded none passes)."""
+    return sum(
+        r[key] == value and r["status"] == "ok" and r.get(field, digest) != digest for r in rows
+    )
 
 
 def pending_jobs(jobs: list[Job], rows: list[dict]) -> list[Job]:
