@@ -6,6 +6,7 @@ import itertools
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,7 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hri_demo.scoring.splits import library_files
-from hri_demo.tasks.ceiling import Odds, best_f1, draw_check, guess_odds, one_guess_f1
+from hri_demo.tasks import ceiling
+from hri_demo.tasks.ceiling import Odds, _left, best_f1, draw_check, guess_odds, one_guess_f1
+from hri_demo.tasks.generator import Role
 from hri_demo.tasks.loader import load_task
 from hri_demo.vocab.paths import ROOT
 
@@ -66,6 +69,48 @@ def test_hand_counted_task():
 def test_a_step_outside_the_grammar_is_named():
     with pytest.raises(ValueError, match="jam_sandwich: helpable step 'get_knife'"):
         guess_odds(load_task(ROOT / "examples/tasks/jam_sandwich.toml"))
+
+
+VESSEL = Role("vessel", ("cup", "mug"), ("counter_left", "tray"), helpable=True)
+SPOON = Role("stirrer", ("spoon",), ("tray",), helpable=True)
+
+
+def test_a_role_of_several_pairs_leaves_those_the_other_steps_allow():
+    # the library's roles leave one pair each; a hand-made role of two objects and two places
+    # keeps the counting for task files read by their family's roles covered
+    assert sorted(_left((VESSEL,), [("cup", "counter_left"), ("spoon", "tray")], 0)) == [
+        ("cup", "counter_left"),
+        ("cup", "tray"),
+        ("mug", "counter_left"),
+        ("mug", "tray"),
+    ]
+    # an object another step moves is not left, nor a place the other steps filled
+    full = [("cup", "counter_left"), ("mug", "counter_right")] + [(o, "tray") for o in "abc"]
+    assert _left((VESSEL,), full, 0) == [("cup", "counter_left")]
+    # a step two roles can draw reads as the one with fewer pairs; none: no role can draw it
+    one = Role("cup only", ("cup",), ("counter_left",), helpable=True)
+    assert _left((VESSEL, one), [("cup", "counter_left")], 0) == [("cup", "counter_left")]
+    assert _left((VESSEL, SPOON), [("knife", "tray")], 0) is None
+
+
+def test_chances_of_a_role_of_several_pairs(monkeypatch):
+    monkeypatch.setattr(ceiling, "_roles", lambda intent, opening: (VESSEL, SPOON))
+    steps = [
+        SimpleNamespace(id="get_cup", object="cup", destination="counter_left", helpable=True),
+        SimpleNamespace(id="get_spoon", object="spoon", destination="tray", helpable=True),
+    ]
+    odds = guess_odds(SimpleNamespace(name="t", intent="x", steps=steps))
+    assert odds.pairs == (4, 1)
+    assert odds.chances == {
+        ("cup", "counter_left"): 0.25,
+        ("cup", "tray"): 0.25,
+        ("mug", "counter_left"): 0.25,
+        ("mug", "tray"): 0.25,
+        ("spoon", "tray"): 1.0,
+    }
+    assert one_guess_f1([odds]) == pytest.approx((1 / 4 + 1) / 2)
+    # the sure guess gives 2 * 1 / (1 + 2); a chance of 1/4 is below half of that
+    assert best_f1([odds]) == pytest.approx(brute_f1([odds])) == pytest.approx(2 / 3)
 
 
 def test_the_library_leaves_no_helpable_step_open():
