@@ -1,27 +1,63 @@
 """Training ViLing-MMT: the tiny config trains and its loss falls; checkpoints round-trip safely."""
 
+import importlib.util
 import json
+import os
 import pickle
+import shutil
 import statistics
+from dataclasses import replace
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 import torch
 from helpers import model_inputs
 
+import hri_demo.training.train as train_module
+from hri_demo.cli.describe import main as describe
 from hri_demo.cli.generate_data import main as generate_data
 from hri_demo.cli.results import main as results
 from hri_demo.cli.train import main as train
 from hri_demo.data.card import split_digest
+from hri_demo.data.dataset import SimDataset
+from hri_demo.data.generate import look_of
+from hri_demo.envs.collab import CollabEnv
 from hri_demo.harness.batch import Job, run_job
+from hri_demo.harness.episode import run_episode
 from hri_demo.harness.regression import compare, recorded_rows
 from hri_demo.model.config import ModelConfig
-from hri_demo.model.inputs import CLASSES
+from hri_demo.model.inputs import CLASSES, class_index
 from hri_demo.model.relation import CooccurrenceCounts
-from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint, save_checkpoint
-from hri_demo.model.vocabulary import SPECIALS
+from hri_demo.model.vilingmmt import (
+    CHECKPOINT_ERRORS,
+    ViLingMMT,
+    load_checkpoint,
+    load_members,
+    save_checkpoint,
+)
+from hri_demo.model.vocabulary import SPECIALS, Vocabulary
+from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
+from hri_demo.scoring.splits import library_files
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_task
+from hri_demo.training import stages
+from hri_demo.training.adapt import AdaptOptions, _word_dropouts
+from hri_demo.training.augment import Randomisation
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
+from hri_demo.training.stages import (
+    IGNORED,
+    cache_split,
+    collate,
+    detect_split,
+    prior_from,
+    segments,
+)
+from hri_demo.training.train import member_path, thread_shares
+from hri_demo.vocab.actions import encode
+from hri_demo.vocab.errors import TrainingError
+from hri_demo.vocab.text import tokenize
 
 
 @pytest.fixture(scope="module")
@@ -102,9 +138,6 @@ def test_stage_two_from_a_shared_detector_equals_the_full_run(data, trained, tmp
 def test_a_recipe_refuses_data_generated_with_another_look(data, tmp_path, capsys):
     """The fixture's training split has generate_data's default look (0.5 randomised, as every
     recipe needs); a copy whose episodes say --randomise-look 0 does not train."""
-    import shutil
-
-    from hri_demo.data.generate import look_of
 
     assert look_of(data / "train" / "episodes") == 0.5 and look_of(data / "test" / "episodes") == 0
     plain = tmp_path / "plain"
@@ -122,8 +155,6 @@ def test_a_recipe_refuses_data_generated_with_another_look(data, tmp_path, capsy
 
 def test_training_refuses_data_of_another_generator_version(data, tmp_path, capsys):
     """Version 4 changed every target (the oracle's priority): older data must not train."""
-    import json
-    import shutil
 
     old = tmp_path / "old"
     shutil.copytree(data / "train", old / "train")
@@ -205,13 +236,6 @@ def test_loading_never_runs_code_from_the_file(tmp_path, monkeypatch):
 
 
 def test_learned_policy_and_describe_run_on_a_trained_checkpoint(trained, tmp_path, capsys):
-    import cv2
-    import numpy as np
-
-    from hri_demo.cli.describe import main as describe
-    from hri_demo.envs.collab import CollabEnv
-    from hri_demo.policies.registry import make_policy
-    from hri_demo.vocab.actions import encode
 
     out = trained
     policy = make_policy(f"vilingmmt={out}")
@@ -350,11 +374,6 @@ def test_results_refuse_a_retrain_of_another_recipe_or_a_seed_twice(
 
 def test_stage_one_runs_on_randomised_frames(data, trained):
     """``--config default``'s detector trains on randomised frames and boxes."""
-    import numpy as np
-
-    from hri_demo.data.dataset import SimDataset
-    from hri_demo.training import stages
-    from hri_demo.training.augment import Randomisation
 
     assert CONFIGS["default"].detector_randomisation is not None
     model, _ = load_checkpoint(trained)
@@ -371,10 +390,6 @@ def test_stage_one_runs_on_randomised_frames(data, trained):
 def test_stage_two_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, trained):
     """The cache marks the suggestion tokens of exactly the frames recorded while the robot was
     busy; description and intent stay learned."""
-    from hri_demo.data.dataset import SimDataset
-    from hri_demo.model.relation import CooccurrenceCounts
-    from hri_demo.model.vocabulary import Vocabulary
-    from hri_demo.training.stages import IGNORED, cache_split, detect_split, segments
 
     model, blob = load_checkpoint(trained)
     train_split = SimDataset(data, "train")
@@ -389,7 +404,6 @@ def test_stage_two_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, tra
 
 
 def test_a_recipe_stored_before_a_field_existed_counts_as_its_default():
-    from dataclasses import replace
 
     recipe = recipe_of(CONFIGS["default"])
     older = {k: v for k, v in recipe.items() if k != "word_dropout"}
@@ -446,10 +460,6 @@ def test_the_carried_object_is_read_only_by_models_built_with_it():
 
 
 def test_stage_two_caches_the_object_the_robot_carries_out_a_move_on(data, trained):
-    from hri_demo.data.dataset import SimDataset
-    from hri_demo.model.inputs import class_index
-    from hri_demo.model.vocabulary import Vocabulary
-    from hri_demo.training.stages import cache_split, collate, detect_split, prior_from
 
     model, blob = load_checkpoint(trained)
     split = SimDataset(data, "train")
@@ -464,12 +474,9 @@ def test_stage_two_caches_the_object_the_robot_carries_out_a_move_on(data, train
 
 
 def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
-    from hri_demo.data.dataset import SimDataset
-    from hri_demo.training.stages import cache_split, collate, detect_split, prior_from
 
     model, blob = load_checkpoint(trained)
     assert model.config.robot_state  # the tiny recipe, like default, reads it
-    from hri_demo.model.vocabulary import Vocabulary
 
     train_split = SimDataset(data, "train")
     detected = detect_split(model, train_split)
@@ -485,8 +492,6 @@ def test_stage_two_caches_the_robot_state_of_every_frame(data, trained):
 def test_an_ensemble_recipe_trains_its_members_on_one_detector_and_ships_them(
     data, trained, tmp_path
 ):
-    from hri_demo.model.vilingmmt import load_members
-    from hri_demo.training.train import member_path
 
     out, shipped = tmp_path / "e.pt", tmp_path / "e-shipped.pt"
     args = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(out)]
@@ -522,7 +527,6 @@ def test_an_ensemble_recipe_trains_its_members_on_one_detector_and_ships_them(
 def test_ensemble_members_share_stage_two_inputs_exactly(data, trained, tmp_path, monkeypatch):
     """The second member takes the first member's detector pass and cache (one pass, not two)
     and trains to the very weights a pass of its own gives."""
-    import hri_demo.training.train as train_module
 
     passes, detect, inputs = [], train_module.detect_split, train_module.stage_two_inputs
     monkeypatch.setattr(
@@ -549,9 +553,6 @@ def test_ensemble_members_share_stage_two_inputs_exactly(data, trained, tmp_path
 def test_members_side_by_side_train_exactly_as_one_thread_in_turn(data, trained, tmp_path):
     """With --threads 2 an ensemble's members train stage two at once, one process and one
     thread each, to the very weights that --threads 1 (one after another) gives."""
-    import os
-
-    from hri_demo.training.train import member_path
 
     def ensemble(name: str, *flags: str) -> tuple[list[dict], Path]:
         out = tmp_path / name
@@ -578,7 +579,6 @@ def test_members_side_by_side_train_exactly_as_one_thread_in_turn(data, trained,
     "threads, members, shares", [(2, 2, [1, 1]), (3, 2, [2, 1]), (4, 2, [2, 2]), (5, 3, [2, 2, 1])]
 )
 def test_side_by_side_members_share_out_every_thread(threads, members, shares):
-    from hri_demo.training.train import thread_shares
 
     assert thread_shares(threads, members) == shares
 
@@ -586,9 +586,6 @@ def test_side_by_side_members_share_out_every_thread(threads, members, shares):
 def test_a_member_failing_side_by_side_is_named_and_the_others_epochs_are_kept(
     data, trained, tmp_path, capsys
 ):
-    import shutil
-
-    from hri_demo.training.train import member_path
 
     out = tmp_path / "e.pt"
     shutil.copy(trained, member_path(out, 1))  # another recipe's file: that member refuses it
@@ -603,7 +600,6 @@ def test_a_member_failing_side_by_side_is_named_and_the_others_epochs_are_kept(
 
 
 def test_a_member_that_does_not_fit_is_a_checkpoint_error(trained, tmp_path):
-    from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_members
 
     model, blob = load_checkpoint(trained)
     blob["members"] = [{"config": blob["config"], "state_dict": {"bogus.weight": torch.ones(1)}}]
@@ -614,7 +610,6 @@ def test_a_member_that_does_not_fit_is_a_checkpoint_error(trained, tmp_path):
 def _learner_folder(data, root, behaviour="learner"):
     """``data``'s training episodes as a ``generate_data --learner`` folder would hold them
     (meta rewritten: the aggregation is tested here, the learner's episodes in test_data)."""
-    import shutil
 
     folder = root / "train" / "episodes"
     folder.mkdir(parents=True)
@@ -684,8 +679,6 @@ def test_detector_only_writes_stage_one_and_a_later_run_takes_it_from_there(
 
 
 def test_detector_map_benchmark_tabulates_checkpoints_side_by_side(data, trained, tmp_path, capsys):
-    import importlib.util
-    from pathlib import Path
 
     path = Path(__file__).parents[1] / "benchmarks" / "detector_map.py"
     spec = importlib.util.spec_from_file_location("detector_map", path)
@@ -707,10 +700,6 @@ def test_detector_map_benchmark_tabulates_checkpoints_side_by_side(data, trained
 
 
 def test_describe_names_an_unreadable_checkpoint_in_one_line(tmp_path, capsys):
-    import cv2
-    import numpy as np
-
-    from hri_demo.cli.describe import main as describe
 
     images = tmp_path / "frames"
     images.mkdir()
@@ -729,10 +718,6 @@ def test_describe_names_an_unreadable_checkpoint_in_one_line(tmp_path, capsys):
 def adapted(trained, tmp_path_factory):
     """The tiny checkpoint taught one task file it never saw (a generated unseen task). The
     file joins this process's task registry for the module's tests only."""
-    import os
-
-    from hri_demo.scoring.splits import library_files
-    from hri_demo.tasks.loader import TASK_FILES_VAR
 
     registry = os.environ.get(TASK_FILES_VAR)
 
@@ -752,8 +737,6 @@ def adapted(trained, tmp_path_factory):
 
 
 def test_adapting_grows_the_vocabulary_and_keeps_the_old_ids(adapted):
-    from hri_demo.tasks.loader import load_task
-    from hri_demo.vocab.text import tokenize
 
     trained, new, out, _ = adapted
     _, before = load_checkpoint(trained)
@@ -767,7 +750,6 @@ def test_adapting_grows_the_vocabulary_and_keeps_the_old_ids(adapted):
 
 
 def test_an_adapted_checkpoint_runs_the_new_task(adapted):
-    from hri_demo.harness.episode import run_episode
 
     _, new, out, _ = adapted
     record = run_episode("picnic_basket", f"vilingmmt={out}", 0, "test").record
@@ -785,7 +767,6 @@ def test_adapting_again_with_the_same_command_resumes_to_the_same_weights(adapte
 def copy_episodes(out: Path, other: Path) -> None:
     """``out``'s adapt episodes beside ``other`` (not its fine-tuned members): another run of
     ``train --adapt --out other`` fine-tunes on the same data without generating them again."""
-    import shutil
 
     shutil.copytree(
         out.with_suffix(".adapt"),
@@ -833,8 +814,6 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
 
 
 def test_adapt_gives_each_member_its_recipe_rate_or_the_flag_s():
-    from hri_demo.training.adapt import AdaptOptions, _word_dropouts
-    from hri_demo.vocab.errors import TrainingError
 
     recipe = {"word_dropout": 0.1, "ensemble_word_dropout": [0.6]}
     by_recipe = AdaptOptions(word_dropout=None)
