@@ -16,6 +16,7 @@ from hri_demo.envs.state import EpisodeState
 from hri_demo.harness.episode import run_episode
 from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.scoring.splits import episode_seed
+from hri_demo.vocab.paths import ROOT
 
 
 def _check_tight(mask, body, box):
@@ -141,6 +142,26 @@ def test_generating_into_data_of_another_look_is_a_clear_error(tmp_path, capsys)
     assert len(list((tmp_path / "val" / "episodes").glob("*.json"))) == 1  # nothing written
     with pytest.raises(SystemExit):
         generate_data([*args, "--randomise-look", "2"])
+
+
+def test_tasks_flag_names_the_tasks_episodes_cycle_through(tmp_path, capsys):
+    # a broad training set: task files anywhere beside the registry's names, in one folder
+    milk = str(ROOT / "examples/tasks/warm_milk.toml")
+    args = ["--split", "val", "--episodes", "2", "--out", str(tmp_path), "--workers", "1"]
+    assert generate_data([*args, "--tasks", f"{milk},pour_juice"]) == 0
+    card = json.loads((tmp_path / "val" / "card.json").read_text())
+    assert card["episodes_per_task"] == {"pour_juice": 1, "warm_milk": 1}
+    capsys.readouterr()
+    # the same folder with another task list would mix two data sets: refused, nothing written
+    with pytest.raises(SystemExit):
+        generate_data([*args, "--episodes", "3", "--tasks", "pour_juice"])
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--tasks:" in err
+    assert "episode 0 of warm_milk, these tasks give it pour_juice" in err
+    assert len(list((tmp_path / "val" / "episodes").glob("*.json"))) == 2
+    with pytest.raises(SystemExit):
+        generate_data([*args, "--tasks", "no_such_task"])
+    assert "--tasks: unknown no_such_task" in capsys.readouterr().err
 
 
 def test_a_learner_drives_the_robot_and_the_oracle_still_labels_every_frame():

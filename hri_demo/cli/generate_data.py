@@ -2,7 +2,8 @@
 
 Episode ``i`` of a split runs task ``i mod (number of tasks)`` with the split's seed for ``i``;
 episodes already on disk are skipped (resumable); a dataset card is written at the end
-(:func:`hri_demo.data.split.generate`).
+(:func:`hri_demo.data.split.generate`). ``--tasks`` names the tasks episodes cycle through
+(names or task files anywhere, e.g. generated ones); by default every task in ``tasks/``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
 from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.data.split import DEFAULT_EPISODES, generate, learner_from
 from hri_demo.scoring.splits import SPLITS
 from hri_demo.vocab.errors import HriError
@@ -30,6 +32,11 @@ def parser() -> ArgumentParser:
     )
     ap.add_argument("--out", type=Path, default=RUNS_DIR / "data", help="dataset root folder")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--tasks",
+        help="the tasks episodes cycle through, comma-separated names and task files"
+        " (default: every task in tasks/)",
+    )
     ap.add_argument(
         "--randomise-look",
         type=float,
@@ -71,6 +78,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.learner_only and args.learner is None:
         ap.error("--learner-only needs --learner")
+    tasks = None if args.tasks is None else resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
     try:
         learner = None
         if args.learner is not None:
@@ -83,6 +91,7 @@ def main(argv=None) -> int:
             args.randomise_look,
             learner,
             map_jobs_or_fail(args, threads=1),
+            tasks,
         )
     except HriError as err:
         fail(str(err))

@@ -2,7 +2,7 @@
 
 Episode ``i`` of a split runs task ``i mod (number of tasks)`` with the split's seed for ``i``;
 episodes already on disk are skipped (resumable), and a dataset card is written at the end. A
-folder never mixes episodes of two looks, generator versions or learners. Errors are
+folder never mixes episodes of two looks, generator versions, learners or task lists. Errors are
 :class:`~hri_demo.vocab.errors.DataError` with a one-line message naming the flag at fault.
 """
 
@@ -64,6 +64,7 @@ def generate(
         raise DataError("--tasks: no task given")
     folder = out / split / "episodes"
     check_folder(folder, out, look, learner)
+    check_tasks(folder, tasks)
     jobs = [
         (out, tasks[i % len(tasks)], split, i, look, learner)
         for i in range(episodes)
@@ -125,6 +126,18 @@ def check_folder(folder: Path, out: Path, look: float, learner: Learner | None) 
             f"--learner {named}: {folder} holds episodes generated with"
             f" {earlier_learner or 'no learner'} (use another --out)"
         )
+
+
+def check_tasks(folder: Path, tasks: list[str]) -> None:
+    """A :class:`DataError` when an episode already in ``folder`` ran another task than the one
+    ``tasks`` gives its index (it was generated with another task list)."""
+    for path in sorted(folder.glob("*.json")) if folder.is_dir() else ():
+        task, _, index = path.stem.rpartition("-")
+        if index.isdigit() and task != (want := tasks[int(index) % len(tasks)]):
+            raise DataError(
+                f"--tasks: {folder} holds episode {int(index)} of {task}, these tasks give it"
+                f" {want}: it was generated with another task list (use another --out)"
+            )
 
 
 def drives(learner: Learner, split: str, index: int) -> bool:
