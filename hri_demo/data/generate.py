@@ -75,6 +75,12 @@ def episode_name(task: str, index: int) -> str:
     return f"{task}-{index:06d}"
 
 
+def parse_episode_name(name: str) -> tuple[str, int] | None:
+    """The (task, index) of an :func:`episode_name`; None for a name it did not write."""
+    task, _, index = name.rpartition("-")
+    return (task, int(index)) if task and index.isdigit() else None
+
+
 def _record_step(episode, obs, target, classes) -> tuple[dict, np.ndarray]:
     frame = episode.world.render(segmentation=True)
     boxes = boxes_from_mask(frame.segmentation, classes)

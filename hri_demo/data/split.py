@@ -22,6 +22,7 @@ from hri_demo.data.generate import (
     episode_name,
     learner_of,
     look_of,
+    parse_episode_name,
     version_of,
     write_episode,
 )
@@ -132,10 +133,12 @@ def check_tasks(folder: Path, tasks: list[str]) -> None:
     """A :class:`DataError` when an episode already in ``folder`` ran another task than the one
     ``tasks`` gives its index (it was generated with another task list)."""
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else ():
-        task, _, index = path.stem.rpartition("-")
-        if index.isdigit() and task != (want := tasks[int(index) % len(tasks)]):
+        if (named := parse_episode_name(path.stem)) is None:
+            continue
+        task, index = named
+        if task != (want := tasks[index % len(tasks)]):
             raise DataError(
-                f"--tasks: {folder} holds episode {int(index)} of {task}, these tasks give it"
+                f"--tasks: {folder} holds episode {index} of {task}, these tasks give it"
                 f" {want}: it was generated with another task list (use another --out)"
             )
 
