@@ -16,6 +16,7 @@ from hri_demo.envs.state import EpisodeState
 from hri_demo.harness.episode import run_episode
 from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.scoring.splits import episode_seed
+from hri_demo.tasks.loader import TASK_FILES_VAR
 from hri_demo.vocab.paths import ROOT
 
 
@@ -144,8 +145,9 @@ def test_generating_into_data_of_another_look_is_a_clear_error(tmp_path, capsys)
         generate_data([*args, "--randomise-look", "2"])
 
 
-def test_tasks_flag_names_the_tasks_episodes_cycle_through(tmp_path, capsys):
+def test_tasks_flag_names_the_tasks_episodes_cycle_through(tmp_path, capsys, monkeypatch):
     # a broad training set: task files anywhere beside the registry's names, in one folder
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the file added to the registry: undone after
     milk = str(ROOT / "examples/tasks/warm_milk.toml")
     args = ["--split", "val", "--episodes", "2", "--out", str(tmp_path), "--workers", "1"]
     assert generate_data([*args, "--tasks", f"{milk},pour_juice"]) == 0
