@@ -60,14 +60,11 @@ def evaluate(policy: str, tasks: list[str], split: str, seeds: int, results: Pat
 def seed_file(out: Path, seed: int, copy: bool = True) -> Path:
     """The adapted checkpoint of ``seed``: ``OUT/adapted.pt`` for 0, ``OUT/adapted-sS.pt`` else.
     With ``copy``, a later seed's data folder starts as a copy of seed 0's episodes (they do not
-    depend on the seed; a DAgger round's do, and are not copied), so only the fine-tuning runs
-    again."""
+    depend on the seed), so only the fine-tuning runs again."""
     path = out / ("adapted.pt" if seed == 0 else f"adapted-s{seed}.pt")
     first, work = out / "adapted.adapt", path.with_suffix(".adapt")
     if copy and seed and first.is_dir() and not work.exists():
-        shutil.copytree(
-            first, work, ignore=shutil.ignore_patterns("member*", "dagger*", "learner*")
-        )
+        shutil.copytree(first, work, ignore=shutil.ignore_patterns("member*"))
     return path
 
 

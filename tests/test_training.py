@@ -22,8 +22,7 @@ from hri_demo.cli.results import main as results
 from hri_demo.cli.train import main as train
 from hri_demo.data.card import split_digest
 from hri_demo.data.dataset import SimDataset
-from hri_demo.data.generate import Learner, learner_of, look_of, parse_episode_name
-from hri_demo.data.split import drives
+from hri_demo.data.generate import look_of
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.harness.batch import Job, run_job
 from hri_demo.harness.episode import run_episode
@@ -42,9 +41,9 @@ from hri_demo.model.vocabulary import SPECIALS, Vocabulary
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.scoring.splits import library_files
-from hri_demo.tasks.loader import TASK_FILES_VAR, load_task, scan_tasks
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_task
 from hri_demo.training import stages
-from hri_demo.training.adapt import AdaptOptions, _driven_indices, _word_dropouts
+from hri_demo.training.adapt import AdaptOptions, _word_dropouts
 from hri_demo.training.augment import Randomisation
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 from hri_demo.training.stages import (
@@ -58,7 +57,6 @@ from hri_demo.training.stages import (
 from hri_demo.training.train import member_path, thread_shares
 from hri_demo.vocab.actions import encode
 from hri_demo.vocab.errors import TrainingError
-from hri_demo.vocab.paths import TASKS_DIR
 from hri_demo.vocab.text import tokenize
 
 
@@ -815,42 +813,6 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
     assert load_checkpoint(recipe)[1]["extra"]["adapt_options"]["word_dropout"] is None
 
 
-def test_a_dagger_round_drives_its_episodes_with_the_fine_tuned_model_and_trains_on_them(
-    adapted, tmp_path
-):
-    """``--dagger-episodes 2``: the first round's ensemble (``learner.pt``) drives one episode of
-    the new task and one of the checkpoint's own, the oracle labels them, and every member
-    trains ``--dagger-epochs`` more epochs: other weights than without the round, the same
-    again when the command runs again (resumed, nothing redone)."""
-    out = adapted[2]
-    other = tmp_path / "dagger.pt"
-    flags = ["--dagger-episodes", "2", "--dagger-epochs", "1"]
-    adapt_beside(adapted, other, *flags)
-    work = other.with_suffix(".adapt")
-    learner = Learner(work / "learner.pt", 1.0, only=True)
-    for part, tasks in (("new", {"picnic_basket"}), ("replay", set(scan_tasks(TASKS_DIR).tasks))):
-        folder = work / "dagger" / part / "train" / "episodes"
-        names = [parse_episode_name(p.stem) for p in folder.glob("*.json")]
-        assert len(names) == 1 and names[0][0] in tasks, (part, names)
-        assert learner_of(folder) == learner
-    assert (work / "dagger0.pt").is_file()
-    first, second = load_checkpoint(out)[0].state_dict(), load_checkpoint(other)[0].state_dict()
-    assert any(not torch.equal(first[k], second[k]) for k in first)
-    assert load_checkpoint(other)[1]["extra"]["adapt_options"]["dagger"] == 2
-    _, _, _, args = adapted
-    assert train([*(str(other) if a == str(out) else a for a in args), *flags]) == 0
-    again = load_checkpoint(other)[0].state_dict()
-    assert all(torch.equal(second[k], again[k]) for k in second)
-
-
-def test_a_dagger_round_takes_the_first_indices_that_give_its_count():
-    driver = Learner(Path("learner.pt"), 1.0, only=True)
-    for count in (1, 5, 20):
-        n = _driven_indices(driver, count)
-        driven = [drives(driver, "train", i) for i in range(n)]
-        assert sum(driven) == count and driven[-1]  # no index more than it needs
-
-
 def test_adapt_gives_each_member_its_recipe_rate_or_the_flag_s():
 
     recipe = {"word_dropout": 0.1, "ensemble_word_dropout": [0.6]}
@@ -898,10 +860,6 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--seed", "-1"], "--seed"),
-        (
-            ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--dagger-episodes", "-1"],
-            "--dagger-episodes must be >= 0",
-        ),
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "2"],
             "between",

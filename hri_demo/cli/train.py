@@ -62,13 +62,6 @@ def _adapt_flags(ap: ArgumentParser) -> None:
         ("--episodes", d.episodes, "training episodes of the new tasks"),
         ("--replay", d.replay, "episodes of the checkpoint's own tasks, trained on beside them"),
         ("--epochs", d.epochs, "stage-two epochs of each ensemble member"),
-        (
-            "--dagger-episodes",
-            d.dagger,
-            "then a DAgger round: episodes the fine-tuned model drives, half the new tasks', half"
-            " its own, labelled by the oracle (0: none)",
-        ),
-        ("--dagger-epochs", d.dagger_epochs, "stage-two epochs of each member after that round"),
         ("--workers", d.workers, "data-generation processes"),
     ):
         ap.add_argument(
@@ -191,8 +184,6 @@ def adapt_main(args) -> int:
         episodes=args.episodes,
         replay=args.replay,
         epochs=args.epochs,
-        dagger=args.dagger_episodes,
-        dagger_epochs=args.dagger_epochs,
         threads=args.threads,
         workers=args.workers,
         seed=0 if args.seed is None else args.seed,

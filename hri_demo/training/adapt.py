@@ -12,13 +12,6 @@ by side, one process each, as ``train`` trains an ensemble. The data go to ``OUT
 the output; running the same command again resumes: episodes on disk are kept and each member's
 epochs so far too. ``options.seed`` (``--seed``) draws the fine-tuning's batches, word masks and
 dropout; the episodes do not depend on it.
-
-With ``options.dagger`` (``--dagger-episodes N``) a DAgger round follows: the fine-tuned ensemble
-(``OUT.adapt/learner.pt``) drives the robot in N training episodes, half of them the new tasks'
-and half its own tasks' (``OUT.adapt/dagger/``), each frame labelled with the oracle's move for
-the state the learned robot reached (its own mistakes: a move it made too early, a look-alike task
-it took for the new one), and every member trains ``options.dagger_epochs`` more epochs on all the
-episodes. Those episodes depend on the seed (the learner is the seed's).
 """
 
 from __future__ import annotations
@@ -31,8 +24,7 @@ import numpy as np
 import torch
 
 from hri_demo.data.dataset import SimDataset
-from hri_demo.data.generate import Learner
-from hri_demo.data.split import drives, generate
+from hri_demo.data.split import generate
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.model.vilingmmt import (
     CHECKPOINT_ERRORS,
@@ -66,16 +58,12 @@ class AdaptOptions:
     workers: int = 2  # data-generation processes
     seed: int = 0
     word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
-    dagger: int = 0  # episodes the fine-tuned ensemble drives in a DAgger round (0: no round)
-    dagger_epochs: int = 2  # stage-two epochs of each member after the DAgger round
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
     """Write ``out``: ``checkpoint`` taught the registry's tasks ``tasks`` (see the module)."""
     if options.episodes < 1 or options.replay < 0 or options.epochs < 1:
         raise TrainingError("--episodes and --epochs must be >= 1, --replay >= 0")
-    if options.dagger < 0 or options.dagger_epochs < 1:
-        raise TrainingError("--dagger-episodes must be >= 0, --dagger-epochs >= 1")
     started = time.perf_counter()
     torch.set_num_threads(options.threads)
     try:
@@ -100,20 +88,16 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     prior = CooccurrenceCounts.from_dict(blob["prior"]) + prior_from(detected[:frames])
     cached = cache_split(members[0], data, vocab, prior, detected)
     dropouts = _word_dropouts(blob["extra"].get("train_config", {}), len(members), options)
-    seeds = np.random.default_rng(options.seed)
-    _train_members(members, work, cached, vocab, prior, options, dropouts, seeds, "member")
-    if options.dagger:
-        learner = work / "learner.pt"
-        if not learner.exists():
-            words, counts = vocab.to_json(), prior.to_dict()
-            save_checkpoint(
-                learner, members[0], words, counts, {"seed": options.seed}, False, members[1:]
-            )
-        alike = look_alike_cycle(tasks, own, scan_tasks().tasks)
-        more = _dagger_episodes(work / "dagger", learner, tasks, alike, options)
-        seen = detect_split(members[0], more)
-        cached = cached + cache_split(members[0], more, vocab, prior, seen)
-        _train_members(members, work, cached, vocab, prior, options, dropouts, seeds, "dagger")
+    rngs = np.random.default_rng(options.seed).spawn(len(members))
+    jobs = [
+        (member, i, work, cached, vocab, prior, options, dropout, rng)
+        for i, (member, dropout, rng) in enumerate(zip(members, dropouts, rngs, strict=True))
+    ]
+    if 2 <= len(members) <= options.threads:
+        _side_by_side(jobs, options.threads)
+    else:
+        for job in jobs:
+            _fine_tune(*job)
     extra = {
         **blob["extra"],
         "adapted_from": str(checkpoint),
@@ -123,84 +107,6 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     }
     save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
     return out
-
-
-def _train_members(members, work, cached, vocab, prior, options, dropouts, seeds, name) -> None:
-    """Every member's epochs of round ``name`` on ``cached`` (``member``: ``options.epochs``,
-    ``dagger``: ``options.dagger_epochs``), saved as ``work/{name}{i}.pt``; each member's random
-    stream spawned from ``seeds`` (one spawn a round, so the first round draws as without one)."""
-    epochs = options.epochs if name == "member" else options.dagger_epochs
-    rngs = seeds.spawn(len(members))
-    jobs = [
-        (member, i, work, cached, vocab, prior, options, dropout, rng, name, epochs)
-        for i, (member, dropout, rng) in enumerate(zip(members, dropouts, rngs, strict=True))
-    ]
-    if 2 <= len(members) <= options.threads:
-        _side_by_side(jobs, options.threads)
-    else:
-        for job in jobs:
-            _fine_tune(*job)
-
-
-def _dagger_episodes(
-    root: Path, learner: Path, tasks: list[str], own: list[str], options: AdaptOptions
-) -> SimDataset:
-    """The DAgger round's episodes under ``root``: ``learner`` drives ``options.dagger`` of
-    them, half cycling over ``tasks`` (``new/``) and half over ``own`` (``replay/``, names may
-    repeat; all over ``tasks`` without a replay). Only the training split's ``oracle``
-    episodes can be driven, so each part takes the first indices that give its count."""
-    driver = Learner(learner, 1.0, only=True)
-    half = options.dagger // 2 if own and options.replay else 0
-    data = None
-    for part, names, count in (("new", tasks, options.dagger - half), ("replay", own, half)):
-        if count:
-            indices = _driven_indices(driver, count)
-            generate("train", indices, root / part, options.workers, learner=driver, tasks=names)
-            more = SimDataset(root / part, "train")
-            data = more if data is None else data + more
-    return data
-
-
-def look_alike_cycle(new: list[str], own: list[str], registry: dict, slots: int = 12) -> list[str]:
-    """The DAgger round's replay tasks: ``slots`` names of ``own`` (at least one each), each
-    task one, the rest shared out (largest remainder) in proportion to how many objects it
-    shares with the ``new`` tasks (Jaccard index of the object sets), ordered so that every
-    stretch of episodes holds each share.
-
-    The mistakes a fine-tuned model makes on its own tasks are mostly a look-alike taken for the
-    new one (make_tea fetching warm_milk's mug): the states its learner reaches there are the
-    ones a DAgger round has to label, and its oracle episodes never reach them."""
-    if not own:
-        return []
-    objects = {o for t in new for o in registry[t].objects}
-    weights = []
-    for t in own:
-        theirs = set(registry[t].objects)
-        weights.append(len(objects & theirs) / len(objects | theirs))
-    spare = max(slots, len(own)) - len(own)
-    quotas = [spare * w / sum(weights) if any(weights) else spare / len(own) for w in weights]
-    counts = [int(q) for q in quotas]
-    by_remainder = sorted(range(len(own)), key=lambda i: (counts[i] - quotas[i], i))
-    for i in by_remainder[: spare - sum(counts)]:
-        counts[i] += 1
-    left = [c + 1 for c in counts]
-    order = sorted(range(len(own)), key=lambda i: (-weights[i], i))
-    cycle = []
-    while any(left):  # round robin, most alike first
-        for i in order:
-            if left[i]:
-                cycle.append(own[i])
-                left[i] -= 1
-    return cycle
-
-
-def _driven_indices(driver: Learner, count: int) -> int:
-    """How many of the training split's first episode indices ``driver`` drives ``count`` of."""
-    index = found = 0
-    while found < count:
-        found += drives(driver, "train", index)
-        index += 1
-    return index
 
 
 def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[float]:
@@ -217,9 +123,9 @@ def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[fl
 
 
 def _check_seed(work: Path, seed: int) -> None:
-    """Before any work: every member (and DAgger learner) ``work`` holds is readable and was
-    fine-tuned with this ``seed`` (a run resumes only its own seed's epochs)."""
-    for path in sorted(work.glob("*.pt")):
+    """Before any work: every member ``work`` holds is readable and was fine-tuned with this
+    ``seed`` (a run resumes only its own seed's epochs)."""
+    for path in sorted(work.glob("member*.pt")):
         try:
             done = load_checkpoint(path)[1]["extra"].get("seed", 0)
         except CHECKPOINT_ERRORS as err:
@@ -266,13 +172,13 @@ def _side_by_side(jobs: list[tuple], threads: int) -> None:
     shares = thread_shares(threads, len(jobs))
     codes = in_processes([(_fine_tune_with, (job, n)) for job, n in zip(jobs, shares, strict=True)])
     for job, code in zip(jobs, codes, strict=True):
-        member, i, work, name = *job[:3], job[9]
+        member, i, work = job[:3]
         if code:
             raise TrainingError(
                 f"{work}: member {i + 1}'s fine-tuning stopped (exit code {code}; log"
-                f" {work / f'{name}{i}.log.jsonl'}): run the same command again to resume it"
+                f" {work / f'member{i}.log.jsonl'}): run the same command again to resume it"
             )
-        member.load_state_dict(load_checkpoint(work / f"{name}{i}.pt")[0].state_dict())
+        member.load_state_dict(load_checkpoint(work / f"member{i}.pt")[0].state_dict())
 
 
 def _fine_tune_with(job: tuple, threads: int) -> None:
@@ -281,21 +187,19 @@ def _fine_tune_with(job: tuple, threads: int) -> None:
     _fine_tune(*job, position=job[1])
 
 
-def _fine_tune(
-    member, i, work, cached, vocab, prior, options, dropout, rng, name, epochs, position=None
-) -> None:
-    """Member ``i``'s ``epochs`` stage-two epochs, checkpointed after each into
-    ``work/{name}{i}.pt`` (a run that stopped resumes from the last epoch written)."""
-    path = work / f"{name}{i}.pt"
+def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, position=None) -> None:
+    """Member ``i``'s stage-two epochs, checkpointed after each into ``work/member{i}.pt``
+    (a run that stopped resumes from the last epoch written)."""
+    path = work / f"member{i}.pt"
     done = 0
     if path.exists():
         saved, blob = load_checkpoint(path)
         if saved.config.vocab_size == len(vocab):
             member.load_state_dict(saved.state_dict())
             done = blob["extra"].get("epoch", 0)
-    if done >= epochs:
+    if done >= options.epochs:
         return
-    log = TrainingLog(work / f"{name}{i}.log.jsonl", echo=False)  # a bar per member instead
+    log = TrainingLog(work / f"member{i}.log.jsonl", echo=False)  # a bar per member instead
     torch.manual_seed(int(rng.integers(2**62)))  # the model's dropout: from the one seed too
 
     def save(epoch: int) -> None:
@@ -305,7 +209,7 @@ def _fine_tune(
     train_encoder_decoder(
         member,
         cached,
-        epochs - done,
+        options.epochs - done,
         options.batch,
         options.lr,
         rng,
@@ -313,5 +217,5 @@ def _fine_tune(
         save,
         done_epochs=done,
         word_dropout=dropout,
-        bar=(f"{'member' if name == 'member' else 'DAgger member'} {i + 1}", position),
+        bar=(f"member {i + 1}", position),
     )
