@@ -1,0 +1,104 @@
+"""Which words a learned robot acts on: a task's episodes again with one sentence changed.
+
+A copy of ``--task`` with each ``--swap 'OLD=>NEW'`` applied (OLD: one of its utterances, word for
+word; NEW: what the person says instead) is written to ``--out`` under the name ``NAME_swapped``,
+and both files' ``--split`` episodes (``--seeds``) run with ``--policy``, side by side: proactive
+F1 of each, and every episode whose moves differ. An episode's seed fixes the person, the scene
+and the timing, not the task's name, so the two runs differ only in the words heard. The copy
+goes through the loader as any task file: a NEW that is another split's sentence of the same
+step is refused in one line, as ``python -m hri_demo.tasks check`` refuses it.
+
+    python benchmarks/sentence_swap.py --task examples/tasks/warm_milk.toml
+        --policy vilingmmt=runs/adapt-bench-milk/adapted.pt --split test --seeds 8
+        --swap 'A glass of warm milk sounds perfect.=>A mug of warm milk sounds perfect.'
+        [--out runs/sentence-swap]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from pathlib import Path
+
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.scoring.outcomes import Counts, decision_metrics
+from hri_demo.tasks.loader import add_task_file, load_task, user_path
+from hri_demo.tasks.schema import TaskFileError
+from hri_demo.vocab.paths import ROOT
+
+NAME = re.compile(r'^name\s*=\s*"([^"]+)"', re.MULTILINE)
+
+
+def swapped_file(task: Path, swaps: list[tuple[str, str]], out: Path) -> Path:
+    """``task``'s text with each ``(old, new)`` utterance replaced and ``_swapped`` added to
+    its name, written to ``out``; a one-line exit when an OLD is not one of its sentences."""
+    text = task.read_text(encoding="utf-8")
+    for old, new in swaps:
+        quoted = json.dumps(old, ensure_ascii=False)
+        if quoted not in text:
+            fail(f"--swap {old!r}: not a sentence of {task} (give it word for word)")
+        text = text.replace(quoted, json.dumps(new, ensure_ascii=False))
+    name = load_task(task).name
+    text, found = NAME.subn(f'name = "{name}_swapped"', text, count=1)
+    if not found:
+        fail(f'--task {task}: no name = "..." line to rename')
+    path = out / f"{name}_swapped.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def swap(text: str) -> tuple[str, str]:
+    old, sep, new = text.partition("=>")
+    if not sep or not old.strip() or not new.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: give OLD=>NEW")
+    return old.strip(), new.strip()
+
+
+def main() -> None:
+    ap = ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--task", type=Path, required=True, help="a task file")
+    ap.add_argument("--policy", default="vilingmmt", help="a policy, e.g. vilingmmt=FILE.pt")
+    ap.add_argument("--swap", type=swap, action="append", required=True, metavar="OLD=>NEW")
+    ap.add_argument("--split", default="test")
+    ap.add_argument("--seeds", type=int, default=8, help="episodes 0..N-1 of the split")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "sentence-swap")
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        original = add_task_file(user_path(args.task)).name
+        changed = add_task_file(swapped_file(user_path(args.task), args.swap, args.out)).name
+    except TaskFileError as err:
+        fail(str(err))
+    jobs = [
+        Job(t, args.policy, args.split, i) for t in (original, changed) for i in range(args.seeds)
+    ]
+    try:
+        rows = run_jobs(jobs, args.out / "results.jsonl", workers=args.workers)
+    except ValueError as err:  # a broken results file, or rows of another checkpoint
+        fail(str(err))
+    keys = {j.key(): j for j in jobs}
+    by = {
+        (keys[k].task, keys[k].index): r
+        for r in rows
+        if (k := (r["split"], r["task"], r["policy"], r["seed"])) in keys
+    }
+
+    def moves(row: dict) -> str:
+        return ", ".join(f"{m['object']} {m['outcome']}" for m in row["interventions"]) or "none"
+
+    print(f"{args.policy} on {args.split}, {args.seeds} episodes; swapped: {args.swap}")
+    for task in (original, changed):
+        ran = [by[(task, i)] for i in range(args.seeds) if by[(task, i)]["status"] == "ok"]
+        counts = sum((Counts(**r["counts"]) for r in ran), Counts())
+        print(f"{task}: F1 {decision_metrics(counts).f1 or 0.0:.3f} ({len(ran)} episodes)")
+    for i in range(args.seeds):
+        before, after = moves(by[(original, i)]), moves(by[(changed, i)])
+        if before != after:
+            print(f"episode {i}: {before}  ->  {after}")
+
+
+if __name__ == "__main__":
+    main()
