@@ -2,11 +2,12 @@
 
 A copy of ``--task`` with each ``--swap 'OLD=>NEW'`` applied (OLD: one of its utterances, word for
 word; NEW: what the person says instead) is written to ``--out`` under the name ``NAME_swapped``,
-and both files' ``--split`` episodes (``--seeds``) run with ``--policy``, side by side: proactive
-F1 of each, and every episode whose moves differ. An episode's seed fixes the person, the scene
-and the timing, not the task's name, so the two runs differ only in the words heard. The copy
-goes through the loader as any task file: a NEW that is another split's sentence of the same
-step is refused in one line, as ``python -m hri_demo.tasks check`` refuses it.
+and both files' ``--split`` episodes (``--seeds``) run with ``--policy``, side by side: proactive F1
+of each, every episode whose moves differ, and (a learned policy) the words it reads each sentence
+as, unknown words read by stem, slip or meaning. An episode's seed fixes the person, the scene and
+the timing, not the task's name, so the two runs differ only in the words heard. The copy goes
+through the loader as any task file: a NEW that is another split's sentence of the same step is
+refused in one line, as ``python -m hri_demo.tasks check`` refuses it.
 
     python benchmarks/sentence_swap.py --task examples/tasks/warm_milk.toml
         --policy vilingmmt=runs/adapt-bench-milk/adapted.pt --split test --seeds 8
@@ -23,6 +24,7 @@ from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.tasks.loader import add_task_file, load_task, user_path
 from hri_demo.tasks.schema import TaskFileError
@@ -98,6 +100,11 @@ def main() -> None:
         before, after = moves(by[(original, i)]), moves(by[(changed, i)])
         if before != after:
             print(f"episode {i}: {before}  ->  {after}")
+    policy = make_policy(args.policy)
+    if hasattr(policy, "read"):  # a learned policy: its vocabulary and word readers
+        for said in (s for pair in args.swap for s in pair):
+            words = " ".join(policy.vocab.words[i] for i in policy.read(said))
+            print(f"{args.policy} reads {said!r} as: {words}")
 
 
 if __name__ == "__main__":

@@ -1,10 +1,13 @@
 """benchmarks/sentence_swap.py: a task's episodes again with one sentence changed."""
 
 import importlib.util
+import os
 import subprocess
 import sys
 
-from hri_demo.tasks.loader import load_task
+import pytest
+
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_task
 from hri_demo.vocab.paths import ROOT
 
 WARM_MILK = ROOT / "examples" / "tasks" / "warm_milk.toml"
@@ -43,14 +46,37 @@ def test_both_files_run_the_same_episodes(tmp_path):
     assert "warm_milk: F1 0.000 (1 episodes)" in done.stdout
     assert "warm_milk_swapped: F1 0.000 (1 episodes)" in done.stdout
     assert "episode 0:" not in done.stdout  # the robot that never moves moves the same
+    assert " reads " not in done.stdout  # no words to read: not a learned policy
 
 
-def test_a_swap_it_cannot_make_is_one_line(tmp_path):
+def test_a_learned_policy_shows_how_it_reads_each_sentence(tmp_path):
+    done = run(tmp_path, "--seeds", "1", "--workers", "1", "--swap", f"{GLASS}=>Hot milk, glasses.")
+    assert done.returncode == 0, done.stderr
+    assert f"vilingmmt reads {GLASS!r} as: a glass of heat milk <unk> <unk>" in done.stdout
+    assert (
+        "vilingmmt reads 'Hot milk, glasses.' as: heat milk glass" in done.stdout
+    )  # meaning, stem
+
+
+def test_a_swap_it_cannot_make_is_one_line(tmp_path, monkeypatch, capsys):
+    main = bench().main
+    monkeypatch.setenv(TASK_FILES_VAR, os.environ.get(TASK_FILES_VAR, ""))  # undone after
     for swap, message in (
         ("Not in the file.=>x", "--swap 'Not in the file.': not a sentence of"),
         ("no arrow", "argument --swap: 'no arrow': give OLD=>NEW"),
         (f"{GLASS}=>Nothing beats hot milk at night.", "is also in"),  # its val sentence
     ):
-        done = run(tmp_path, "--swap", swap)
-        assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
-        assert len(done.stderr.strip().splitlines()) == 1 and message in done.stderr, done.stderr
+        argv = [
+            "sentence_swap.py",
+            "--task",
+            str(WARM_MILK),
+            "--swap",
+            swap,
+            "--out",
+            str(tmp_path),
+        ]
+        monkeypatch.setattr(sys, "argv", argv)
+        with pytest.raises(SystemExit) as exit_:
+            main()
+        err = capsys.readouterr().err
+        assert exit_.value.code == 2 and len(err.strip().splitlines()) == 1 and message in err, err
