@@ -8,7 +8,6 @@ import shutil
 import statistics
 from dataclasses import replace
 from pathlib import Path
-from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -44,13 +43,7 @@ from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.scoring.splits import library_files
 from hri_demo.tasks.loader import TASK_FILES_VAR, load_task
 from hri_demo.training import stages
-from hri_demo.training.adapt import (
-    AdaptOptions,
-    _word_dropouts,
-    grown_vocabulary,
-    say_shared,
-    shared_words,
-)
+from hri_demo.training.adapt import AdaptOptions, _word_dropouts
 from hri_demo.training.augment import Randomisation
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 from hri_demo.training.stages import (
@@ -820,31 +813,6 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
     assert load_checkpoint(recipe)[1]["extra"]["adapt_options"]["word_dropout"] is None
 
 
-def test_a_new_word_takes_the_old_words_near_it_but_no_name_or_opposite():
-    old = Vocabulary((*SPECIALS, "heat", "cold", "milk", "left", "the", "water"))
-    grown = grown_vocabulary(old, Vocabulary((*SPECIALS, "warm", "hot", "mug", "right")))
-    swap = {old.words[k]: grown.words[v] for k, v in shared_words(old, grown).items()}
-    assert swap["heat"] in ("warm", "hot")  # the reading "hot" would take after the adapt
-    assert "cold" not in swap  # an opposite is never said for it
-    assert not {"milk", "left"} & set(swap)  # a request names objects and places as they are
-    assert shared_words(old, old) == {}  # nothing new, nothing shared
-
-
-def test_replay_utterances_say_the_shared_word_at_the_rate(tmp_path):
-    heat, warm, the = 5, 9, 6
-    items = [SimpleNamespace(words=torch.tensor([the, heat, heat])) for _ in range(400)]
-    say_shared(items, {heat: warm}, 0.5, np.random.default_rng(0))
-    said = torch.stack([i.words for i in items])
-    assert (said[:, 0] == the).all() and set(said[:, 1:].unique().tolist()) == {heat, warm}
-    assert 0.4 < (said[:, 1:] == warm).float().mean() < 0.6
-    again = [SimpleNamespace(words=torch.tensor([the, heat, heat])) for _ in range(400)]
-    say_shared(again, {heat: warm}, 0.5, np.random.default_rng(0))
-    assert torch.equal(said, torch.stack([i.words for i in again]))  # one seed, one draw
-    none = [SimpleNamespace(words=torch.tensor([the, heat]))]
-    say_shared(none, {heat: warm}, 0.0, np.random.default_rng(0))
-    assert none[0].words.tolist() == [the, heat]
-
-
 def test_adapt_gives_each_member_its_recipe_rate_or_the_flag_s():
 
     recipe = {"word_dropout": 0.1, "ensemble_word_dropout": [0.6]}
@@ -892,10 +860,6 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--seed", "-1"], "--seed"),
-        (
-            ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--shared-words", "2"],
-            "--shared-words must be between 0 and 1",
-        ),
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "2"],
             "between",

@@ -77,15 +77,6 @@ def _adapt_flags(ap: ArgumentParser) -> None:
         " member at its own recipe's rate",
     )
 
-    ap.add_argument(
-        "--shared-words",
-        type=float,
-        metavar="P",
-        default=d.shared_words,
-        help="with --adapt: in the replay, an old word near a new one in meaning is said as it at"
-        f" rate P, so the new words are no cue to the new tasks alone (default {d.shared_words})",
-    )
-
 
 def _dropout(text: str) -> float | None:
     """``--word-dropout``: a number, or ``recipe`` (None: each member's recipe rate)."""
@@ -197,7 +188,6 @@ def adapt_main(args) -> int:
         workers=args.workers,
         seed=0 if args.seed is None else args.seed,
         word_dropout=args.word_dropout,
-        shared_words=args.shared_words,
     )
     try:
         out = adapt(args.adapt, tasks, args.out, options)

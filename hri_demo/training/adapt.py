@@ -12,13 +12,6 @@ by side, one process each, as ``train`` trains an ensemble. The data go to ``OUT
 the output; running the same command again resumes: episodes on disk are kept and each member's
 epochs so far too. ``options.seed`` (``--seed``) draws the fine-tuning's batches, word masks and
 dropout; the episodes do not depend on it.
-
-``options.shared_words`` (``--shared-words P``): a new word takes the reading of an old word near
-it in meaning, so the old tasks' held-out sentences can read as the new task's ("hot": "heat"
-before, the new "warm" after). Each old word whose nearest new word is as near as the policy's
-reader needs (:data:`SHARED_SIMILARITY`, the cosine of ``near_words=55``) is said as that new word
-in the replay's utterances at rate P (:func:`shared_words`), so the new word is no cue to the new
-task alone.
 """
 
 from __future__ import annotations
@@ -41,25 +34,15 @@ from hri_demo.model.vilingmmt import (
     save_checkpoint,
 )
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
-from hri_demo.model.word_neighbours import (
-    PLACE_WORDS,
-    may_read_as,
-    vocabulary_vectors,
-    word_vector,
-)
-from hri_demo.scoring.descriptions import readable
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
 from hri_demo.training.train import TrainingLog, build_vocabulary, in_processes, thread_shares
-from hri_demo.vocab.catalog import OBJECTS
 from hri_demo.vocab.errors import TrainingError, reason
 from hri_demo.vocab.paths import TASKS_DIR
 
 #: state-dict entries with one row per vocabulary word (the utterance and output embeddings and
 #: the tied output layer)
 VOCAB_ROWS = ("language.token.weight", "decoder.embed.token.weight", "decoder.head.weight")
-SHARED_SIMILARITY = 0.55  # the learned policy's near_words=55: the reading a word can take
-SHARED_STREAM = 7  # spawn key (under --seed) of the draws of --shared-words
 
 
 @dataclass(frozen=True)
@@ -75,15 +58,12 @@ class AdaptOptions:
     workers: int = 2  # data-generation processes
     seed: int = 0
     word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
-    shared_words: float = 0.0  # rate an old word is said as the new word near it, in the replay
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
     """Write ``out``: ``checkpoint`` taught the registry's tasks ``tasks`` (see the module)."""
     if options.episodes < 1 or options.replay < 0 or options.epochs < 1:
         raise TrainingError("--episodes and --epochs must be >= 1, --replay >= 0")
-    if not 0 <= options.shared_words <= 1:
-        raise TrainingError("--shared-words must be between 0 and 1")
     started = time.perf_counter()
     torch.set_num_threads(options.threads)
     try:
@@ -107,12 +87,6 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     frames = len(new_data)  # the new episodes' frames come first
     prior = CooccurrenceCounts.from_dict(blob["prior"]) + prior_from(detected[:frames])
     cached = cache_split(members[0], data, vocab, prior, detected)
-    if options.shared_words:
-        swap = shared_words(Vocabulary(tuple(blob["vocab"])), vocab)
-        draws = np.random.default_rng(
-            np.random.SeedSequence(options.seed, spawn_key=(SHARED_STREAM,))
-        )
-        say_shared(cached[frames:], swap, options.shared_words, draws)
     dropouts = _word_dropouts(blob["extra"].get("train_config", {}), len(members), options)
     rngs = np.random.default_rng(options.seed).spawn(len(members))
     jobs = [
@@ -133,38 +107,6 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     }
     save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
     return out
-
-
-def shared_words(old: Vocabulary, grown: Vocabulary) -> dict[int, int]:
-    """Old word id -> id of the new word of ``grown`` nearest it in meaning, for the old words
-    whose nearest new word has cosine similarity >= :data:`SHARED_SIMILARITY` and may be read
-    for it (:func:`~hri_demo.model.word_neighbours.may_read_as`: never an opposite). Object and
-    place names keep their words: a request names them ("where is the sugar?")."""
-    new = tuple(w for w in grown.words if w not in old.ids)
-    if not new:
-        return {}
-    vectors = vocabulary_vectors(new)  # (N, 384)
-    names = {w for o in OBJECTS for w in readable(o).split()} | set(PLACE_WORDS) | set(SPECIALS)
-    out = {}
-    for word in old.words:
-        if word in names:
-            continue
-        sims = vectors @ word_vector(word)  # (N,)
-        k = int(np.argmax(sims))
-        if sims[k] >= SHARED_SIMILARITY and may_read_as(word, new[k]):
-            out[old.ids[word]] = grown.ids[new[k]]
-    return out
-
-
-def say_shared(items: list, swap: dict[int, int], rate: float, rng: np.random.Generator) -> None:
-    """Each ``swap`` word of each item's utterance said as its new word with probability
-    ``rate`` (one draw per word and frame)."""
-    for item in items:
-        ids = item.words.tolist()
-        draws = rng.random(len(ids))
-        said = [swap.get(i, i) if d < rate else i for i, d in zip(ids, draws, strict=True)]
-        if said != ids:
-            item.words = torch.tensor(said, dtype=item.words.dtype)
 
 
 def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[float]:
