@@ -1,13 +1,14 @@
 """Which words a learned robot acts on: a task's episodes again with one sentence changed.
 
 A copy of ``--task`` with each ``--swap 'OLD=>NEW'`` applied (OLD: one of its utterances, word for
-word; NEW: what the person says instead) is written to ``--out`` under the name ``NAME_swapped``,
-and both files' ``--split`` episodes (``--seeds``) run with ``--policy``, side by side: proactive F1
-of each, every episode whose moves differ, and (a learned policy) the words it reads each sentence
-as, unknown words read by stem, slip or meaning. An episode's seed fixes the person, the scene and
-the timing, not the task's name, so the two runs differ only in the words heard. The copy goes
-through the loader as any task file: a NEW that is another split's sentence of the same step is
-refused in one line, as ``python -m hri_demo.tasks check`` refuses it.
+word; NEW: what the person says instead) is written to ``--out`` under the name ``NAME_swap_HASH``
+(the swaps' digest: another swap is another task, never the rows of an earlier run), and both files'
+``--split`` episodes (``--seeds``) run with ``--policy``, side by side: proactive F1 of each, every
+episode whose moves differ, and (a learned policy) the words it reads each sentence as, unknown
+words read by stem, slip or meaning. An episode's seed fixes the person, the scene and the timing,
+not the task's name, so the two runs differ only in the words heard. The copy goes through the
+loader as any task file: a NEW that is another split's sentence of the same step is refused in one
+line, as ``python -m hri_demo.tasks check`` refuses it.
 
     python benchmarks/sentence_swap.py --task examples/tasks/warm_milk.toml
         --policy vilingmmt=runs/adapt-bench-milk/adapted.pt --split test --seeds 8
@@ -18,14 +19,17 @@ refused in one line, as ``python -m hri_demo.tasks check`` refuses it.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import re
 from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
+from hri_demo.scoring.splits import SPLITS
 from hri_demo.tasks.loader import add_task_file, load_task, user_path
 from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.paths import ROOT
@@ -34,7 +38,7 @@ NAME = re.compile(r'^name\s*=\s*"([^"]+)"', re.MULTILINE)
 
 
 def swapped_file(task: Path, swaps: list[tuple[str, str]], out: Path) -> Path:
-    """``task``'s text with each ``(old, new)`` utterance replaced and ``_swapped`` added to
+    """``task``'s text with each ``(old, new)`` utterance replaced and ``_swap_HASH`` added to
     its name, written to ``out``; a one-line exit when an OLD is not one of its sentences."""
     text = task.read_text(encoding="utf-8")
     for old, new in swaps:
@@ -42,11 +46,12 @@ def swapped_file(task: Path, swaps: list[tuple[str, str]], out: Path) -> Path:
         if quoted not in text:
             fail(f"--swap {old!r}: not a sentence of {task} (give it word for word)")
         text = text.replace(quoted, json.dumps(new, ensure_ascii=False))
-    name = load_task(task).name
-    text, found = NAME.subn(f'name = "{name}_swapped"', text, count=1)
+    digest = hashlib.sha256(json.dumps(swaps).encode()).hexdigest()[:8]
+    name = f"{load_task(task).name[:48]}_swap_{digest}"
+    text, found = NAME.subn(f'name = "{name}"', text, count=1)
     if not found:
         fail(f'--task {task}: no name = "..." line to rename')
-    path = out / f"{name}_swapped.toml"
+    path = out / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return path
 
@@ -63,11 +68,17 @@ def main() -> None:
     ap.add_argument("--task", type=Path, required=True, help="a task file")
     ap.add_argument("--policy", default="vilingmmt", help="a policy, e.g. vilingmmt=FILE.pt")
     ap.add_argument("--swap", type=swap, action="append", required=True, metavar="OLD=>NEW")
-    ap.add_argument("--split", default="test")
+    ap.add_argument("--split", choices=SPLITS, default="test")
     ap.add_argument("--seeds", type=int, default=8, help="episodes 0..N-1 of the split")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "sentence-swap")
     args = ap.parse_args()
+    if args.seeds < 1 or args.workers < 1:
+        fail("--seeds and --workers must be >= 1")
+    try:
+        policy = make_policy(args.policy)
+    except UnknownPolicyError as err:
+        fail(f"--policy: {err}")
     args.out.mkdir(parents=True, exist_ok=True)
     try:
         original = add_task_file(user_path(args.task)).name
@@ -89,6 +100,8 @@ def main() -> None:
     }
 
     def moves(row: dict) -> str:
+        if row["status"] != "ok":
+            return f"not run ({row['status']})"
         return ", ".join(f"{m['object']} {m['outcome']}" for m in row["interventions"]) or "none"
 
     print(f"{args.policy} on {args.split}, {args.seeds} episodes; swapped: {args.swap}")
@@ -100,7 +113,6 @@ def main() -> None:
         before, after = moves(by[(original, i)]), moves(by[(changed, i)])
         if before != after:
             print(f"episode {i}: {before}  ->  {after}")
-    policy = make_policy(args.policy)
     if hasattr(policy, "read"):  # a learned policy: its vocabulary and word readers
         for said in (s for pair in args.swap for s in pair):
             words = " ".join(policy.vocab.words[i] for i in policy.read(said))

@@ -2,6 +2,7 @@
 
 import importlib.util
 import os
+import re
 import subprocess
 import sys
 
@@ -25,7 +26,9 @@ def test_the_copy_says_the_new_sentence_under_a_name_of_its_own(tmp_path):
     new = 'A mug of warm milk, "warm" and sweet.'  # quotes survive the TOML string
     path = bench().swapped_file(WARM_MILK, [(GLASS, new)], tmp_path)
     original, copy = load_task(WARM_MILK), load_task(path)
-    assert copy.name == "warm_milk_swapped" and path.name == "warm_milk_swapped.toml"
+    assert copy.name.startswith("warm_milk_swap_") and path.name == f"{copy.name}.toml"
+    other = bench().swapped_file(WARM_MILK, [(GLASS, "Milk.")], tmp_path)
+    assert load_task(other).name != copy.name  # another swap, another task: no stale rows
     assert [s.test_utterances for s in copy.steps if s.id == "get_milk"] == [(new,)]
     rest = [(s.id, s.utterances, s.val_utterances) for s in copy.steps]
     assert rest == [(s.id, s.utterances, s.val_utterances) for s in original.steps]
@@ -44,7 +47,7 @@ def test_both_files_run_the_same_episodes(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert "warm_milk: F1 0.000 (1 episodes)" in done.stdout
-    assert "warm_milk_swapped: F1 0.000 (1 episodes)" in done.stdout
+    assert re.search(r"warm_milk_swap_[0-9a-f]{8}: F1 0.000 \(1 episodes\)", done.stdout)
     assert "episode 0:" not in done.stdout  # the robot that never moves moves the same
     assert " reads " not in done.stdout  # no words to read: not a learned policy
 
