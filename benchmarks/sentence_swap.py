@@ -26,6 +26,7 @@ from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.harness.summary import row_key
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
@@ -92,12 +93,8 @@ def main() -> None:
         rows = run_jobs(jobs, args.out / "results.jsonl", workers=args.workers)
     except ValueError as err:  # a broken results file, or rows of another checkpoint
         fail(str(err))
-    keys = {j.key(): j for j in jobs}
-    by = {
-        (keys[k].task, keys[k].index): r
-        for r in rows
-        if (k := (r["split"], r["task"], r["policy"], r["seed"])) in keys
-    }
+    last = {row_key(r): r for r in rows}  # the row each job wrote last
+    by = {(j.task, j.index): last[j.key()] for j in jobs}
 
     def moves(row: dict) -> str:
         if row["status"] != "ok":

@@ -64,20 +64,16 @@ def test_a_learned_policy_shows_how_it_reads_each_sentence(tmp_path):
 def test_a_swap_it_cannot_make_is_one_line(tmp_path, monkeypatch, capsys):
     main = bench().main
     monkeypatch.setenv(TASK_FILES_VAR, os.environ.get(TASK_FILES_VAR, ""))  # undone after
-    for swap, message in (
-        ("Not in the file.=>x", "--swap 'Not in the file.': not a sentence of"),
-        ("no arrow", "argument --swap: 'no arrow': give OLD=>NEW"),
-        (f"{GLASS}=>Nothing beats hot milk at night.", "is also in"),  # its val sentence
+    for swap, flags, message in (
+        ("Not in the file.=>x", [], "--swap 'Not in the file.': not a sentence of"),
+        ("no arrow", [], "argument --swap: 'no arrow': give OLD=>NEW"),
+        (f"{GLASS}=>Nothing beats hot milk at night.", [], "is also in"),  # its val sentence
+        (f"{GLASS}=>x", ["--policy", "nope"], "error: --policy: "),
+        (f"{GLASS}=>x", ["--seeds", "0"], "--seeds and --workers must be >= 1"),
+        (f"{GLASS}=>x", ["--split", "nope"], "argument --split: invalid choice"),
     ):
-        argv = [
-            "sentence_swap.py",
-            "--task",
-            str(WARM_MILK),
-            "--swap",
-            swap,
-            "--out",
-            str(tmp_path),
-        ]
+        argv = ["sentence_swap.py", "--task", str(WARM_MILK), "--swap", swap, *flags]
+        argv += ["--out", str(tmp_path)]
         monkeypatch.setattr(sys, "argv", argv)
         with pytest.raises(SystemExit) as exit_:
             main()
