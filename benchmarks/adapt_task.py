@@ -43,8 +43,7 @@ from hri_demo.vocab.paths import POLICIES_DIR, ROOT, TASKS_DIR
 
 
 def f1(rows: list[dict]) -> float:
-    counts = sum((Counts(**r["counts"]) for r in rows if r["status"] == "ok"), Counts())
-    return decision_metrics(counts).f1 or 0.0
+    return decision_metrics(Counts.of_rows(r for r in rows if r["status"] == "ok")).f1 or 0.0
 
 
 def evaluate(policy: str, tasks: list[str], split: str, seeds: int, results: Path) -> list[dict]:

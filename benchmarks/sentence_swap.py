@@ -104,8 +104,8 @@ def main() -> None:
     print(f"{args.policy} on {args.split}, {args.seeds} episodes; swapped: {args.swap}")
     for task in (original, changed):
         ran = [by[(task, i)] for i in range(args.seeds) if by[(task, i)]["status"] == "ok"]
-        counts = sum((Counts(**r["counts"]) for r in ran), Counts())
-        print(f"{task}: F1 {decision_metrics(counts).f1 or 0.0:.3f} ({len(ran)} episodes)")
+        f1 = decision_metrics(Counts.of_rows(ran)).f1 or 0.0
+        print(f"{task}: F1 {f1:.3f} ({len(ran)} episodes)")
     for i in range(args.seeds):
         before, after = moves(by[(original, i)]), moves(by[(changed, i)])
         if before != after:

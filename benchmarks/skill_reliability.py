@@ -60,7 +60,7 @@ def report(policy: str, split: str, rows: list[dict]) -> None:
     every = skills(ok)
     correct = [s for s in every if s["outcome"] == "correct"]
     results = [s["result"] for s in correct]
-    metrics = decision_metrics(sum((Counts(**r["counts"]) for r in ok), Counts()))
+    metrics = decision_metrics(Counts.of_rows(ok))
     summary = metrics.execution_success  # the summary's definition (unfinished left out)
     counted = sum(r == "ok" for r in results) / len(results) if results else float("nan")
     print(

@@ -50,7 +50,7 @@ def test_summary_equals_a_recomputation_from_the_rows(full):
     assert summarize(rows) == summary
     for policy in ("oracle", "reactive", "none"):
         mine = [r for r in rows if r["policy"] == policy]
-        counts = sum((Counts(**r["counts"]) for r in mine), Counts())
+        counts = Counts.of_rows(mine)
         metrics = decision_metrics(counts)
         s = summary["test"][policy]
         assert (s["precision"], s["recall"], s["f1"]) == (

@@ -59,7 +59,7 @@ def rows():
 
 
 def _f1(rows, policy):
-    counts = sum((Counts(**r["counts"]) for r in rows if r["policy"] == policy), Counts())
+    counts = Counts.of_rows(r for r in rows if r["policy"] == policy)
     return decision_metrics(counts).f1, counts
 
 

@@ -1,5 +1,6 @@
 """Tests for hri_demo.scoring.outcomes on hand-made timelines (seconds of simulation time)."""
 
+import dataclasses
 import json
 import math
 
@@ -287,6 +288,8 @@ def test_counts_sum_forms_agree():
     assert sum([a, b]) == Counts.total([a, b]) == a + b
     assert (a + b).missed == 2 and (a + b).interventions == 3
     assert Counts.total([]) == Counts()
+    rows = [{"counts": dataclasses.asdict(c), "status": "ok"} for c in (a, b)]
+    assert Counts.of_rows(rows) == a + b and Counts.of_rows([]) == Counts()
 
 
 # --- serialization ------------------------------------------------------------------------------

@@ -73,10 +73,7 @@ def paired_gap(
     ta, tb = _tallies(rows_a), _tallies(rows_b)
     draws = rng.integers(0, len(ta), size=(resamples, len(ta)))  # (R, N) episode indices
     diff = _f1(ta[draws].sum(axis=1)) - _f1(tb[draws].sum(axis=1))  # (R,)
-    f1 = [
-        decision_metrics(sum((Counts(**r["counts"]) for r in x), Counts())).f1
-        for x in (rows_a, rows_b)
-    ]
+    f1 = [decision_metrics(Counts.of_rows(x)).f1 for x in (rows_a, rows_b)]
     low, high = np.percentile(diff, [2.5, 97.5])
     return PairedGap(
         episodes=len(ta),

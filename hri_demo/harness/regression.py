@@ -39,7 +39,7 @@ def recorded_rows(path: Path = RESULTS_JSON) -> dict[tuple, dict]:
 
 
 def _aggregate(rows: list[dict]) -> tuple[float | None, float | None]:
-    counts = sum((Counts(**r["counts"]) for r in rows), Counts())
+    counts = Counts.of_rows(rows)
     bleus = [r["bleu4"] for r in rows if r["bleu4"] is not None]
     return decision_metrics(counts).f1, statistics.fmean(bleus) if bleus else None
 

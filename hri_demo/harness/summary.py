@@ -55,7 +55,7 @@ def _speedups(rows: list[dict]) -> dict[tuple, float | None]:
 
 def _policy_summary(rows: list[dict], speedups: dict) -> dict:
     ok = [r for r in rows if r["status"] == "ok"]
-    counts = sum((Counts(**r["counts"]) for r in ok), Counts())
+    counts = Counts.of_rows(ok)
     metrics = decision_metrics(counts)
     captions = [c for r in ok for c in r["captions"]]
     describes = bool(captions) and captions[0]["generated"] is not None

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -173,6 +173,11 @@ class Counts:
     def total(cls, counts: Iterable[Counts]) -> Counts:
         """Sum of several counts (micro average: sum first, then :func:`decision_metrics`)."""
         return sum(counts, cls())
+
+    @classmethod
+    def of_rows(cls, rows: Iterable[Mapping]) -> Counts:
+        """Sum of result rows' ``"counts"`` (the harness's episode rows; filter them first)."""
+        return cls.total(cls(**r["counts"]) for r in rows)
 
     def __add__(self, other: Counts) -> Counts:
         if not isinstance(other, Counts):
