@@ -74,8 +74,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "sentence-swap")
     args = ap.parse_args()
-    if args.seeds < 1 or args.workers < 1:
-        fail("--seeds and --workers must be >= 1")
+    for flag, value in (("--seeds", args.seeds), ("--workers", args.workers)):
+        if value < 1:
+            fail(f"{flag}: must be >= 1, got {value}")
     try:
         policy = make_policy(args.policy)
     except UnknownPolicyError as err:

@@ -30,7 +30,8 @@ def test_task_completes_alone_and_with_the_oracle(task, seed):
 
 
 def test_run_make_tea_with_the_oracle(tmp_path):
-    """The demo: at least three correct interventions, skipped steps, faster than alone."""
+    """The demo: at least three correct interventions, skipped steps, faster than alone; nothing
+    on stderr."""
     out = tmp_path / "tea"
     cmd = [
         sys.executable,
@@ -50,6 +51,7 @@ def test_run_make_tea_with_the_oracle(tmp_path):
     (out / "attention.json").write_text("[]\n")
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # no banner or codec note, from the video's processes either
     assert proc.stdout.splitlines()[-1] == f"wrote {out}/: episode.json, timeline.txt, video.webm"
     assert not (out / "attention").exists() and not (out / "attention.json").exists()
     record = json.loads((out / "episode.json").read_text())

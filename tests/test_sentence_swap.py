@@ -69,7 +69,7 @@ def test_a_swap_it_cannot_make_is_one_line(tmp_path, monkeypatch, capsys):
         ("no arrow", [], "argument --swap: 'no arrow': give OLD=>NEW"),
         (f"{GLASS}=>Nothing beats hot milk at night.", [], "is also in"),  # its val sentence
         (f"{GLASS}=>x", ["--policy", "nope"], "error: --policy: "),
-        (f"{GLASS}=>x", ["--seeds", "0"], "--seeds and --workers must be >= 1"),
+        (f"{GLASS}=>x", ["--seeds", "0"], "--seeds: must be >= 1, got 0"),
         (f"{GLASS}=>x", ["--split", "nope"], "argument --split: invalid choice"),
     ):
         argv = ["sentence_swap.py", "--task", str(WARM_MILK), "--swap", swap, *flags]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, results_or_fail
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible, results_or_fail
 from hri_demo.harness.breakdown import (
     breakdown,
     facts_markdown,
@@ -27,6 +27,7 @@ def _pair(text: str) -> tuple[str, str]:
     return task, obj
 
 
+@interruptible()
 def main(argv=None) -> int:
     ap = ArgumentParser(prog="python -m hri_demo.breakdown", description=__doc__)
     ap.add_argument("--eval", type=Path, required=True, help="a folder evaluate wrote")

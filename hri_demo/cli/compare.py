@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, fail, results_or_fail
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible, results_or_fail
 from hri_demo.harness.paired import paired_gap, shared_episodes
 from hri_demo.harness.summary import latest_rows
 
@@ -25,6 +25,7 @@ def _rows(folders: list[Path]) -> list[dict]:
     return latest_rows(rows)
 
 
+@interruptible()
 def main(argv=None) -> int:
     ap = ArgumentParser(prog="python -m hri_demo.compare", description=__doc__)
     ap.add_argument("--eval", type=Path, action="append", required=True, metavar="DIR")

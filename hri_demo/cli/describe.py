@@ -15,7 +15,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, checkpoint_message, fail, file_or_fail
+from hri_demo.cli.errors import (
+    ArgumentParser,
+    checkpoint_message,
+    fail,
+    file_or_fail,
+    interruptible,
+)
 from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
 from hri_demo.model.word_neighbours import EmbeddingMissingError
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
@@ -61,6 +67,7 @@ def video_frames(path: Path):
         fail(f"--video {path}: no frames could be read")
 
 
+@interruptible()
 def main(argv=None) -> int:
     ap = ArgumentParser(prog="python -m hri_demo.describe", description=__doc__)
     src = ap.add_mutually_exclusive_group(required=True)

@@ -8,32 +8,19 @@ an error must be the only line on stderr.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
+import signal
 import sys
 import tempfile
-from contextlib import contextmanager
+import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
+from hri_demo.vocab.quiet import quiet_stderr
 
-@contextmanager
-def _quiet_stderr():
-    """File descriptor 2 sent to /dev/null (C code writes there, past ``sys.stderr``)."""
-    try:
-        saved = os.dup(2)
-    except OSError:  # no stderr at all: nothing to hold back
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-with _quiet_stderr():
+with quiet_stderr():
     import pybullet  # noqa: F401 - imported first for its banner; the package imports it below
 
 from hri_demo.harness.batch import read_rows  # noqa: E402
@@ -44,6 +31,45 @@ from hri_demo.vocab.errors import CheckpointError, reason  # noqa: E402
 def fail(message: str, code: int = 2) -> NoReturn:
     print(f"error: {' '.join(str(message).split())}", file=sys.stderr)
     raise SystemExit(code)
+
+
+#: the second half of the interrupt line of a command that resumes (``interruptible``)
+RESUMES = "what was finished is kept; the same command goes on from there"
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the command is (as Ctrl-C raises ``KeyboardInterrupt``)."""
+
+
+def _terminated(signum, frame) -> NoReturn:
+    raise Terminated
+
+
+def interruptible(kept: str | None = None) -> Callable:
+    """Decorates a command's ``main(argv)``: Ctrl-C (SIGINT) or SIGTERM end it with one line,
+    ``error: interrupted`` and ``kept`` (what stays and how to go on), exit code 130 or 143,
+    never a traceback. SIGTERM is raised like Ctrl-C, so the command's ``with`` blocks stop its
+    workers (``hri_demo.vocab.processes``) and close its files before it ends."""
+
+    def wrap(main: Callable) -> Callable:
+        @functools.wraps(main)
+        def run(argv=None):
+            main_thread = threading.current_thread() is threading.main_thread()
+            before = signal.signal(signal.SIGTERM, _terminated) if main_thread else None
+            try:
+                return main(argv)
+            except KeyboardInterrupt as err:
+                signal_name, code = (
+                    ("SIGTERM", 143) if isinstance(err, Terminated) else ("Ctrl-C", 130)
+                )
+                fail(f"interrupted ({signal_name})" + (f": {kept}" if kept else ""), code)
+            finally:
+                if main_thread:
+                    signal.signal(signal.SIGTERM, before)
+
+        return run
+
+    return wrap
 
 
 class ArgumentParser(argparse.ArgumentParser):

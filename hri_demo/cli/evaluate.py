@@ -12,7 +12,14 @@ import sys
 from pathlib import Path
 
 from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
-from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail, results_or_fail
+from hri_demo.cli.errors import (
+    RESUMES,
+    ArgumentParser,
+    fail,
+    folder_or_fail,
+    interruptible,
+    results_or_fail,
+)
 from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.harness.ray_backend import RayStartError
@@ -122,6 +129,7 @@ def build_parser() -> ArgumentParser:
     return ap
 
 
+@interruptible(RESUMES)
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     names = resolve_tasks(args.tasks, scan_or_fail(), "--tasks")

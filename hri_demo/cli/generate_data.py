@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import RESUMES, ArgumentParser, fail, interruptible
 from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.data.split import DEFAULT_EPISODES, generate, learner_from
 from hri_demo.scoring.splits import SPLITS
@@ -72,6 +72,7 @@ def _learner_flags(ap: ArgumentParser) -> None:
     )
 
 
+@interruptible(RESUMES)
 def main(argv=None) -> int:
     ap = parser()
     add_backend_flags(ap)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible
 from hri_demo.scoring.splits import task_splits
 from hri_demo.tasks.generator import (
     LIBRARY_COUNT,
@@ -45,6 +45,7 @@ def parse_args(argv):
     return args
 
 
+@interruptible()
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:

@@ -23,7 +23,7 @@ from urllib.parse import urlsplit
 
 import torch
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible
 from hri_demo.cli.run import add_seed_flags, resolve_seed
 from hri_demo.harness.play import PlayOptions, PlaySession, SessionFileError, replay
 from hri_demo.harness.timeline import format_summary
@@ -347,6 +347,7 @@ def paired_lines(a: dict, b: dict) -> list[str]:
     return [head, *(f"{name:<24}{num(x):>14}{num(y):>14}" for name, x, y in rows)]
 
 
+@interruptible()
 def main(argv=None) -> int:
     try:
         tasks = load_tasks()

@@ -12,7 +12,13 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail, results_or_fail
+from hri_demo.cli.errors import (
+    ArgumentParser,
+    checkpoint_or_fail,
+    fail,
+    interruptible,
+    results_or_fail,
+)
 from hri_demo.harness.report import find_runs, write_report
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.policies.registry import learned_policies
@@ -64,6 +70,7 @@ def default_checkpoint(summary: dict) -> Path | None:
     return shipped.get("vilingmmt")
 
 
+@interruptible()
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     summary = read_summary(args.eval)

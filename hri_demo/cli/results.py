@@ -17,7 +17,13 @@ import statistics
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail, results_or_fail
+from hri_demo.cli.errors import (
+    ArgumentParser,
+    checkpoint_or_fail,
+    fail,
+    interruptible,
+    results_or_fail,
+)
 from hri_demo.data.dataset import SimDataset
 from hri_demo.harness.regression import compact_row
 from hri_demo.harness.summary import latest_rows, summarize, to_markdown
@@ -275,6 +281,7 @@ def build_parser() -> ArgumentParser:
     return ap
 
 
+@interruptible()
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     rows = latest_rows(results_or_fail(args.eval))

@@ -12,7 +12,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail
+from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail, interruptible
 from hri_demo.cli.tasks import resolve_task, scan_or_fail
 from hri_demo.harness.batch import set_threads
 from hri_demo.harness.episode import DEFAULT_VIDEO_FPS, VIEWS, add_speedup, run_episode
@@ -109,6 +109,7 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     return args
 
 
+@interruptible()
 def main(argv=None) -> int:
     scan = scan_or_fail()
     args = parse_args(argv, list(scan.tasks))

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible
 from hri_demo.tasks.cues import cue_step
 from hri_demo.tasks.loader import (
     TaskScan,
@@ -116,6 +116,7 @@ def listing(scan: TaskScan) -> list[str]:
     return lines
 
 
+@interruptible()
 def main(argv=None) -> int:
     ap = ArgumentParser(prog="python -m hri_demo.tasks", description=__doc__)
     commands = ap.add_subparsers(dest="command", required=True, metavar="{check,list}")

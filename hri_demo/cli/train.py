@@ -16,7 +16,14 @@ import json
 from argparse import ArgumentTypeError
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail, file_or_fail
+from hri_demo.cli.errors import (
+    RESUMES,
+    ArgumentParser,
+    checkpoint_or_fail,
+    fail,
+    file_or_fail,
+    interruptible,
+)
 from hri_demo.cli.tasks import resolve_tasks
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.adapt import AdaptOptions, adapt
@@ -137,6 +144,7 @@ RECIPE_FLAGS = (
 )
 
 
+@interruptible(RESUMES)
 def main(argv=None) -> int:
     ap = parser()
     args = ap.parse_args(argv)

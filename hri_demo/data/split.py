@@ -9,7 +9,6 @@ folder never mixes episodes of two looks, generator versions, learners or task l
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from tqdm import tqdm
@@ -32,6 +31,7 @@ from hri_demo.tasks.loader import load_tasks
 from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.errors import DataError, reason
 from hri_demo.vocab.paths import RUNS_DIR
+from hri_demo.vocab.processes import worker_pool
 
 #: default randomise_look per split (the default training recipe's data); 0 for the others
 DEFAULT_RANDOMISE_LOOK = {"train": 0.5}
@@ -47,14 +47,15 @@ def generate(
     learner: Learner | None = None,
     map_jobs: Callable[[Callable, Iterable], Iterator] | None = None,
     tasks: list[str] | None = None,
+    label: str | None = None,
 ) -> dict:
     """Write the first ``episodes`` episodes of ``split`` (default :data:`DEFAULT_EPISODES`)
     under ``out/split/episodes`` with ``workers`` processes, those of ``learner.only`` alone;
     ``randomise_look``: the share of episodes whose look is randomised (default
     :data:`DEFAULT_RANDOMISE_LOOK`); ``map_jobs(fn, jobs)``: where the episodes run (by default
     ``workers`` worker processes here; ``hri_demo.harness`` has a Ray one); ``tasks``: the tasks
-    episodes cycle through (default: every task of the registry). Returns the split's dataset
-    card."""
+    episodes cycle through (default: every task of the registry); ``label``: the progress bar's
+    name (default the split's). Returns the split's dataset card."""
     if split not in SPLITS:
         raise DataError(f"--split {split!r}: use one of {', '.join(SPLITS)}")
     look = DEFAULT_RANDOMISE_LOOK.get(split, 0.0) if randomise_look is None else randomise_look
@@ -71,7 +72,7 @@ def generate(
         for i in range(episodes)
         if not (learner and learner.only) or drives(learner, split, i)
     ]
-    run_jobs(jobs, folder, split, workers, map_jobs)
+    run_jobs(jobs, folder, label or split, workers, map_jobs)
     return write_card(out / split)
 
 
@@ -91,8 +92,9 @@ def learner_from(checkpoint: Path, share: float = 0.5, only: bool = False) -> Le
 
 
 def check_sizes(episodes: int, workers: int, look: float) -> None:
-    if episodes < 1 or workers < 1:
-        raise DataError("--episodes and --workers must be >= 1")
+    for flag, value in (("--episodes", episodes), ("--workers", workers)):
+        if value < 1:
+            raise DataError(f"{flag}: must be >= 1, got {value}")
     if not 0 <= look <= 1:
         raise DataError("--randomise-look must be between 0 and 1")
 
@@ -152,10 +154,11 @@ def _write(job: tuple) -> Path:
     return write_episode(*job)
 
 
-def run_jobs(jobs: list[tuple], folder: Path, split: str, workers: int, map_jobs=None) -> None:
-    """Write the episodes of ``jobs`` not yet in ``folder``, with a progress bar over all."""
+def run_jobs(jobs: list[tuple], folder: Path, label: str, workers: int, map_jobs=None) -> None:
+    """Write the episodes of ``jobs`` not yet in ``folder``, with a progress bar over all named
+    ``label``."""
     todo = [j for j in jobs if not (folder / f"{episode_name(j[1], j[3])}.json").exists()]
-    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=split, unit="ep") as bar:
+    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=label, unit="ep") as bar:
         if map_jobs is not None:
             for _ in map_jobs(_write, todo):
                 bar.update()
@@ -164,6 +167,6 @@ def run_jobs(jobs: list[tuple], folder: Path, split: str, workers: int, map_jobs
                 _write(job)
                 bar.update()
         else:
-            with ProcessPoolExecutor(workers) as pool:
+            with worker_pool(workers) as pool:
                 for _ in pool.map(_write, todo):
                     bar.update()

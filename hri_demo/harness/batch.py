@@ -22,7 +22,7 @@ import multiprocessing
 import os
 import traceback
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -36,6 +36,7 @@ from hri_demo.scoring.splits import episode_seed
 from hri_demo.tasks.loader import TASK_FILES_VAR, added_task_files
 from hri_demo.vocab import paths as locations
 from hri_demo.vocab.errors import reason
+from hri_demo.vocab.processes import worker_pool
 
 #: ``map_jobs(fn, jobs)``: ``fn(job)`` for every job, somewhere, each result yielded as it
 #: finishes (in any order). ``fn`` is a module-level function (it may be sent to a worker).
@@ -241,8 +242,7 @@ def process_map(workers: int, threads: int = 1) -> MapJobs:
             return
         context = multiprocessing.get_context("forkserver")
         start = (threads, os.environ.get(TASK_FILES_VAR, ""))
-        pool = ProcessPoolExecutor(workers, context, initializer=_start_worker, initargs=start)
-        with pool:
+        with worker_pool(workers, context, _start_worker, start) as pool:
             for future in as_completed([pool.submit(fn, j) for j in jobs]):
                 yield future.result()
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from hri_demo.sim import mirror
 from hri_demo.sim.camera import OverviewCamera
+from hri_demo.vocab.quiet import quiet_stderr
 
 SCALE = 2  # policy view: each camera pixel becomes SCALE x SCALE video pixels
 CAPTION_HEIGHT = 44  # px of caption strip under the policy view
@@ -53,7 +54,8 @@ class _WebmWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.width, self.height = frame_size
         fourcc = cv2.VideoWriter_fourcc(*"VP80")
-        self._writer = cv2.VideoWriter(str(self.path), fourcc, fps, (self.width, self.height))
+        with quiet_stderr():  # OpenCV notes that WebM keeps no codec tag ("VP80"): noise
+            self._writer = cv2.VideoWriter(str(self.path), fourcc, fps, (self.width, self.height))
         if not self._writer.isOpened():
             raise RuntimeError(f"{self.path}: OpenCV cannot write WebM/VP8 video here")
         self.frames = 0
@@ -192,6 +194,16 @@ def _section(img: np.ndarray, title: str, body: str, y: int) -> int:
     return y + 4
 
 
+#: the overview renderer's program: pybullet imported first, its build-time banner held back
+RENDERER = (
+    "from hri_demo.vocab.quiet import quiet_stderr\n"
+    "with quiet_stderr():\n"
+    "    import pybullet\n"
+    "from hri_demo.harness.video import _render\n"
+    "_render()\n"
+)
+
+
 class OverviewRecorder:
     """Records an episode from the overview camera: one frame after each decision step.
 
@@ -207,7 +219,7 @@ class OverviewRecorder:
         self.env, self.path = env, Path(path)
         world = env.state.world
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        command = [sys.executable, "-c", "from hri_demo.harness.video import _render; _render()"]
+        command = [sys.executable, "-c", RENDERER]
         self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         self._frames: queue.Queue = queue.Queue()
         self._feeder = threading.Thread(target=self._feed, name="overview-feeder", daemon=True)

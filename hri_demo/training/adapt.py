@@ -62,8 +62,10 @@ class AdaptOptions:
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
     """Write ``out``: ``checkpoint`` taught the registry's tasks ``tasks`` (see the module)."""
-    if options.episodes < 1 or options.replay < 0 or options.epochs < 1:
-        raise TrainingError("--episodes and --epochs must be >= 1, --replay >= 0")
+    least = (("--episodes", options.episodes, 1), ("--epochs", options.epochs, 1))
+    for flag, value, low in (*least, ("--replay", options.replay, 0)):
+        if value < low:
+            raise TrainingError(f"{flag}: must be >= {low}, got {value}")
     started = time.perf_counter()
     torch.set_num_threads(options.threads)
     try:
@@ -75,10 +77,10 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     own = [t for t in scan_tasks(TASKS_DIR).tasks if t not in tasks]  # the tasks it knows
     work = out.with_name(out.stem + ".adapt")
     _check_seed(work, options.seed)
-    new_data = _generate(work / "new", tasks, options.episodes, options.workers)
+    new_data = _generate(work / "new", tasks, options.episodes, options.workers, "new tasks")
     data = new_data
     if options.replay:
-        data = new_data + _generate(work / "replay", own, options.replay, options.workers)
+        data = new_data + _generate(work / "replay", own, options.replay, options.workers, "replay")
     vocab = grown_vocabulary(Vocabulary(tuple(blob["vocab"])), build_vocabulary(data))
     members = [grown(m, len(vocab)) for m in load_members(model, blob)]
     for member in members[1:]:
@@ -139,8 +141,8 @@ def _check_seed(work: Path, seed: int) -> None:
             )
 
 
-def _generate(root: Path, tasks: list[str], episodes: int, workers: int) -> SimDataset:
-    generate("train", episodes, root, workers, tasks=tasks)
+def _generate(root: Path, tasks: list[str], episodes: int, workers: int, label: str) -> SimDataset:
+    generate("train", episodes, root, workers, tasks=tasks, label=label)
     return SimDataset(root, "train")
 
 

@@ -54,6 +54,7 @@ from hri_demo.training.stages import (
     train_encoder_decoder,
 )
 from hri_demo.vocab.errors import HriError, TrainingError, reason
+from hri_demo.vocab.processes import ignore_interrupt, stop_processes
 
 
 @dataclass(frozen=True)
@@ -227,17 +228,23 @@ def side_by_side(options: Options, members: list[TrainConfig]) -> bool:
 def in_processes(calls: list[tuple[Callable, tuple]]) -> list[int]:
     """Each ``fn(*args)`` of ``calls`` in a forked process of its own (it inherits what this
     process holds), all at once; their exit codes, 0 for done. An error in one is one line on
-    stderr and exit code 2, as the command line gives it."""
+    stderr and exit code 2, as the command line gives it. Interrupted (Ctrl-C, SIGTERM), this
+    process terminates them before it raises (their epochs so far stay in their files)."""
     fork = multiprocessing.get_context("fork")
     procs = [fork.Process(target=_in_process, args=call) for call in calls]
-    for proc in procs:
-        proc.start()
-    for proc in procs:
-        proc.join()
+    try:
+        for proc in procs:
+            proc.start()
+        for proc in procs:
+            proc.join()
+    except BaseException:
+        stop_processes(procs)
+        raise
     return [proc.exitcode for proc in procs]
 
 
 def _in_process(fn: Callable, args: tuple) -> None:
+    ignore_interrupt()
     try:
         fn(*args)
     except HriError as err:
