@@ -18,7 +18,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "hri_demo"
 
 #: floor of each folder of the package, bottom first
 FLOORS: dict[str, int] = {
-    "vocab": 0,  # shared vocabulary: paths, names, moves, records, tokenization, errors
+    "vocab": 0,  # shared vocabulary: paths, names, moves, records, tokenization, errors, workers
     "sim": 1,
     "tasks": 1,
     "model": 1,
