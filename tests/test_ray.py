@@ -7,7 +7,9 @@ import json
 import os
 import shutil
 import socket
+import subprocess
 import sys
+import time
 
 import pytest
 
@@ -182,16 +184,28 @@ def test_the_probe_of_an_address_passes_a_listener_and_names_a_closed_port():
         check_reachable(f"127.0.0.1:{port}", timeout=2)  # closed now: refused
 
 
-def test_an_address_where_nothing_answers_fails_before_ray_starts(
+def test_an_address_where_nothing_answers_fails_before_any_work(
     ray_shut_down, monkeypatch, capsys, tmp_path
 ):
     with socket.create_server(("127.0.0.1", 0)) as server:
         address = f"127.0.0.1:{server.getsockname()[1]}"  # closed once the block ends
     monkeypatch.setattr(ray_shut_down, "init", lambda **kwargs: pytest.fail("Ray was started"))
+    out = tmp_path / "eval"
     with pytest.raises(SystemExit):
-        evaluate([*ARGS, "--backend", "ray", "--address", address, "--out", str(tmp_path)])
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    assert (
-        err.rstrip("\n").split("\n")[-1].startswith(f"error: --address {address}: nothing answers")
-    )
+        evaluate([*ARGS, "--backend", "ray", "--address", address, "--out", str(out)])
+    (line,) = capsys.readouterr().err.splitlines()  # no progress bar before it: nothing begun
+    assert line.startswith(f"error: --address {address}: nothing answers")
+    assert not out.exists()
+
+
+def test_a_ray_map_left_early_cancels_the_tasks_not_done(ray_shut_down, tmp_path):
+    """On a Ray it did not start (a cluster's), an interrupted map cancels what is left: the
+    cluster would otherwise run every remaining episode for nobody."""
+    ray_shut_down.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
+    jobs = [["sh", "-c", f"sleep 1 && touch {tmp_path / str(i)}"] for i in range(4)]
+    results = ray_map()(subprocess.run, jobs)  # one at a time on 1 CPU
+    next(results)
+    results.close()  # what an interrupt in the command does to the map
+    time.sleep(6)  # left running, the other three would be done by now
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["0"]
+    assert ray_shut_down.is_initialized()  # a Ray it did not start stays up

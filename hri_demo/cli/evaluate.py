@@ -148,9 +148,9 @@ def main(argv=None) -> int:
     threads = 1 if args.threads is None else args.threads
     if not 1 <= threads <= MAX_PROCESSES:
         fail(f"--threads: must be 1..{MAX_PROCESSES}")
+    map_jobs = map_jobs_or_fail(args, threads)
     results_or_fail(args.out, "--out")  # a resumed folder's rows are read before any work
     folder_or_fail(args.out, "--out")
-    map_jobs = map_jobs_or_fail(args, threads)
     tasks_of = {sp: split_tasks(sp, args.tasks, names) for sp in splits}
     jobs = [
         Job(t, p, sp, i) for sp in splits for t in tasks_of[sp] for i in seeds for p in policies

@@ -80,6 +80,7 @@ def main(argv=None) -> int:
     if args.learner_only and args.learner is None:
         ap.error("--learner-only needs --learner")
     tasks = None if args.tasks is None else resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
+    map_jobs = map_jobs_or_fail(args, threads=1)
     try:
         learner = None
         if args.learner is not None:
@@ -91,7 +92,7 @@ def main(argv=None) -> int:
             args.workers,
             args.randomise_look,
             learner,
-            map_jobs_or_fail(args, threads=1),
+            map_jobs,
             tasks,
         )
     except HriError as err:

@@ -94,12 +94,17 @@ def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJ
                 if joining:
                     what = f"--address {address}: cannot join that Ray cluster"
                 raise RayStartError(f"{what} ({reason(err)})") from None
+        pending: list = []
         try:
             task = ray.remote(num_cpus=1)(in_worker)
             pending = [task.remote(fn, job, threads) for job in jobs]
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 yield ray.get(done[0])
+        except BaseException:  # interrupted or left early: a cluster would run the rest for none
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise
         finally:
             if started:
                 ray.shutdown()
