@@ -9,7 +9,7 @@ an MLP on the rest). ``--obs state`` renders nothing: the token ids, the busy fl
 object is (``state=True``; ground truth), several times faster per step. With ``--envs`` above 1
 the envs step in worker processes (``SubprocVecEnv``), each seeded from ``--seed``. Writes
 ``OUT/ppo.zip`` (the agent: ``PPO.load``), ``OUT/progress.csv`` (SB3's training log) and
-``OUT/monitor*.csv`` (one row per finished episode), and prints the episodes' mean return.
+``OUT/N.monitor.csv``, one per env N (a row per finished episode); prints the mean return.
 """
 
 from __future__ import annotations

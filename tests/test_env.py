@@ -7,8 +7,9 @@ from gymnasium.utils.env_checker import check_env
 
 import hri_demo  # noqa: F401  (registers the env)
 from hri_demo.harness.episode import run_episode
-from hri_demo.tasks.loader import task_names
+from hri_demo.tasks.loader import TASK_FILES_VAR, task_names
 from hri_demo.vocab.actions import ACTIONS, Move, decode, encode
+from hri_demo.vocab.paths import ROOT
 
 TASK_NAMES = task_names()
 
@@ -44,8 +45,44 @@ def test_actions_round_trip():
 
 
 def test_unknown_task_is_a_clear_error():
-    with pytest.raises(ValueError, match="unknown task 'teapot'"):
+    with pytest.raises(ValueError, match="unknown task 'teapot'.*or a task file's path"):
         gym.make("hri_demo/Collab-v0", task="teapot")
+
+
+@pytest.mark.parametrize("flag", ["image", "state"])
+def test_an_observation_flag_must_be_a_bool(flag):
+    with pytest.raises(ValueError, match=f"{flag} must be True or False, not 'no'"):
+        gym.make("hri_demo/Collab-v0", task="make_tea", **{flag: "no"})
+
+
+def test_an_action_outside_the_space_is_refused_before_anything_moves():
+    """-1 once indexed the last move from the end (a real, wrong move); 2.5 and "3" were taken."""
+    env = gym.make("hri_demo/Collab-v0", task="make_tea", image=False)
+    try:
+        env.reset(seed=0)
+        before = env.unwrapped.state.time
+        last = len(ACTIONS) - 1
+        for action in (-1, len(ACTIONS), 2.5, "3", None, np.array([1])):
+            with pytest.raises(ValueError, match=rf"not an integer in 0\.\.{last} \(0: none\)"):
+                env.step(action)
+        assert env.unwrapped.state.time == before
+        for action in (0, np.int64(0), np.array(0)):  # what agents and SB3 pass
+            env.step(action)
+    finally:
+        env.close()
+
+
+def test_a_task_file_anywhere_runs_by_its_path(tmp_path, monkeypatch):
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the file added to the registry: undone after
+    path = tmp_path / "tea_again.toml"
+    text = (ROOT / "tasks" / "make_tea.toml").read_text()
+    path.write_text(text.replace('name = "make_tea"', 'name = "tea_again"', 1))
+    env = gym.make("hri_demo/Collab-v0", task=str(path), image=False)
+    try:
+        env.reset(seed=0)
+        assert env.unwrapped.task.name == "tea_again"
+    finally:
+        env.close()
 
 
 def _rollout(env, actions):

@@ -1,4 +1,4 @@
-"""``python -m hri_demo.report``: one self-contained HTML page over an evaluation folder.
+"""``python -m hri_demo.report``: one HTML page over an evaluation folder, offline (no URL).
 
 Writes ``EVAL/report.html`` and ``EVAL/report_files/`` (plots, copies of the videos): the Table 1
 summary, outcome plots per policy, the learned policy's relation prior as a heatmap, and a row
@@ -19,7 +19,7 @@ from hri_demo.cli.errors import (
     interruptible,
     results_or_fail,
 )
-from hri_demo.harness.report import find_runs, write_report
+from hri_demo.harness.report import FILES, find_runs, write_report
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.policies.registry import learned_policies
 from hri_demo.vocab.errors import EvaluationError, reason
@@ -87,7 +87,8 @@ def main(argv=None) -> int:
         fail(str(err))
     except (KeyError, TypeError) as err:
         fail(f"--eval {args.eval}: a results row or summary entry lacks a field ({reason(err)})")
-    print(f"wrote {page} ({len(runs)} run folders matched against {len(rows)} rows)")
+    videos = f"; videos of {len(runs)} --runs folders" if args.runs else ""
+    print(f"wrote {page} and {page.parent / FILES}/ ({len(rows)} episodes{videos})")
     return 0
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import string
 from dataclasses import asdict, replace
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -39,7 +40,7 @@ from hri_demo.sim.appearance import RANDOMISED_LOOK_SCALE, draw_shift
 from hri_demo.sim.appearance import apply as apply_appearance
 from hri_demo.sim.camera import Camera
 from hri_demo.tasks.cues import cue_step
-from hri_demo.tasks.loader import load_tasks
+from hri_demo.tasks.loader import add_task_file, load_tasks
 from hri_demo.vocab.actions import ACTIONS, decode
 from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS, STORAGE_NAME
 from hri_demo.vocab.text import tokenize
@@ -93,9 +94,15 @@ class CollabEnv(gym.Env):
         state: bool = False,
         max_tokens: int = MAX_TOKENS,
     ) -> None:
+        if str(task).endswith(".toml"):  # a task file anywhere (TaskFileError: one line)
+            task = add_task_file(Path(task)).name
         tasks = load_tasks()
         if task not in tasks:
-            raise ValueError(f"unknown task {task!r}; known: {', '.join(tasks)}")
+            known = ", ".join(tasks)
+            raise ValueError(f"unknown task {task!r}; known: {known}, or a task file's path")
+        for flag, value in (("image", image), ("state", state)):
+            if not isinstance(value, bool | np.bool_):
+                raise ValueError(f"{flag} must be True or False, not {value!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         if text not in TEXT_MODES:
@@ -128,6 +135,10 @@ class CollabEnv(gym.Env):
         return obs, self._info([])
 
     def step(self, action):
+        if not self.action_space.contains(action):  # -1 would index a move from the end
+            raise ValueError(
+                f"action {action!r}: not an integer in 0..{self.action_space.n - 1} (0: none)"
+            )
         s = self.state
         move = decode(action)
         outcome = None

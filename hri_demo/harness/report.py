@@ -1,4 +1,4 @@
-"""The evaluation report: one self-contained HTML page over an ``evaluate`` folder.
+"""The evaluation report: one HTML page over an ``evaluate`` folder, offline (no URL).
 
 ``write_report`` writes ``report.html`` and, beside it, ``report_files/`` with the PNG plots and
 copies of the episode videos, so the folder can be moved or opened offline: the page loads nothing
