@@ -38,6 +38,7 @@ from hri_demo.model.vilingmmt import (
     save_checkpoint,
 )
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
+from hri_demo.policies.learned import ViLingPolicy
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.scoring.splits import library_files
@@ -747,6 +748,9 @@ def test_adapting_grows_the_vocabulary_and_keeps_the_old_ids(adapted):
     assert model.config.vocab_size == len(grown)
     assert after["extra"]["adapted_tasks"] == ["picnic_basket"]
     assert after["extra"]["adapted_from"] == str(trained)
+    assert after["extra"]["known_words"] == len(old)  # what the policy's old_words reads first
+    assert ViLingPolicy(out).nearest.known == tuple(w for w in old if w not in SPECIALS)
+    assert ViLingPolicy(out, old_words=False).nearest.known == ()
 
 
 def test_an_adapted_checkpoint_runs_the_new_task(adapted):

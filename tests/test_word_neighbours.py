@@ -78,3 +78,16 @@ def test_without_the_embedding_package_the_policy_is_a_one_line_error(monkeypatc
     plain = make_policy("vilingmmt:near_words=0")  # reads without it: no meanings, no slips
     assert plain.near is None and plain.misspelt is None  # (no dictionary to tell English by)
     assert plain.read("cpus") == [plain.vocab.ids["<unk>"]]
+
+
+def test_a_word_reads_as_an_old_word_before_a_newly_taught_one():
+    """``train --adapt`` appends words: "hot" read as "heat" before it, the new "warm" after,
+    which changed an old task's paraphrase. With ``known``, an old word that passes wins."""
+    old = Vocabulary.build(["heat kettle water"])
+    grown = Vocabulary((*old.words, "warm", "jam"))
+    assert grown.words[: len(old.words)] == old.words
+    assert NearestWords(old, 0.3)("hot") == old.ids["heat"]
+    assert NearestWords(grown, 0.3)("hot") == grown.ids["warm"]  # nearer, taken over
+    assert NearestWords(grown, 0.3, known=len(old.words))("hot") == grown.ids["heat"]
+    new_only = NearestWords(grown, 0.5, known=len(old.words))
+    assert new_only("jelly") == grown.ids["jam"]  # no old word near enough: the new one

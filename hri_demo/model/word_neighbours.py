@@ -126,12 +126,20 @@ class NearestWords:
     """``near(word)`` -> id of the vocabulary word nearest ``word`` in meaning, or ``None`` when
     no vocabulary word has cosine similarity >= ``threshold`` (in (0, 1]) or when the nearest is
     less than ``margin`` (cosine, in [0, 1)) nearer than the second nearest, or (``guard``)
-    when :func:`may_read_as` refuses the nearest. The vocabulary's
-    vectors are computed at the first call (:func:`vocabulary_vectors`), each word's once per
-    process (:func:`word_vector`); each new word's result is remembered."""
+    when :func:`may_read_as` refuses the nearest. ``known``: the vocabulary's first ``known``
+    ids are the words a checkpoint knew before ``train --adapt`` taught it more; a word is read
+    as one of them when one passes, as it was read before, and only else as a newer word (a
+    new word near an old one in meaning would otherwise take over its readings). The
+    vocabulary's vectors are computed at the first call (:func:`vocabulary_vectors`), each
+    word's once per process (:func:`word_vector`); each new word's result is remembered."""
 
     def __init__(
-        self, vocab: Vocabulary, threshold: float, margin: float = 0.0, guard: bool = True
+        self,
+        vocab: Vocabulary,
+        threshold: float,
+        margin: float = 0.0,
+        guard: bool = True,
+        known: int | None = None,
     ) -> None:
         if not 0.0 < threshold <= 1.0:
             raise ValueError(f"threshold must be in (0, 1], got {threshold}")
@@ -144,6 +152,8 @@ class NearestWords:
             )
         self.vocab, self.threshold, self.margin, self.guard = vocab, threshold, margin, guard
         self.words = tuple(w for w in vocab.words if w not in SPECIALS)
+        older = tuple(w for w in vocab.words[:known] if w not in SPECIALS) if known else ()
+        self.known = older if 2 <= len(older) < len(self.words) else ()  # () : one search
         self._seen: dict[str, int | None] = {}
 
     def __call__(self, word: str) -> int | None:
@@ -151,18 +161,24 @@ class NearestWords:
             self._seen[word] = self._nearest(word)
         return self._seen[word]
 
-    def neighbours(self, word: str, k: int = 2) -> list[tuple[str, float]]:
-        """The ``k`` nearest vocabulary words, nearest first, with their cosine similarities."""
-        sims = vocabulary_vectors(self.words) @ word_vector(word)  # (V',)
+    def neighbours(self, word: str, k: int = 2, words=None) -> list[tuple[str, float]]:
+        """The ``k`` nearest vocabulary words (of ``words``, default all), nearest first, with
+        their cosine similarities."""
+        words = self.words if words is None else words
+        sims = vocabulary_vectors(words) @ word_vector(word)  # (V',)
         order = np.argsort(-sims, kind="stable")[:k]
-        return [(self.words[i], float(sims[i])) for i in order]
+        return [(words[i], float(sims[i])) for i in order]
 
     def neighbour(self, word: str) -> tuple[str, float]:
         """The nearest vocabulary word and its cosine similarity (for reports and tests)."""
         return self.neighbours(word, 1)[0]
 
     def _nearest(self, word: str) -> int | None:
-        (near, sim), (_, runner_up) = self.neighbours(word, 2)
+        found = self._nearest_of(word, self.known) if self.known else None
+        return found if found is not None else self._nearest_of(word, self.words)
+
+    def _nearest_of(self, word: str, words: tuple[str, ...]) -> int | None:
+        (near, sim), (_, runner_up) = self.neighbours(word, 2, words)
         clear = sim - runner_up >= self.margin
         allowed = not self.guard or may_read_as(word, near)
         return self.vocab.ids[near] if sim >= self.threshold and clear and allowed else None

@@ -62,7 +62,10 @@ class ViLingPolicy(Policy):
     them ``clean_speech`` leaves out filled pauses, fillers and false starts
     (``hri_demo.model.speech``; both on by default, chosen on ``val_noisy`` with ``val``
     unchanged, ``docs/decisions.md``). ``typo_words`` needs the embedding's dictionary of English
-    words: with ``near_words=0`` it is off too.
+    words: with ``near_words=0`` it is off too. ``old_words`` (on by default; it changes nothing
+    for a checkpoint never adapted): in a checkpoint ``train --adapt`` taught new tasks, a word
+    is read by meaning as a word the checkpoint knew before when one is near enough, and only
+    else as a newer word, so the old tasks' paraphrases keep their readings.
     """
 
     name = "vilingmmt"
@@ -79,6 +82,7 @@ class ViLingPolicy(Policy):
         near_words: int = 55,
         clean_speech: bool = True,
         typo_words: bool = True,
+        old_words: bool = True,
     ) -> None:
         counts = {"agree": agree, "near_words": near_words}
         for key, value in counts.items():  # the ranges the registry's option parser allows
@@ -92,7 +96,9 @@ class ViLingPolicy(Policy):
         self.vocab = Vocabulary(tuple(blob["vocab"]))
         self.prior = CooccurrenceCounts.from_dict(blob["prior"])
         self.near_words, self.clean_speech, self.typo_words = near_words, clean_speech, typo_words
-        nearest = NearestWords(self.vocab, near_words / 100) if near_words else None
+        known = blob["extra"].get("known_words") if old_words else None
+        known = known if type(known) is int and 0 < known <= len(self.vocab.words) else None
+        nearest = NearestWords(self.vocab, near_words / 100, known=known) if near_words else None
         # English's words come with the embedding: without them any word could read as a slip
         misspelt = Misspellings(self.vocab, dictionary, nearest) if typo_words and nearest else None
         self.nearest, self.misspelt = nearest, misspelt  # the readers (None: off)

@@ -18,6 +18,7 @@ LEARNED_OPTIONS = (
     "busy_agrees",
     "clean_speech",
     "typo_words",
+    "old_words",
 )
 #: name -> (smallest, largest or None): agree is a count of decisions, near_words a percentage
 LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {

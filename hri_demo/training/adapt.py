@@ -104,6 +104,7 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
         **blob["extra"],
         "adapted_from": str(checkpoint),
         "adapted_tasks": list(tasks),
+        "known_words": len(blob["vocab"]),  # ids before the growth (the policy's old_words)
         "adapt_options": asdict(options),
         "adapt_seconds": round(time.perf_counter() - started, 1),
     }
