@@ -763,7 +763,10 @@ def test_an_adapted_checkpoint_runs_the_new_task(adapted):
 def test_adapting_again_with_the_same_command_resumes_to_the_same_weights(adapted, capsys):
     _, _, out, args = adapted
     first = load_checkpoint(out)[0].state_dict()
+    capsys.readouterr()
     assert train(args) == 0  # episodes and the member's epochs are on disk: nothing to redo
+    said = capsys.readouterr().err.splitlines()[0]  # before the progress bars: what it will do
+    assert said.startswith("train --adapt: teaching ") and "picnic_basket" in said, said
     again = load_checkpoint(out)[0].state_dict()
     assert all(torch.equal(first[k], again[k]) for k in first)
 
@@ -864,6 +867,10 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--seed", "-1"], "--seed"),
+        (
+            ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--episodes", "0"],
+            "--episodes: must be >= 1, got 0",  # before the start line: the only line
+        ),
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "2"],
             "between",

@@ -13,6 +13,7 @@ them with a replay of its own tasks' episodes.
 from __future__ import annotations
 
 import json
+import sys
 from argparse import ArgumentTypeError
 from pathlib import Path
 
@@ -26,7 +27,7 @@ from hri_demo.cli.errors import (
 )
 from hri_demo.cli.tasks import resolve_tasks
 from hri_demo.tasks.loader import scan_tasks
-from hri_demo.training.adapt import AdaptOptions, adapt
+from hri_demo.training.adapt import AdaptOptions, adapt, check_adapt
 from hri_demo.training.recipes import CONFIGS
 from hri_demo.training.train import Options, ship, train
 from hri_demo.vocab.errors import HriError
@@ -198,6 +199,13 @@ def adapt_main(args) -> int:
         word_dropout=args.word_dropout,
     )
     try:
+        work = check_adapt(args.out, options)
+        print(
+            f"train --adapt: teaching {args.adapt} {', '.join(tasks)}: {options.episodes} new"
+            f" episodes, {options.replay} replayed, {options.epochs} epochs a member, in {work}",
+            file=sys.stderr,
+            flush=True,
+        )
         out = adapt(args.adapt, tasks, args.out, options)
     except HriError as err:
         fail(str(err))

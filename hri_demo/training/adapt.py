@@ -62,10 +62,7 @@ class AdaptOptions:
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
     """Write ``out``: ``checkpoint`` taught the registry's tasks ``tasks`` (see the module)."""
-    least = (("--episodes", options.episodes, 1), ("--epochs", options.epochs, 1))
-    for flag, value, low in (*least, ("--replay", options.replay, 0)):
-        if value < low:
-            raise TrainingError(f"{flag}: must be >= {low}, got {value}")
+    work = check_adapt(out, options)
     started = time.perf_counter()
     torch.set_num_threads(options.threads)
     try:
@@ -75,8 +72,6 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
             f"--adapt {checkpoint}: not a readable ViLing-MMT checkpoint ({reason(err)})"
         ) from None
     own = [t for t in scan_tasks(TASKS_DIR).tasks if t not in tasks]  # the tasks it knows
-    work = out.with_name(out.stem + ".adapt")
-    _check_seed(work, options.seed)
     new_data = _generate(work / "new", tasks, options.episodes, options.workers, "new tasks")
     data = new_data
     if options.replay:
@@ -110,6 +105,18 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     }
     save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
     return out
+
+
+def check_adapt(out: Path, options: AdaptOptions) -> Path:
+    """``out``'s work folder, once the options' sizes are in range and the folder's members (of
+    a run to resume) were fine-tuned with this seed: a :class:`TrainingError` before any work."""
+    least = (("--episodes", options.episodes, 1), ("--epochs", options.epochs, 1))
+    for flag, value, low in (*least, ("--replay", options.replay, 0)):
+        if value < low:
+            raise TrainingError(f"{flag}: must be >= {low}, got {value}")
+    work = out.with_name(out.stem + ".adapt")
+    _check_seed(work, options.seed)
+    return work
 
 
 def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[float]:
