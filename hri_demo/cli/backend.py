@@ -6,7 +6,6 @@ import argparse
 from urllib.parse import urlsplit
 
 from hri_demo.cli.errors import fail
-from hri_demo.harness import ray_backend
 from hri_demo.harness.batch import MapJobs, process_map
 from hri_demo.harness.ray_backend import RAY_EXTRA, RayMissingError, RayStartError, ray_map
 from hri_demo.tasks.loader import quote
@@ -39,22 +38,16 @@ def map_jobs_or_fail(args: argparse.Namespace, threads: int) -> MapJobs:
         return process_map(args.workers, threads)
     if args.address is not None:
         check_address(args.address)
-        if args.address not in ("auto", "local"):
-            try:  # before any folder, file or progress bar: nothing of the run is begun
-                ray_backend.check_reachable(args.address)
-            except RayStartError as err:
-                fail(str(err))
-    try:
+    try:  # before any folder, file or progress bar: ray_map probes a cluster's address
         return ray_map(args.address, args.workers, threads)
-    except RayMissingError as err:
+    except (RayMissingError, RayStartError) as err:
         fail(str(err))
 
 
 def check_address(text: str) -> None:
     """A one-line error unless ``text`` is a Ray address: auto, local, HOST:PORT or
     ray://HOST:PORT, an IPv6 host in brackets (read by :func:`urllib.parse.urlsplit`; whether
-    anything answers there is probed next, by
-    :func:`hri_demo.harness.ray_backend.check_reachable`)."""
+    anything answers there is probed next, by :func:`hri_demo.harness.ray_backend.ray_map`)."""
     if text in ("auto", "local"):
         return
     try:

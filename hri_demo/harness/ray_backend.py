@@ -69,17 +69,19 @@ def in_worker(fn: Callable, job, threads: int):
 def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJobs:
     """A :data:`MapJobs` over Ray tasks of one CPU each, on a local Ray of ``cpus`` CPUs started
     for the map (``address`` None) or on the cluster at ``address``; Ray already initialised in
-    this process (a test's, a notebook's) is used as it is and left running."""
+    this process (a test's, a notebook's) is used as it is and left running. A cluster's
+    ``address`` is probed here, before the map is used (:class:`RayStartError` when nothing
+    answers), so a caller learns it before it begins any work."""
     ray = import_ray()
     joining = address not in (None, "local")  # "local": a new local Ray of cpus CPUs, as None
+    if joining and address != "auto" and not ray.is_initialized():
+        check_reachable(address)
 
     def map_jobs(fn: Callable, jobs: Iterable) -> Iterator:
         jobs = list(jobs)
         if not jobs:
             return
         started = not ray.is_initialized()
-        if started and joining and address != "auto":
-            check_reachable(address)
         if started:
             try:
                 ray.init(
