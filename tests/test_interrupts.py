@@ -43,13 +43,9 @@ def _wait_for(done, proc: subprocess.Popen, seconds: float = 120) -> None:
         time.sleep(0.2)
 
 
-def _group(pgid: int) -> list[str]:
-    found = subprocess.run(["pgrep", "-g", str(pgid)], capture_output=True, text=True)
-    return found.stdout.split()
-
-
-def _children(pid: int) -> list[str]:
-    found = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True)
+def _pgrep(which: str, pid: int) -> list[str]:
+    """The pids ``pgrep`` finds: ``-g`` in process group ``pid``, ``-P`` children of ``pid``."""
+    found = subprocess.run(["pgrep", which, str(pid)], capture_output=True, text=True)
     return found.stdout.split()
 
 
@@ -63,10 +59,10 @@ def _signal_and_check(proc: subprocess.Popen, how: str, kept: str | None) -> Non
     try:
         _, err = proc.communicate(timeout=60)
         end = time.monotonic() + 10  # multiprocessing's fork server and resource tracker end
-        while _group(proc.pid) and time.monotonic() < end:  # when they see the command gone
+        while _pgrep("-g", proc.pid) and time.monotonic() < end:  # when they see the command gone
             time.sleep(0.2)
     finally:
-        left = _group(proc.pid)
+        left = _pgrep("-g", proc.pid)
         for pid in left:  # never leave one behind, whatever the test finds
             os.kill(int(pid), signal.SIGKILL)
     name, code = ("Ctrl-C", 130) if how == "ctrl-c" else ("SIGTERM", 143)
@@ -117,7 +113,7 @@ def test_training_members_processes_end_with_the_command():
         """
     )
     proc = _start(["-c", program])
-    _wait_for(lambda: len(_children(proc.pid)) == 2, proc, seconds=60)  # both members started
+    _wait_for(lambda: len(_pgrep("-P", proc.pid)) == 2, proc, seconds=60)  # both members started
     _signal_and_check(proc, "term", "kept")
 
 

@@ -48,12 +48,12 @@ def stop_pool(pool: ProcessPoolExecutor) -> None:
 
 @contextmanager
 def worker_pool(
-    workers: int, context=None, initializer: Callable = ignore_interrupt, initargs: tuple = ()
+    workers: int, context=None, initializer: Callable | None = None, initargs: tuple = ()
 ) -> Iterator[ProcessPoolExecutor]:
-    """A ``ProcessPoolExecutor`` of ``workers`` processes whose workers ignore SIGINT
-    (``initializer`` calls :func:`ignore_interrupt` first when it is another function); left by
-    an exception (an interrupt included) its workers are terminated at once, not awaited."""
-    start = initializer if initializer is ignore_interrupt else _Started(initializer)
+    """A ``ProcessPoolExecutor`` of ``workers`` processes whose workers ignore SIGINT, then run
+    ``initializer(*initargs)``; left by an exception (an interrupt included) its workers are
+    terminated at once, not awaited."""
+    start = _Started(initializer)
     pool = ProcessPoolExecutor(workers, context, initializer=start, initargs=initargs)
     try:
         yield pool
@@ -64,11 +64,12 @@ def worker_pool(
 
 
 class _Started:
-    """:func:`ignore_interrupt`, then ``fn(*args)`` (picklable, for any start method)."""
+    """:func:`ignore_interrupt`, then ``fn(*args)`` if given (picklable, for any start method)."""
 
-    def __init__(self, fn: Callable) -> None:
+    def __init__(self, fn: Callable | None) -> None:
         self.fn = fn
 
     def __call__(self, *args) -> None:
         ignore_interrupt()
-        self.fn(*args)
+        if self.fn is not None:
+            self.fn(*args)
