@@ -51,8 +51,9 @@ def files(tmp_path_factory) -> dict[str, str]:
 
 
 @pytest.fixture
-def stubs(monkeypatch):
+def stubs(monkeypatch, tmp_path):
     stub_the_work(monkeypatch)
+    monkeypatch.chdir(tmp_path)  # a junk relative --out that reaches the work lands here
     monkeypatch.delenv("DISPLAY", raising=False)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
