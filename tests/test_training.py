@@ -692,6 +692,11 @@ def test_detector_map_benchmark_tabulates_checkpoints_side_by_side(data, trained
     assert "| class | [0] test | [1] test |" in table and "| mAP |" in table
     results = json.loads(out.read_text())
     assert set(results[str(trained)]["test"]["ap"]) == set(CLASSES)
+    other = tmp_path / "other"  # a second folder: a column per folder and split
+    other.symlink_to(data)
+    folders = ["--data", f"{data},{other}", "--splits", "test"]
+    assert bench.main(["--checkpoints", str(trained), *folders]) == 0
+    assert f"| class | [0] {data}:test | [0] {other}:test |" in capsys.readouterr().out
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(SystemExit):
