@@ -238,6 +238,31 @@ def test_the_task_splits_are_disjoint_and_cover_the_library():
         splits.library_files("test")
 
 
+def test_a_task_list_names_a_library_split_and_training_refuses_the_held_out_ones(
+    monkeypatch, tmp_path, capsys
+):
+    from hri_demo.cli import generate_data
+    from hri_demo.cli.tasks import resolve_tasks, scan_or_fail, trainable_or_fail
+    from hri_demo.tasks.loader import TASK_FILES_VAR
+
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the library's files join this test's registry only
+    names = resolve_tasks("library:val,make_tea", scan_or_fail(), "--tasks")
+    val = [p.stem for p in splits.library_files("val")]
+    assert names == [*val, "make_tea"] and len(val) == 20
+    trainable_or_fail(resolve_tasks("library:train", scan_or_fail(), "--tasks"), "--tasks")
+    for split in ("val", "unseen"):
+        out = tmp_path / split
+        with pytest.raises(SystemExit) as exit_:
+            generate_data.main(
+                ["--split", "train", "--tasks", f"library:{split}", "--out", str(out)]
+            )
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert (
+            exit_.value.code == 2 and line.startswith("error: --tasks: ") and f"({split})" in line
+        )
+        assert not out.exists()
+
+
 def test_every_activity_is_in_every_task_split():
     of = splits.task_splits(LIBRARY)
     for split in splits.TASK_SPLITS:

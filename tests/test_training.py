@@ -870,6 +870,8 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (["--adapt", "CKPT", "--tasks", "nope", "--out", "o.pt"], "--tasks: unknown nope"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--dagger", "d"], "--dagger"),
         (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),
+        (["--adapt", "CKPT", "--tasks", "library:unseen", "--out", "o.pt"], "(unseen)"),
+        (["--adapt", "CKPT", "--tasks", "library:test", "--out", "o.pt"], "library:unseen)"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--seed", "-1"], "--seed"),
         (

@@ -3,7 +3,8 @@
 Episode ``i`` of a split runs task ``i mod (number of tasks)`` with the split's seed for ``i``;
 episodes already on disk are skipped (resumable); a dataset card is written at the end
 (:func:`hri_demo.data.split.generate`). ``--tasks`` names the tasks episodes cycle through
-(names or task files anywhere, e.g. generated ones); by default every task in ``tasks/``.
+(names, task files anywhere, ``library:train`` for the generated library's training tasks); by
+default every task in ``tasks/``. The train split refuses the library's val and unseen tasks.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 
 from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
 from hri_demo.cli.errors import RESUMES, ArgumentParser, fail, interruptible
-from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
+from hri_demo.cli.tasks import resolve_tasks, scan_or_fail, trainable_or_fail
 from hri_demo.data.split import DEFAULT_EPISODES, generate, learner_from
 from hri_demo.scoring.splits import SPLITS
 from hri_demo.vocab.errors import HriError
@@ -34,8 +35,9 @@ def parser() -> ArgumentParser:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
         "--tasks",
-        help="the tasks episodes cycle through, comma-separated names and task files"
-        " (default: every task in tasks/)",
+        help="the tasks episodes cycle through, comma-separated names, task files and"
+        " library:train|val|unseen (the generated library's tasks of that task split; the train"
+        " split takes library:train only; default: every task in tasks/)",
     )
     ap.add_argument(
         "--randomise-look",
@@ -80,6 +82,8 @@ def main(argv=None) -> int:
     if args.learner_only and args.learner is None:
         ap.error("--learner-only needs --learner")
     tasks = None if args.tasks is None else resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
+    if tasks and args.split == "train":
+        trainable_or_fail(tasks, "--tasks")
     map_jobs = map_jobs_or_fail(args, threads=1)
     try:
         learner = None

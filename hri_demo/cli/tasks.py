@@ -5,7 +5,8 @@ its object -> destination, whether the robot may help and after which steps) or 
 problem in one line, exit code 2. ``list`` prints every task of ``tasks/`` and, for each file
 that does not load, its one-line reason (a broken file takes out its own task only).
 
-Also here: how ``run --task`` and ``evaluate --tasks`` read a task given by name or by path.
+Also here: how ``run --task`` and ``evaluate --tasks`` read a task given by name or by path,
+and a task list's ``library:SPLIT`` (the generated library's tasks of one task split).
 """
 
 from __future__ import annotations
@@ -14,11 +15,13 @@ import sys
 from pathlib import Path
 
 from hri_demo.cli.errors import ArgumentParser, fail, interruptible
+from hri_demo.scoring.splits import LIBRARY_DIR, TASK_SPLITS, library_files, task_splits
 from hri_demo.tasks.cues import cue_step
 from hri_demo.tasks.loader import (
     TaskScan,
     add_task_file,
     load_task,
+    load_tasks,
     quote,
     scan_tasks,
     user_path,
@@ -52,11 +55,31 @@ def resolve_task(text: str, scan: TaskScan, flag: str) -> str:
     return text
 
 
+LIBRARY = "library:"  # a task list's library:train, library:val, library:unseen
+
+
+def library_part(text: str, flag: str) -> list[str]:
+    """The task files of ``library:SPLIT``: the generated library's tasks of that task split."""
+    split = text[len(LIBRARY) :]
+    if split not in TASK_SPLITS:
+        known = ", ".join(LIBRARY + s for s in TASK_SPLITS)
+        fail(f"{flag}: unknown {quote(text)} (the library's task splits: {known})")
+    try:
+        files = library_files(split)
+    except TaskFileError as err:
+        fail(f"{flag} {text}: {err}")
+    if not files:
+        fail(f"{flag} {text}: no task files in {LIBRARY_DIR} (python -m hri_demo.make_tasks)")
+    return [str(path) for path in files]
+
+
 def resolve_tasks(text: str, scan: TaskScan, flag: str) -> list[str]:
-    """``all`` (every task that loads) or comma-separated names and task files, as names."""
+    """``all`` (every task that loads) or comma-separated names, task files and ``library:SPLIT``
+    (the generated library's tasks of a task split: ``train``, ``val`` or ``unseen``), as names."""
     if text == "all":
         return list(scan.tasks)
     parts = [p.strip() for p in text.split(",") if p.strip()]
+    parts = [f for p in parts for f in (library_part(p, flag) if p.startswith(LIBRARY) else [p])]
     if not parts:
         fail(f"{flag}: unknown empty list (known: {', '.join(scan.tasks)})")
     unknown = [p for p in parts if not is_path(p) and p not in scan.tasks and p not in scan.broken]
@@ -66,6 +89,25 @@ def resolve_tasks(text: str, scan: TaskScan, flag: str) -> list[str]:
         fail(f"{flag}: unknown {shown} (known: {known})")
     names = [resolve_task(p, scan, flag) for p in parts]
     return list(dict.fromkeys(names))
+
+
+def trainable_or_fail(names: list[str], flag: str) -> None:
+    """A one-line error when ``names`` hold a task of the library's ``val`` or ``unseen`` task
+    split: training data may use the library's ``train`` tasks only (their figures would no
+    longer be of tasks the model never saw)."""
+    try:
+        library = load_tasks(LIBRARY_DIR)
+    except TaskFileError:
+        return  # no library here: nothing to keep out
+    held = task_splits(library)
+    held_out = [n for n in names if held.get(n, "train") != "train"]
+    if held_out:
+        which = ", ".join(f"{n} ({held[n]})" for n in held_out[:3])
+        more = f" and {len(held_out) - 3} more" if len(held_out) > 3 else ""
+        fail(
+            f"{flag}: {which}{more}: a task of the library's val or unseen split; training data"
+            " may use its train tasks only (library:train)"
+        )
 
 
 def scan_or_fail() -> TaskScan:

@@ -25,7 +25,7 @@ from hri_demo.cli.errors import (
     file_or_fail,
     interruptible,
 )
-from hri_demo.cli.tasks import resolve_tasks
+from hri_demo.cli.tasks import resolve_tasks, trainable_or_fail
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.adapt import AdaptOptions, adapt, check_adapt
 from hri_demo.training.recipes import CONFIGS
@@ -64,7 +64,11 @@ def _adapt_flags(ap: ArgumentParser) -> None:
         metavar="CKPT",
         help="teach this trained checkpoint the --tasks (names or task files) and write --out",
     )
-    ap.add_argument("--tasks", help="with --adapt: the new tasks, comma-separated")
+    ap.add_argument(
+        "--tasks",
+        help="with --adapt: the new tasks, comma-separated names, task files and library:train"
+        " (the generated library's training tasks)",
+    )
     d = AdaptOptions()
     for flag, default, what in (
         ("--episodes", d.episodes, "training episodes of the new tasks"),
@@ -179,6 +183,13 @@ def main(argv=None) -> int:
     return 0
 
 
+def listed(tasks: list[str], most: int = 4) -> str:
+    """``tasks`` for a line: all of a few, else how many and the first ``most``."""
+    if len(tasks) <= most:
+        return ", ".join(tasks)
+    return f"{len(tasks)} tasks ({', '.join(tasks[:most])}, …)"
+
+
 def adapt_main(args) -> int:
     """``train --adapt CKPT --tasks LIST --out FILE``."""
     if args.adapt is None or args.tasks is None or args.out is None:
@@ -188,6 +199,7 @@ def adapt_main(args) -> int:
         fail(f"--adapt: --{given[0].replace('_', '-')} does not go with it (it keeps the recipe)")
     checkpoint_or_fail(args.adapt, "--adapt")
     tasks = resolve_tasks(args.tasks, scan_tasks(), "--tasks")
+    trainable_or_fail(tasks, "--tasks")
     file_or_fail(args.out, "--out")
     options = AdaptOptions(
         episodes=args.episodes,
@@ -201,7 +213,7 @@ def adapt_main(args) -> int:
     try:
         work = check_adapt(args.out, options)
         print(
-            f"train --adapt: teaching {args.adapt} {', '.join(tasks)}: {options.episodes} new"
+            f"train --adapt: teaching {args.adapt} {listed(tasks)}: {options.episodes} new"
             f" episodes, {options.replay} replayed, {options.epochs} epochs a member, in {work}",
             file=sys.stderr,
             flush=True,
