@@ -24,7 +24,6 @@ Options after ``--`` go to ``train --adapt`` (``-- --epochs 6``).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
@@ -34,7 +33,7 @@ import sys
 import time
 from pathlib import Path
 
-from hri_demo.cli.errors import fail
+from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.model.vilingmmt import load_checkpoint
 from hri_demo.scoring.outcomes import Counts, decision_metrics
@@ -74,8 +73,8 @@ def spread(values: list[float]) -> str:
     return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--task", type=Path, default=ROOT / "examples" / "tasks" / "warm_milk.toml")
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--shipped-seeds", type=int, default=4)
@@ -85,7 +84,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "adapt-bench")
     ap.add_argument("--no-adapt", action="store_true", help="evaluate --out's checkpoints again")
     ap.add_argument("train_options", nargs="*", help="after --: options of train --adapt")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.adapt_seeds < 1:
         fail("--adapt-seeds: must be >= 1")
     missing = [seed_file(args.out, s, copy=False) for s in range(args.adapt_seeds)]

@@ -8,12 +8,12 @@ side by side in one run, and prints frames per second for each and their ratio.
 
 from __future__ import annotations
 
-import argparse
 import json
 import tempfile
 import time
 from pathlib import Path
 
+from hri_demo.cli.errors import ArgumentParser
 from hri_demo.cli.generate_data import main as generate_data
 
 
@@ -37,10 +37,10 @@ def frames_per_second(episodes: int, workers: int) -> float:
     return frames / seconds
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=4)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     one = frames_per_second(args.episodes, 1)
     two = frames_per_second(args.episodes, 2)
     print(

@@ -21,7 +21,6 @@ a table at the end puts median and p95 of the decision side by side.
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import subprocess
@@ -34,6 +33,7 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
+from hri_demo.cli.errors import ArgumentParser
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.model.detector import decode
 from hri_demo.model.inputs import images_tensor, utterance_ids
@@ -179,13 +179,13 @@ def one_pass(policy: ViLingPolicy, threads: int, loaded: bool, decisions: int) -
     return float(np.median(ms)), float(np.percentile(ms, 95)), load
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
     ap.add_argument("--decisions", type=int, default=40)
     ap.add_argument("--threads", default="1,2", help="torch thread counts, one pass each")
     ap.add_argument("--load", choices=("off", "on", "both"), default="both")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     loads = {"off": (False,), "on": (True,), "both": (False, True)}[args.load]
     policy = ViLingPolicy(args.checkpoint)
     print(word_reading(policy))

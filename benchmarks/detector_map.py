@@ -12,12 +12,11 @@ a column per checkpoint, folder and split.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import checkpoint_or_fail, fail
+from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.inputs import CLASSES
 from hri_demo.training.detection import detector_map
@@ -41,7 +40,7 @@ def table(results: dict, paths: list[str], splits: list[str]) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoints", required=True, help="comma-separated checkpoint files")
     ap.add_argument(
         "--data", default="runs/data4", help="generate_data's --out (comma-separated: several)"

@@ -23,7 +23,6 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import tempfile
@@ -33,6 +32,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from hri_demo.cli.errors import ArgumentParser
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.harness.episode import policy_rng, run_episode
 from hri_demo.policies.registry import make_policy
@@ -159,8 +159,8 @@ def _view(name: str) -> str:
     return "policy" if name == "no video" else name
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--policies", default="vilingmmt,oracle")
     ap.add_argument("--env-only", action="store_true", help="only the env steps/s (part 4)")
@@ -168,7 +168,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--vec", type=int, default=2, help="envs of the vectorized runs")
     ap.add_argument("--views-only", action="store_true", help="only item 5 (the video views)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     if args.env_only:
         env_rates(args.env_steps, args.repeats, args.vec)

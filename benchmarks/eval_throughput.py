@@ -3,7 +3,8 @@ Ray, side by side: a local Ray of 2 CPUs started and shut down inside the timing
 --backend ray`` does), then one started beforehand (its start timed apart), as a cluster is.
 
 Runs the same small evaluation (``--tasks``, oracle and none, ``--seeds``) into fresh folders,
-once per backend, in this process's run; the machine's load average is printed beside.
+once per backend, in this process's run; the machine's load average is printed beside. Ray is
+the optional extra ``pip install -e '.[ray]'`` (``--backends process`` runs without it).
 
     python benchmarks/eval_throughput.py [--tasks make_tea,pour_juice] [--seeds 0-1]
         [--backends process,ray]
@@ -11,16 +12,17 @@ once per backend, in this process's run; the machine's load average is printed b
 
 from __future__ import annotations
 
-import argparse
 import logging
 import os
 import tempfile
 import time
 from pathlib import Path
 
-from hri_demo.cli.evaluate import parse_seeds
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.evaluate import parse_list, parse_seeds
+from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.harness.batch import Job, process_map, run_jobs
-from hri_demo.harness.ray_backend import import_ray, ray_map
+from hri_demo.harness.ray_backend import RAY_EXTRA, RayMissingError, import_ray, ray_map
 
 
 def rate(jobs, workers: int, map_jobs) -> float:
@@ -51,18 +53,21 @@ def ray_started(jobs) -> float:
     return per_minute
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tasks", default="make_tea,pour_juice")
-    ap.add_argument("--seeds", default="0-1")
-    ap.add_argument("--backends", default="process,ray", help="process, ray or both")
-    args = ap.parse_args()
-    jobs = [
-        Job(t, p, "test", i)
-        for t in args.tasks.split(",")
-        for i in parse_seeds(args.seeds)
-        for p in ("oracle", "none")
-    ]
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--tasks", default="make_tea,pour_juice", help="comma-separated tasks")
+    ap.add_argument("--seeds", default="0-1", help="episode indices of the test split, e.g. 0-1")
+    ap.add_argument("--backends", default="process,ray", help="process, ray or process,ray")
+    args = ap.parse_args(argv)
+    seeds = parse_seeds(args.seeds)
+    tasks = resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
+    args.backends = parse_list(args.backends, ["process", "ray"], "--backends")
+    if "ray" in args.backends:
+        try:
+            import_ray()
+        except RayMissingError:
+            fail(f"--backends ray: needs Ray: {RAY_EXTRA} (or --backends process)")
+    jobs = [Job(t, p, "test", i) for t in tasks for i in seeds for p in ("oracle", "none")]
     runs = {}
     if "process" in args.backends:
         runs["process, 1 worker"] = (1, process_map(1))

@@ -13,37 +13,48 @@ A leak shows as a slope that stays above zero as the loop grows; a flat process 
 a few KiB per iteration either way (allocator noise).
 
     python benchmarks/memory.py [--episodes 40] [--cycles 15] [--policy vilingmmt] [--warmup 5]
+
+Needs ``psutil``, the optional extra ``pip install -e '.[bench]'`` (``--help`` runs without it).
 """
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import psutil
 
-import hri_demo.envs  # noqa: F401 - registers hri_demo/Collab-v0
+from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.harness.batch import policy_for
 from hri_demo.harness.episode import run_episode
 from hri_demo.tasks.loader import task_names
 
 MIB = 2**20
+BENCH_EXTRA = "pip install -e '.[bench]'"
 
 
-def rss() -> float:
-    """This process's resident set size, MiB."""
-    return psutil.Process().memory_info().rss / MIB
+def process_or_fail():
+    """This process as ``psutil`` sees it, or a one-line error naming the extra to install."""
+    try:
+        import psutil
+    except ImportError:
+        fail(f"benchmarks/memory.py reads the resident memory with psutil: {BENCH_EXTRA}")
+    return psutil.Process()
 
 
-def slope(values: list[float], warmup: int) -> float:
-    """Least-squares slope of ``values`` (MiB) per iteration after ``warmup``, KiB/iteration."""
-    y = np.asarray(values[warmup:])
+def rss(process) -> float:
+    """The resident set size of ``process`` (a ``psutil.Process``), MiB."""
+    return process.memory_info().rss / MIB
+
+
+def slope(values: list[float], warmup: int) -> str:
+    """Least-squares slope of ``values`` (MiB) per iteration after ``warmup``, in KiB per
+    iteration; ``—`` with fewer than two values after the warm-up."""
+    y = np.asarray(values[max(warmup, 0) :])
     if len(y) < 2:
-        return float("nan")
-    return float(np.polyfit(np.arange(len(y)), y, 1)[0] * 1024)
+        return "—"
+    return f"{float(np.polyfit(np.arange(len(y)), y, 1)[0] * 1024):+.1f} KiB"
 
 
 def report(name: str, values: list[float], warmup: int) -> None:
@@ -51,26 +62,32 @@ def report(name: str, values: list[float], warmup: int) -> None:
     print(
         f"{name}: RSS {values[0]:.0f} MiB after the first, {start:.0f} after warm-up ({warmup}),"
         f" {end:.0f} after the last ({len(values)}); slope after warm-up"
-        f" {slope(values, warmup):+.1f} KiB per iteration"
+        f" {slope(values, warmup)} per iteration"
     )
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=40)
     ap.add_argument("--cycles", type=int, default=15)
     ap.add_argument("--policy", default="vilingmmt")
     ap.add_argument("--warmup", type=int, default=5)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    for flag, value in (("--episodes", args.episodes), ("--cycles", args.cycles)):
+        if value < 1:
+            fail(f"{flag}: must be >= 1, got {value}")
+    if args.warmup < 0:
+        fail(f"--warmup: must be >= 0, got {args.warmup}")
+    process = process_or_fail()
     tasks = task_names()
-    print(f"RSS at start {rss():.0f} MiB")
+    print(f"RSS at start {rss(process):.0f} MiB")
     values = []
     with tempfile.TemporaryDirectory() as tmp:
         policy = policy_for(args.policy)
         for i in range(args.episodes):
             task, video = tasks[i % len(tasks)], Path(tmp) / "video.webm"
             run_episode(task, policy, 2_000_000 + i // len(tasks), "test", video=video)
-            values.append(rss())
+            values.append(rss(process))
             print(f"  episode {i + 1} ({task}): {values[-1]:.1f} MiB", flush=True)
     report(f"{args.episodes} episodes of {args.policy}", values, args.warmup)
     cycles = []
@@ -80,7 +97,7 @@ def main() -> None:
         for _ in range(10):
             env.step(0)
         env.close()
-        cycles.append(rss())
+        cycles.append(rss(process))
         print(f"  make/close cycle {i + 1}: {cycles[-1]:.1f} MiB", flush=True)
     report(f"{args.cycles} env make/close cycles", cycles, min(args.warmup, args.cycles - 2))
 

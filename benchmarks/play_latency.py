@@ -11,12 +11,14 @@ load beside them.
 
     python benchmarks/play_latency.py [--policy vilingmmt] [--episodes 3] [--speed 1]
 
+Needs the play page's optional extra (its server and its WebSocket client, ``websockets``):
+``pip install -e '.[play]'``.
+
 Target: median <= 200 ms on 2 cores.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
@@ -28,12 +30,24 @@ import time
 from pathlib import Path
 
 import numpy as np
-from websockets.sync.client import connect
 
+from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.tasks.loader import load_tasks
 
 ROOT = Path(__file__).resolve().parent.parent
 WAIT_S = 120.0  # the longest any one wait may take
+PLAY_EXTRA = "pip install -e '.[play]'"
+
+
+def connect_or_fail():
+    """``websockets``' client ``connect``, or a one-line error naming the extra to install."""
+    try:
+        import starlette  # noqa: F401 - the server's (python -m hri_demo.play), same extra
+        import uvicorn  # noqa: F401
+        from websockets.sync.client import connect
+    except ImportError as err:
+        fail(f"benchmarks/play_latency.py needs {err.name or 'websockets'}: {PLAY_EXTRA}")
+    return connect
 
 
 def start_server(policy: str, speed: float, out: Path) -> tuple[subprocess.Popen, str]:
@@ -62,7 +76,7 @@ def messages(ws, deadline: float):
             yield json.loads(m)
 
 
-def one_episode(url: str, steps: list[str]) -> list[tuple[bool, float]]:
+def one_episode(connect, url: str, steps: list[str]) -> list[tuple[bool, float]]:
     """(paused when sent, ms from send to "started") for each step sent in one episode."""
     timings = []
     with connect(f"ws://{url}/ws", open_timeout=WAIT_S) as ws:
@@ -93,18 +107,22 @@ def summary(name: str, ms: list[float]) -> str:
     )
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--policy", default="vilingmmt")
     ap.add_argument("--task", default="make_tea")
     ap.add_argument("--episodes", type=int, default=3)
     ap.add_argument("--speed", type=float, default=1.0, help="the server's --speed (1: real time)")
-    args = ap.parse_args()
-    steps = [s.id for s in load_tasks()[args.task].steps]
+    args = ap.parse_args(argv)
+    tasks = load_tasks()
+    if args.task not in tasks:
+        fail(f"--task: unknown {args.task} (known: {', '.join(tasks)})")
+    connect = connect_or_fail()
+    steps = [s.id for s in tasks[args.task].steps]
     with tempfile.TemporaryDirectory() as out:
         proc, url = start_server(args.policy, args.speed, Path(out))
         try:
-            timings = [t for _ in range(args.episodes) for t in one_episode(url, steps)]
+            timings = [t for _ in range(args.episodes) for t in one_episode(connect, url, steps)]
         finally:
             proc.terminate()
             proc.wait(WAIT_S)
@@ -114,9 +132,9 @@ def main() -> None:
     print(summary("paused", [ms for p, ms in timings if p]))
     print(summary("running", [ms for p, ms in timings if not p]))
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    median = statistics.median(everything) if everything else float("nan")
+    median = f"{statistics.median(everything):.1f} ms" if everything else "—"
     print(
-        f"median {median:.1f} ms from a step message to the body starting it (target <= 200 ms);"
+        f"median {median} from a step message to the body starting it (target <= 200 ms);"
         f" {os.cpu_count()} cores, load average {load}"
     )
 

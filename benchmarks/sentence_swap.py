@@ -64,8 +64,8 @@ def swap(text: str) -> tuple[str, str]:
     return old.strip(), new.strip()
 
 
-def main() -> None:
-    ap = ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--task", type=Path, required=True, help="a task file")
     ap.add_argument("--policy", default="vilingmmt", help="a policy, e.g. vilingmmt=FILE.pt")
     ap.add_argument("--swap", type=swap, action="append", required=True, metavar="OLD=>NEW")
@@ -73,7 +73,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=8, help="episodes 0..N-1 of the split")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "sentence-swap")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     for flag, value in (("--seeds", args.seeds), ("--workers", args.workers)):
         if value < 1:
             fail(f"{flag}: must be >= 1, got {value}")

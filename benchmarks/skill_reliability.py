@@ -11,10 +11,14 @@ process backend (``--workers``), and prints per policy and split:
 - every failed skill: its reason (``no_contact``, ``slipped``, ``blocked``, ``obstructed``,
   ``unreachable``, ``held_by_person``), counted per object and per destination place.
 
+A figure with nothing to divide by (no skill, no episode) shows as ``—``.
+
 Targets: execution success >= 0.99 for the oracle, >= 0.98 for the learned policy.
 
-``--eval DIR`` reads the episodes from an evaluation folder (``python -m hri_demo.evaluate
---out DIR`` over the same tasks, policies, splits and seeds) instead of running them.
+``--out DIR`` keeps the episodes, one file per policy and split (``DIR/POLICY-SPLIT.jsonl``, e.g.
+``oracle-test.jsonl``): the same command again runs only what is not there yet. ``--eval DIR``
+reads the episodes from an evaluation folder (``python -m hri_demo.evaluate --out DIR`` over the
+same tasks, policies, splits and seeds) instead of running them.
 
     python benchmarks/skill_reliability.py [--seeds 16] [--policies oracle,vilingmmt]
         [--splits test,shifted] [--tasks make_tea,...] [--workers 2] [--out DIR | --eval DIR]
@@ -22,18 +26,26 @@ Targets: execution success >= 0.99 for the oracle, >= 0.98 for the learned polic
 
 from __future__ import annotations
 
-import argparse
 import os
 import tempfile
 import time
 from collections import Counter
 from pathlib import Path
 
-from hri_demo.cli.errors import fail, results_or_fail
-from hri_demo.harness.batch import Job, run_jobs
+from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail, results_or_fail
+from hri_demo.cli.evaluate import MAX_PROCESSES, parse_list, parse_policies
+from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
+from hri_demo.harness.batch import Job, check_checkpoints, check_tasks, read_rows, run_jobs
 from hri_demo.harness.summary import latest_rows, row_key
+from hri_demo.policies.options import UnknownPolicyError
+from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
-from hri_demo.tasks.loader import task_names
+from hri_demo.scoring.splits import EPISODE_SPLITS, SEEDS_PER_SPLIT
+
+
+def share(value: float | None) -> str:
+    """A ratio with three decimals, or ``—`` where it is undefined (nothing to divide by)."""
+    return "—" if value is None else f"{value:.3f}"
 
 
 def skills(rows: list[dict]) -> list[dict]:
@@ -62,20 +74,19 @@ def report(policy: str, split: str, rows: list[dict]) -> None:
     results = [s["result"] for s in correct]
     metrics = decision_metrics(Counts.of_rows(ok))
     summary = metrics.execution_success  # the summary's definition (unfinished left out)
-    counted = sum(r == "ok" for r in results) / len(results) if results else float("nan")
+    counted = sum(r == "ok" for r in results) / len(results) if results else None
     print(
         f"{policy:>10} {split:>8}: {len(ok)} episodes ({len(errors)} errors), completed {done},"
         f" {len(every)} skills, {len(correct)} on correct interventions:"
-        f" execution success {'—' if summary is None else f'{summary:.3f}'}"
-        f" (with unfinished counted as failures {counted:.3f};"
+        f" execution success {share(summary)}"
+        f" (with unfinished counted as failures {share(counted)};"
         f" unfinished {results.count('unfinished')})"
     )
     tally = Counter(s["outcome"] for s in every)
-    f1 = metrics.f1 or 0.0
     print(
         f"{'':>20}  outcomes: "
         + ", ".join(f"{k} {tally[k]}" for k in ("correct", "too_early", "late", "wrong"))
-        + f"; F1 {f1:.3f}"
+        + f"; F1 {share(metrics.f1 if ok else None)}"  # no F1 of no episode
     )
     failed = [s for s in every if s["result"] not in ("ok", "unfinished")]
     if not failed:
@@ -94,54 +105,107 @@ def report(policy: str, split: str, rows: list[dict]) -> None:
         )
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--policies", default="oracle,vilingmmt")
-    ap.add_argument("--splits", default="test,shifted")
-    ap.add_argument("--tasks", default=",".join(task_names()))
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", type=Path, default=None, help="keep results.jsonl here (resumable)")
-    ap.add_argument("--eval", type=Path, default=None, help="read an evaluate --out folder")
-    args = ap.parse_args()
+def results_file(out: Path, policy: str, split: str) -> Path:
+    """``OUT/POLICY-SPLIT.jsonl`` (a ``/`` of a policy's checkpoint path written as ``_``)."""
+    return out / f"{policy.replace('/', '_')}-{split}.jsonl"
+
+
+def jobs_of(policy: str, split: str, tasks: list[str], seeds: int) -> list[Job]:
+    return [Job(t, policy, split, i) for t in tasks for i in range(seeds)]
+
+
+def parse(argv=None):
+    """The arguments, each checked: a one-line error naming the flag at fault, before any work."""
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=16, help="episodes 0..N-1 of each task and split")
+    ap.add_argument("--policies", default="oracle,vilingmmt", help="comma-separated, or all")
+    ap.add_argument(
+        "--splits", default="test,shifted", help=f"comma-separated: {', '.join(EPISODE_SPLITS)}"
+    )
+    ap.add_argument(
+        "--tasks",
+        default="all",
+        help="comma-separated task names or task files (PATH.toml), or all (every task of tasks/)",
+    )
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    where = ap.add_mutually_exclusive_group()
+    where.add_argument(
+        "--out",
+        type=Path,
+        help="keep the episodes here, one file per policy and split (POLICY-SPLIT.jsonl, e.g."
+        " oracle-test.jsonl), resumable (default: a new temporary folder)",
+    )
+    where.add_argument("--eval", type=Path, help="read the episodes of an evaluate --out folder")
+    args = ap.parse_args(argv)
+    if not 1 <= args.seeds <= SEEDS_PER_SPLIT:
+        fail(f"--seeds: must be 1..{SEEDS_PER_SPLIT}, got {args.seeds}")
+    if not 1 <= args.workers <= MAX_PROCESSES:
+        fail(f"--workers: must be 1..{MAX_PROCESSES}, got {args.workers}")
+    args.splits = list(dict.fromkeys(parse_list(args.splits, list(EPISODE_SPLITS), "--splits")))
+    args.tasks = resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
+    args.policies = list(dict.fromkeys(parse_policies(args.policies)))
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
     if args.eval is not None:
         from_evaluation(args)
-        return
-    out = args.out or Path(tempfile.mkdtemp(prefix="skill-reliability-"))
-    out.mkdir(parents=True, exist_ok=True)
-    tasks, splits = args.tasks.split(","), args.splits.split(",")
+        return 0
+    for policy in args.policies:
+        try:
+            make_policy(policy)
+        except UnknownPolicyError as err:
+            fail(f"--policies: {err}")
+    if args.out is None:
+        out = Path(tempfile.mkdtemp(prefix="skill-reliability-"))
+    else:  # a resumed folder's files are read before any work
+        for policy in args.policies:
+            for split in args.splits:
+                path = results_file(args.out, policy, split)
+                jobs = jobs_of(policy, split, args.tasks, args.seeds)
+                try:
+                    rows = read_rows(path)
+                    check_checkpoints(jobs, rows, path)
+                    check_tasks(jobs, rows, path)
+                except ValueError as err:
+                    fail(f"--out: {err}")
+        out = folder_or_fail(args.out, "--out")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; results in {out}")
-    for policy in args.policies.split(","):
-        for split in splits:
-            jobs = [Job(t, policy, split, i) for t in tasks for i in range(args.seeds)]
+    for policy in args.policies:
+        for split in args.splits:
+            jobs = jobs_of(policy, split, args.tasks, args.seeds)
             t0 = time.perf_counter()
-            rows = run_jobs(jobs, out / f"{policy}-{split}.jsonl", args.workers)
+            try:
+                rows = run_jobs(jobs, results_file(out, policy, split), args.workers)
+            except ValueError as err:  # a file that changed since it was checked
+                fail(f"--out: {err}")
             minutes = (time.perf_counter() - t0) / 60
             keys = {j.key() for j in jobs}
-            report(
-                policy,
-                split,
-                [r for r in rows if row_key(r) in keys],
-            )
+            report(policy, split, [r for r in rows if row_key(r) in keys])
             print(f"{'':>20}  ({minutes:.1f} min)")
+    return 0
 
 
 def from_evaluation(args) -> None:
-    """The report of every policy and split from an evaluation folder's rows."""
+    """The report of every policy and split from an evaluation folder's rows (every episode
+    checked to be there before any is printed)."""
     by_key = {row_key(r): r for r in latest_rows(results_or_fail(args.eval, "--eval"))}
-    print(f"episodes of {args.eval}")
-    tasks = args.tasks.split(",")
-    for policy in args.policies.split(","):
-        for split in args.splits.split(","):
-            jobs = [Job(t, policy, split, i) for t in tasks for i in range(args.seeds)]
+    reports = []
+    for policy in args.policies:
+        for split in args.splits:
+            jobs = jobs_of(policy, split, args.tasks, args.seeds)
             missing = [j for j in jobs if j.key() not in by_key]
             if missing:
                 fail(
                     f"--eval {args.eval}: {len(missing)} of the {len(jobs)} episodes of {policy}"
                     f" on {split} are not there (first: {missing[0].task} #{missing[0].index})"
                 )
-            report(policy, split, [by_key[j.key()] for j in jobs])
+            reports.append((policy, split, [by_key[j.key()] for j in jobs]))
+    print(f"episodes of {args.eval}")
+    for policy, split, rows in reports:
+        report(policy, split, rows)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

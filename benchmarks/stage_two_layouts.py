@@ -12,7 +12,6 @@ alternate ``--repeats`` times and the medians of their wall times and the ratio 
 
 from __future__ import annotations
 
-import argparse
 import copy
 import multiprocessing
 import statistics
@@ -24,6 +23,7 @@ import numpy as np
 import torch
 from train_throughput import Subset  # benchmarks/ is the script's folder
 
+from hri_demo.cli.errors import ArgumentParser
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint
 from hri_demo.training.recipes import CONFIGS, member_configs
@@ -62,13 +62,13 @@ def side_by_side(model, cached, members) -> float:
     return time.perf_counter() - start
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", type=Path, default=Path("runs/data"))
     ap.add_argument("--detector", type=Path, default=Path("policies/vilingmmt.pt"))
     ap.add_argument("--batches", type=int, default=30)
     ap.add_argument("--repeats", type=int, default=3)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     members = member_configs(CONFIGS["default"])
     torch.set_num_threads(2)
     full = SimDataset(args.data, "train")

@@ -21,7 +21,6 @@ exit code, and the times of the parts before it are kept.
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -30,6 +29,8 @@ from pathlib import Path
 
 import torch
 from decision_latency import matmul_rate  # benchmarks/ is the script's folder
+
+from hri_demo.cli.errors import ArgumentParser, fail
 
 LEARNER_COMMIT = "a4b2abf"  # its policies/vilingmmt.pt is the DAgger round's learner
 
@@ -61,19 +62,19 @@ def parts(out: Path, config: str, twin: bool) -> list[tuple[str, list[str]]]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("runs/recipe"))
     ap.add_argument("--config", default="default")
     ap.add_argument("--twin", action="store_true", help="also train the --no-graph ablation")
     args = ap.parse_args(argv)
     if (args.out / "data").exists():
-        sys.exit(f"--out {args.out}: holds an earlier run (data/): pick an empty folder")
+        fail(f"--out {args.out}: holds an earlier run (data/): pick an empty folder")
     args.out.mkdir(parents=True, exist_ok=True)
     learner = subprocess.run(
         ["git", "show", f"{LEARNER_COMMIT}:policies/vilingmmt.pt"], capture_output=True
     )
     if learner.returncode:
-        sys.exit(f"git show {LEARNER_COMMIT}: {learner.stderr.decode().strip()}")
+        fail(f"git show {LEARNER_COMMIT}: {learner.stderr.decode().strip()}", 1)
     (args.out / "s11-vilingmmt.pt").write_bytes(learner.stdout)
     torch.set_num_threads(2)
     rate = matmul_rate(reps=50) / 1e9  # GFLOP/s

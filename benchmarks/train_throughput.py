@@ -5,7 +5,6 @@ python benchmarks/train_throughput.py --data runs/data [--config default] [--bat
 
 from __future__ import annotations
 
-import argparse
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -13,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from hri_demo.cli.errors import ArgumentParser
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.training.recipes import CONFIGS
@@ -42,12 +42,12 @@ class Subset:
         return self.data[i]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None) -> None:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", type=Path, default=Path("runs/data"))
     ap.add_argument("--config", choices=list(CONFIGS), default="default")
     ap.add_argument("--batches", type=int, default=5)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(2)
     cfg = CONFIGS[args.config]
     full = SimDataset(args.data, "train")

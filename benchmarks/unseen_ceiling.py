@@ -21,14 +21,13 @@ whose helpable step no role of that family can draw is listed with that step.
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
+from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.scoring.splits import TASK_SPLITS, library_files
 from hri_demo.tasks.ceiling import best_f1, draw_check, guess_odds, one_guess_f1
 from hri_demo.tasks.loader import TaskFileError, load_task
@@ -44,7 +43,7 @@ def row(name: str, paths) -> dict:
         try:
             task = load_task(Path(path))
         except TaskFileError as err:
-            sys.exit(f"error: --tasks: {err}")
+            fail(f"--tasks: {err}")
         try:
             odds.append(guess_odds(task))
         except ValueError as err:  # a step no role of the grammar draws
@@ -62,7 +61,7 @@ def row(name: str, paths) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tasks", default=",".join(map(str, EXAMPLES)), help="task files (paths)")
     ap.add_argument("--draws", type=int, default=6000, help="fresh draws checking the reading")
     ap.add_argument("--seed", type=int, default=0, help="of the fresh draws")

@@ -101,4 +101,34 @@ def test_bad_flags_are_one_line_errors(tmp_path, capsys, flags, message):
 def test_a_folder_without_results_is_named(tmp_path, capsys):
     with pytest.raises(SystemExit):
         compare(["--eval", str(tmp_path), "--policies", "a,b"])
-    assert capsys.readouterr().err.strip() == f"error: --eval {tmp_path}: no results.jsonl there"
+    message = f"error: --eval {tmp_path}: no results.jsonl there (not an evaluate --out folder)"
+    assert capsys.readouterr().err.strip() == message
+
+
+def test_without_split_every_split_both_ran_is_compared_and_a_bad_split_is_named(tmp_path, capsys):
+    a, b = _pair(4, lambda s: (2, 2, 2, 2), lambda s: (1, 2, 1, 2))
+    _write(tmp_path / "e", a + b)  # test only: the old default, test and shifted, failed here
+    (tmp_path / "e" / "summary.json").write_text("{}")  # a finished evaluate: no warning
+    assert compare(["--eval", str(tmp_path / "e"), "--policies", "a,b"]) == 0
+    out, err = capsys.readouterr()
+    assert [line.split(" |")[0] for line in out.splitlines() if line.startswith("| ")][1:] == [
+        "| test"
+    ]
+    assert err == ""
+    for flags, message in [
+        (["--split", "tset"], "error: --split: unknown tset (known: train, val, test,"),
+        (["--policies", "a,a"], "error: --policies a,a: the same policy twice"),
+    ]:
+        with pytest.raises(SystemExit):
+            compare(["--eval", str(tmp_path / "e"), "--policies", "a,b", *flags])
+        assert capsys.readouterr().err.startswith(message)
+
+
+def test_an_unfinished_evaluation_is_compared_with_a_warning(tmp_path, capsys):
+    a, b = _pair(4, lambda s: (2, 2, 2, 2), lambda s: (1, 2, 1, 2))
+    _write(tmp_path / "e", a + b)  # rows, and no summary.json: evaluate was stopped
+    with (tmp_path / "e" / "results.jsonl").open("a") as f:
+        f.write('{"task": "make_t')  # and its last line torn
+    assert compare(["--eval", str(tmp_path / "e"), "--policies", "a,b"]) == 0
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("warning: --eval ") and "has not finished" in line and "8 rows" in line

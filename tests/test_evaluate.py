@@ -17,6 +17,7 @@ from hri_demo.harness.batch import read_rows
 from hri_demo.harness.summary import summarize
 from hri_demo.policies.registry import policy_names
 from hri_demo.scoring.outcomes import Counts, decision_metrics
+from hri_demo.scoring.splits import split_task_files
 from hri_demo.tasks.loader import TASK_FILES_VAR, add_task_file
 from hri_demo.vocab.paths import TASKS_DIR
 
@@ -191,7 +192,13 @@ def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, caps
     capsys.readouterr()
     with pytest.raises(SystemExit):
         breakdown_main(["--eval", str(tmp_path / "nowhere")])
-    assert "--eval" in capsys.readouterr().err
+    assert (
+        capsys.readouterr().err.strip() == f"error: --eval {tmp_path / 'nowhere'}: no such folder"
+    )
+    with pytest.raises(SystemExit):
+        breakdown_main(["--eval", str(tmp_path), "--policy", "oracle"])
+    line = f"error: --policy oracle: no rows of it in {tmp_path} (there: none, vilingmmt)"
+    assert capsys.readouterr().err.strip() == line
     with pytest.raises(SystemExit):
         breakdown_main(["--eval", str(tmp_path), "--exclude", "make_tea"])
     assert "--exclude 'make_tea': expected TASK:OBJECT" in capsys.readouterr().err
@@ -352,14 +359,22 @@ def test_results_commands_name_one_evaluate_per_group_of_splits():
             for i in seeds
         ]
 
+    unseen = [p.stem for p in split_task_files("unseen")]
     every = rows(("test", "shifted"), ("make_tea", "set_table"), range(16))
-    every += rows(("unseen",), ("gen_a", "gen_b"), (0, 1))
+    every += rows(("unseen",), unseen, (0, 1))
+    every += rows(("val_unseen",), [unseen[0], "my_task"], (0,))  # not the split's own tasks
     args = SimpleNamespace(split="test", map_episodes=24, data=Path("d"), eval=Path("e"))
+    args.out = Path("e/results.md")  # the default: no --out in the command
     text = "\n".join(commands(every, args))
     one = "--tasks make_tea,set_table --policies none,vilingmmt --seeds 0-15 --split shifted,test"
     assert f"python -m hri_demo.evaluate {one} --out e" in text
     assert "--tasks all --policies none,vilingmmt --seeds 0-1 --split unseen --out e" in text
-    assert text.count("hri_demo.evaluate") == 2
+    mine = f"--tasks tasks/generated/{unseen[0]}.toml,my_task --policies none,vilingmmt --seeds 0"
+    assert f"{mine} --split val_unseen --out e" in text
+    assert text.count("hri_demo.evaluate") == 3
+    assert "--split test\n" in text  # the results command, no --out
+    args.out = Path("docs/results.md")
+    assert "--split test --out docs/results.md" in "\n".join(commands(every, args))
 
 
 def test_parse_policies_takes_learned_variants_and_names_options_of_a_rule_policy(capsys):

@@ -1,7 +1,6 @@
 """The task generator (hri_demo.tasks.generator), its command, the committed library in
 tasks/generated/ and its split by task (hri_demo.scoring.splits)."""
 
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -67,7 +66,7 @@ def test_two_hundred_generated_files_pass_the_loader_and_are_all_different(tmp_p
 def test_the_committed_library_is_what_the_command_writes(tmp_path, capsys):
     assert make_tasks.main(["--out", str(tmp_path)]) == 0  # the defaults remake the library
     out = capsys.readouterr().out
-    assert re.search(r"wrote 200 task files .*train \d+, val \d+, unseen \d+", out)
+    assert "remakes the committed library's first 200 tasks" in out  # says it is no new library
     committed = sorted(generator.LIBRARY_DIR.glob("*.toml"))
     assert [p.name for p in committed] == sorted(p.name for p in tmp_path.glob("*.toml"))
     for path in committed:
@@ -261,6 +260,28 @@ def test_a_task_list_names_a_library_split_and_training_refuses_the_held_out_one
             exit_.value.code == 2 and line.startswith("error: --tasks: ") and f"({split})" in line
         )
         assert not out.exists()
+
+
+def test_an_unseen_split_of_tasks_training_saw_is_warned(monkeypatch, tmp_path, capsys):
+    from helpers import Reached, stub_the_work
+
+    from hri_demo.cli import evaluate
+
+    stub_the_work(monkeypatch)
+    trained_on = splits.library_files("train")[0]  # as make_tasks' default seed remakes it
+    copy = tmp_path / trained_on.name
+    copy.write_bytes(trained_on.read_bytes())
+    new = tmp_path / "new"
+    make_tasks.main(["--count", "1", "--seed", "7", "--out", str(new)])
+    (mine,) = new.glob("*.toml")
+    capsys.readouterr()
+    for tasks, warned in [(f"{copy},make_tea", [trained_on.stem, "make_tea"]), (str(mine), [])]:
+        argv = ["--tasks", tasks, "--split", "unseen", "--policies", "none", "--seeds", "0"]
+        with pytest.raises(Reached):
+            evaluate.main([*argv, "--out", str(tmp_path / "e")])
+        err = capsys.readouterr().err
+        assert err.startswith("warning: --split unseen: ") == bool(warned), err
+        assert all(name in err for name in warned)
 
 
 def test_every_activity_is_in_every_task_split():

@@ -58,6 +58,7 @@ from hri_demo.training.stages import (
 from hri_demo.training.train import member_path, thread_shares
 from hri_demo.vocab.actions import encode
 from hri_demo.vocab.errors import TrainingError
+from hri_demo.vocab.paths import ROOT
 from hri_demo.vocab.text import tokenize
 
 
@@ -293,9 +294,17 @@ def test_results_doc_is_generated_from_an_evaluation(data, trained, tmp_path, ca
     recorded = recorded_rows(out.with_suffix(".json"))
     assert list(recorded) == [("test", "make_tea", "vilingmmt", 0)]
     assert compare(list(recorded.values()), recorded) == []
+    assert "has not finished" in capsys.readouterr().err  # the folder has no summary.json
+    docs = [(p, p.stat().st_mtime) for p in (ROOT / "docs").glob("results.*")]
+    assert results(args) == 0  # no --out: the page goes beside the evaluation, never docs/
+    assert (folder / "results.md").is_file() and (folder / "results.json").is_file()
+    assert [(p, p.stat().st_mtime) for p in (ROOT / "docs").glob("results.*")] == docs
     with pytest.raises(SystemExit) as exit_:
         results(["--eval", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x.md")])
     assert exit_.value.code == 2 and "--eval" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        results([*args, "--out", str(tmp_path / "page")])
+    assert exit_.value.code == 2 and "FILE.md" in capsys.readouterr().err
 
 
 def _reseeded(trained, path, seed, **changes):

@@ -9,7 +9,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, interruptible, results_or_fail
+from hri_demo.cli.errors import (
+    ArgumentParser,
+    evaluation_or_fail,
+    fail,
+    interruptible,
+    warn_unfinished,
+)
 from hri_demo.harness.breakdown import (
     breakdown,
     facts_markdown,
@@ -47,15 +53,19 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--facts",
         action="store_true",
-        help="also tabulate the description facts by kind: scene, person, robot, intent",
+        help="also tabulate the description facts by kind: at (what is on which place), person,"
+        " robot, intent",
     )
     args = ap.parse_args(argv)
     exclude = frozenset(_pair(e) for e in args.exclude)
-    rows = latest_rows(results_or_fail(args.eval))
+    rows = latest_rows(evaluation_or_fail(args.eval))
     if args.policy:
+        there = sorted({r["policy"] for r in rows})
         rows = [r for r in rows if args.policy in r["policy"]]
-    if not rows:
-        fail(f"--eval {args.eval}: no results.jsonl rows (for --policy {args.policy})")
+        if not rows:
+            known = ", ".join(there)
+            fail(f"--policy {args.policy}: no rows of it in {args.eval} (there: {known})")
+    warn_unfinished(args.eval)
     scores = ["# Decision metrics", "", *scores_markdown(rows, exclude), ""]
     timing = ["", "# Move timing", "", *timing_markdown(rows)] if args.timing else []
     facts = ["", "# Description facts by kind", "", *facts_markdown(rows)] if args.facts else []

@@ -11,17 +11,22 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, fail, interruptible, results_or_fail
+from hri_demo.cli.errors import (
+    ArgumentParser,
+    evaluation_or_fail,
+    fail,
+    interruptible,
+    warn_unfinished,
+)
 from hri_demo.harness.paired import paired_gap, shared_episodes
 from hri_demo.harness.summary import latest_rows
+from hri_demo.scoring.splits import EPISODE_SPLITS
 
 
 def _rows(folders: list[Path]) -> list[dict]:
     rows = []
     for folder in folders:
-        if not (folder / "results.jsonl").exists():
-            fail(f"--eval {folder}: no results.jsonl there")
-        rows += results_or_fail(folder)
+        rows += evaluation_or_fail(folder)
     return latest_rows(rows)
 
 
@@ -31,7 +36,8 @@ def main(argv=None) -> int:
     ap.add_argument("--eval", type=Path, action="append", required=True, metavar="DIR")
     ap.add_argument("--policies", required=True, help="A,B: the gap is A's F1 minus B's")
     ap.add_argument(
-        "--split", default="test,shifted", help="comma-separated (default test,shifted)"
+        "--split",
+        help="comma-separated (default: every split on which both policies ran)",
     )
     ap.add_argument("--resamples", type=int, default=10000)
     ap.add_argument("--seed", type=int, default=0, help="of the resampling")
@@ -39,10 +45,21 @@ def main(argv=None) -> int:
     names = args.policies.split(",")
     if len(names) != 2 or not all(names):
         fail(f"--policies {args.policies!r}: expected two names, A,B")
+    if names[0] == names[1]:
+        fail(f"--policies {args.policies}: the same policy twice; name two, A,B")
     if args.resamples < 100:
         fail("--resamples: must be at least 100")
     rows = _rows(args.eval)
     a, b = names
+    both = [sp for sp in EPISODE_SPLITS if shared_episodes(rows, a, b, sp)[0]]
+    if args.split is None:
+        if not both:
+            there = sorted({r["policy"] for r in rows})
+            fail(f"--policies {args.policies}: no split on which both ran (there: {there})")
+        args.split = ",".join(both)
+    unknown = [sp for sp in args.split.split(",") if sp not in EPISODE_SPLITS]
+    if unknown:
+        fail(f"--split: unknown {', '.join(unknown)} (known: {', '.join(EPISODE_SPLITS)})")
     lines = [
         f"F1 gap of `{a}` (A) minus `{b}` (B), paired bootstrap over shared episodes"
         f" ({args.resamples} resamples, seed {args.seed})",
@@ -61,6 +78,8 @@ def main(argv=None) -> int:
             f"| {split} | {g.episodes} | {g.f1_a:.3f} | {g.f1_b:.3f} | {g.gap:+.3f}"
             f" | {g.low:+.3f} to {g.high:+.3f} | {g.share_not_above:.3f} |"
         )
+    for folder in args.eval:
+        warn_unfinished(folder)
     print("\n".join(lines))
     return 0
 

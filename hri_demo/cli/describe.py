@@ -1,9 +1,14 @@
 """``python -m hri_demo.describe``: run ViLing-MMT on any image sequence (e.g. a real recording).
 
-Prints per frame the description, the intent and the suggested move, and writes them as JSON.
-Images of any size are resized to the model's input size. A model that reads motion
-(``ModelConfig.motion``) reads it between consecutive given frames; it was trained on frames
-0.5 s apart.
+Prints per frame the description, the intent and the move the model proposes for that frame
+(``model proposes: move(OBJECT, PLACE)`` or ``none``), and writes them as JSON (keys ``frame``,
+``description``, ``intent``, ``suggestion``: that proposal, ``parsed``: whether the output
+parsed). The proposal is the model's raw output, before the policy's decision rules
+(``intent_first``, ``agree``, ``once_per_move``: policies/README.md): the robot would not make
+every proposed move, e.g. none while the intent is not yet clear. Images of any size are
+resized to the model's input size (under 32 px a side: a warning, the description is then
+unreliable). A model that reads motion (``ModelConfig.motion``) reads it between consecutive
+given frames; it was trained on frames 0.5 s apart.
 """
 
 from __future__ import annotations
@@ -21,13 +26,18 @@ from hri_demo.cli.errors import (
     fail,
     file_or_fail,
     interruptible,
+    warn,
 )
 from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
 from hri_demo.model.word_neighbours import EmbeddingMissingError
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
+from hri_demo.vocab.errors import CheckpointError
 from hri_demo.vocab.paths import RUNS_DIR
+from hri_demo.vocab.quiet import quiet_stderr
+from hri_demo.vocab.text import tokenize
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".webp"}
+TINY_PX = 32  # a frame with a side under this is upscaled past what the model can read
 
 
 def image_files(folder: Path) -> list[Path]:
@@ -45,26 +55,59 @@ def image_files(folder: Path) -> list[Path]:
 
 
 def image_frames(files: list[Path]):
+    """(frame name, file, BGR image) per file."""
     for path in files:
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
             fail(f"{path}: cannot read this image")
-        yield path.name, bgr
+        yield path.name, path, bgr
 
 
-def video_frames(path: Path):
-    cap = cv2.VideoCapture(str(path))
-    if not cap.isOpened():
+def open_video(path: Path) -> cv2.VideoCapture:
+    """The opened video, or a one-line error (FFmpeg's own lines on fd 2 held back)."""
+    if path.is_dir():
+        fail(f"--video {path}: is a folder, not a video file")
+    if not path.is_file():
+        fail(f"--video {path}: no such file")
+    sys.stderr.flush()
+    with quiet_stderr():
+        cap = cv2.VideoCapture(str(path))
+        opened = cap.isOpened()
+    if not opened:
         fail(f"--video {path}: cannot open this video")
+    return cap
+
+
+def video_frames(cap: cv2.VideoCapture, path: Path):
+    """(frame name, the video, BGR image) per frame read."""
     i = 0
     while True:
-        ok, bgr = cap.read()
+        sys.stderr.flush()
+        with quiet_stderr():  # FFmpeg's decoding complaints; a bad frame ends the video
+            ok, bgr = cap.read()
         if not ok:
             break
         i += 1
-        yield f"frame {i}", bgr
+        yield f"frame {i}", path, bgr
+    cap.release()
     if i == 0:
         fail(f"--video {path}: no frames could be read")
+
+
+def load_policy(checkpoint: Path) -> ViLingPolicy:
+    """The policy on ``checkpoint``, or one line ``--checkpoint FILE: reason``."""
+    if not checkpoint.exists():
+        fail(f"--checkpoint {checkpoint}: no such file (train with python -m hri_demo.train)")
+    try:
+        return ViLingPolicy(checkpoint)
+    except EmbeddingMissingError as err:
+        fail(str(err))
+    except CHECKPOINT_ERRORS as err:
+        text = str(err)
+        if isinstance(err, CheckpointError):  # the loader's words, which name the file
+            head = f"{checkpoint}: "
+            fail(f"--checkpoint {text}" if text.startswith(head) else f"--checkpoint {head}{text}")
+        fail(checkpoint_message(err, checkpoint, "--checkpoint"))
 
 
 @interruptible()
@@ -73,29 +116,39 @@ def main(argv=None) -> int:
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--images", type=Path, help="folder of images, read in name order")
     src.add_argument("--video", type=Path, help="a video file")
-    ap.add_argument("--say", default="", help="words said so far (the same for every frame)")
+    ap.add_argument(
+        "--say",
+        default="",
+        help="words said so far, the same for every frame (the model reads the last"
+        " max_utterance_tokens of them, 64 for the shipped checkpoints)",
+    )
     ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
-    ap.add_argument("--out", type=Path, default=RUNS_DIR / "describe.json")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=RUNS_DIR / "describe.json",
+        help="the JSON file written (its 'suggestion': the model's proposal, not the robot's move)",
+    )
     args = ap.parse_args(argv)
     # a failure is our one line, not OpenCV's warnings before it
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     files = image_files(args.images) if args.images is not None else None
-    if args.video is not None and not args.video.is_file():
-        fail(f"--video {args.video}: no such file")
-    if not args.checkpoint.exists():
-        fail(f"--checkpoint {args.checkpoint}: no such file (train with python -m hri_demo.train)")
-    try:
-        policy = ViLingPolicy(args.checkpoint)
-    except EmbeddingMissingError as err:
-        fail(str(err))
-    except CHECKPOINT_ERRORS as err:
-        fail(checkpoint_message(err, args.checkpoint, "--checkpoint"))
+    cap = open_video(args.video) if args.video is not None else None
+    policy = load_policy(args.checkpoint)
     file_or_fail(args.out, "--out")
     policy.reset(None, np.random.default_rng(0))
     size = policy.model.config.image_size
-    frames = image_frames(files) if files else video_frames(args.video)
-    rows = []
-    for name, bgr in frames:
+    limit = policy.model.config.max_utterance_tokens
+    said = len(tokenize(policy.heard(args.say)))
+    if said > limit:
+        warn(f"--say: {said} words; the model reads only the last {limit}")
+    frames = image_frames(files) if files else video_frames(cap, args.video)
+    rows, warned = [], set()
+    for name, source, bgr in frames:
+        h, w = bgr.shape[:2]
+        if min(h, w) < min(TINY_PX, size) and source not in warned:
+            warned.add(source)
+            warn(f"{source}: {w}x{h} px, upscaled to {size}x{size}; the description is unreliable")
         rgb = cv2.cvtColor(
             cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB
         )
@@ -106,11 +159,11 @@ def main(argv=None) -> int:
                 "frame": name,
                 "description": out.description,
                 "intent": out.intent,
-                "suggestion": move,
+                "suggestion": move,  # the model's proposal, before the policy's rules
                 "parsed": out.parse_ok,
             }
         )
-        print(f"{name}: {out.description} | intent: {out.intent or '-'} | {move}")
+        print(f"{name}: {out.description} | intent: {out.intent or '-'} | model proposes: {move}")
     args.out.write_text(json.dumps(rows, indent=2) + "\n")
     print(f"wrote {args.out}")
     return 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import os
 import signal
 import sys
@@ -112,6 +113,52 @@ def results_or_fail(folder: Path, flag: str = "--eval") -> list[dict]:
         return read_rows(Path(folder) / "results.jsonl")
     except ValueError as err:
         fail(f"{flag}: {err}")
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr: the command goes on."""
+    print(f"warning: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
+
+
+def evaluation_or_fail(folder: Path, flag: str = "--eval") -> list[dict]:
+    """The rows of an ``evaluate --out`` folder, for the commands that analyse one; a one-line
+    error naming ``flag`` when there is no such folder, it is a file, or it holds no rows."""
+    folder = Path(folder)
+    if not folder.exists():
+        fail(f"{flag} {folder}: no such folder")
+    if not folder.is_dir():
+        fail(f"{flag} {folder}: a file, not a folder (name evaluate's --out folder)")
+    if not (folder / "results.jsonl").is_file():
+        fail(f"{flag} {folder}: no results.jsonl there (not an evaluate --out folder)")
+    rows = results_or_fail(folder, flag)
+    if not rows:
+        fail(f"{flag} {folder}: results.jsonl holds no rows yet")
+    return rows
+
+
+def warn_unfinished(folder: Path, flag: str = "--eval") -> None:
+    """A warning line when the evaluation in ``folder`` had not finished (no ``summary.json``
+    written after its last row: an interrupted or running ``evaluate``) or the last line of its
+    ``results.jsonl`` is cut off: the figures then cover the episodes written so far. Called
+    once every argument has been checked, so that a refusal stays the only line."""
+    results, summary = Path(folder) / "results.jsonl", Path(folder) / "summary.json"
+    text = results.read_text(encoding="utf-8")
+    lines = [line for line in text.splitlines() if line.strip()]
+    if not summary.is_file() or summary.stat().st_mtime < results.stat().st_mtime:
+        warn(
+            f"{flag} {folder}: its evaluate has not finished (no summary.json after the last row):"
+            f" these figures cover the {len(read_rows(results))} rows written so far"
+        )
+    elif lines and not _is_json(lines[-1]):
+        warn(f"{flag} {folder}: the last line of results.jsonl is cut off and left out")
+
+
+def _is_json(line: str) -> bool:
+    try:
+        json.loads(line)
+    except ValueError:
+        return False
+    return True
 
 
 def folder_or_fail(folder: Path, flag: str) -> Path:

@@ -7,6 +7,7 @@ and ``OUT/outcomes.png``. The ``none`` policy always runs too: it is the speedup
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -19,6 +20,7 @@ from hri_demo.cli.errors import (
     folder_or_fail,
     interruptible,
     results_or_fail,
+    warn,
 )
 from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.harness.batch import Job, run_jobs
@@ -30,11 +32,12 @@ from hri_demo.scoring.splits import (
     EPISODE_SPLITS,
     SEEDS_PER_SPLIT,
     UNSEEN_SPLITS,
+    library_files,
     split_task_files,
 )
 from hri_demo.tasks.loader import add_task_file, quote
 from hri_demo.tasks.schema import TaskFileError
-from hri_demo.vocab.paths import RUNS_DIR
+from hri_demo.vocab.paths import RUNS_DIR, TASKS_DIR
 
 MAX_PROCESSES = 64  # --workers and --threads: more is a typo, not a machine
 
@@ -87,10 +90,45 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(seeds)
 
 
+#: The library's task splits whose tasks an unseen split's figure must not run: training's,
+#: and for ``unseen`` also ``val``'s (recipes and rules are chosen on them).
+SEEN_BY = {"val_unseen": ("train",), "unseen": ("train", "val")}
+
+
+def seen_tasks(split: str, names: list[str]) -> list[str]:
+    """Those of ``names`` that training or choosing has seen, for an unseen ``split``: the
+    registry's own tasks (``tasks/``) and files with the content of a library task of the
+    task splits of :data:`SEEN_BY` (``make_tasks``'s default seed remakes them)."""
+    digests = {
+        hashlib.sha256(path.read_bytes()).digest()
+        for task_split in SEEN_BY[split]
+        for path in library_files(task_split)
+    }
+    known = scan_or_fail().tasks
+    seen = []
+    for name in names:
+        path = Path(known[name].path) if name in known else None
+        if path is None or not path.is_file():
+            continue
+        if path.parent == TASKS_DIR or hashlib.sha256(path.read_bytes()).digest() in digests:
+            seen.append(name)
+    return seen
+
+
 def split_tasks(split: str, tasks: str, names: list[str]) -> list[str]:
     """The tasks ``split`` runs: ``names`` (``--tasks``), or for an unseen split with ``--tasks
-    all`` the generated library's tasks of its task split, added to the registry."""
-    if split not in UNSEEN_SPLITS or tasks != "all":
+    all`` the generated library's tasks of its task split, added to the registry. An unseen
+    split's ``names`` that training or choosing has seen (:func:`seen_tasks`) get a warning."""
+    if split not in UNSEEN_SPLITS:
+        return names
+    if tasks != "all":
+        seen = seen_tasks(split, names)
+        if seen:
+            more = f" and {len(seen) - 3} more" if len(seen) > 3 else ""
+            warn(
+                f"--split {split}: {', '.join(seen[:3])}{more}: tasks that training or choosing"
+                " has seen (the registry's, or a library train or val task's file), not unseen ones"
+            )
         return names
     try:
         return [add_task_file(path).name for path in split_task_files(split)]

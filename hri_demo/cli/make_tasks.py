@@ -28,6 +28,7 @@ from hri_demo.tasks.generator import (
 from hri_demo.tasks.loader import load_task, load_tasks
 from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.errors import HriError
+from hri_demo.vocab.paths import shown
 
 
 def parse_args(argv):
@@ -69,9 +70,18 @@ def main(argv=None) -> int:
         fail(f"--out {args.out}: cannot write ({err.strerror})")
     except TaskFileError as err:  # a grammar bug: name the file
         fail(f"generated a file the loader refuses: {err}")
-    splits = Counter(task_splits(loaded).values())
-    shares = ", ".join(f"{name} {splits[name]}" for name in ("train", "val", "unseen"))
-    print(f"wrote {len(paths)} task files to {args.out} (task splits: {shares})")
+    if args.out.resolve() == LIBRARY_DIR.resolve():
+        splits = Counter(task_splits(loaded).values())
+        shares = ", ".join(f"{name} {splits[name]}" for name in ("train", "val", "unseen"))
+        print(f"wrote {len(paths)} task files to {args.out} (task splits: {shares})")
+    elif args.seed == LIBRARY_SEED:
+        print(
+            f"wrote {len(paths)} task files to {args.out}: seed {LIBRARY_SEED} remakes the"
+            f" committed library's first {len(paths)} tasks ({shown(LIBRARY_DIR)}; the shipped"
+            " model trained on its train tasks); another --seed gives new ones"
+        )
+    else:
+        print(f"wrote {len(paths)} task files to {args.out}")
     return 0
 
 

@@ -1,4 +1,7 @@
-"""``python -m hri_demo.results``: ``docs/results.md`` and ``docs/results.json``, generated.
+"""``python -m hri_demo.results``: a results page (``RESULTS.md`` and ``RESULTS.json``), generated.
+
+By default the page is written beside the evaluation (``EVAL/results.md``); the project's own
+``docs/results.md`` is written with ``--out docs/results.md``.
 
 Reads an evaluation folder written by ``python -m hri_demo.evaluate`` (its ``results.jsonl``; the
 summary is recomputed from the rows), measures the shipped detector's mAP@0.5 per class on a
@@ -20,19 +23,20 @@ from pathlib import Path
 from hri_demo.cli.errors import (
     ArgumentParser,
     checkpoint_or_fail,
+    evaluation_or_fail,
     fail,
     interruptible,
-    results_or_fail,
+    warn_unfinished,
 )
 from hri_demo.data.dataset import SimDataset
 from hri_demo.harness.regression import compact_row
 from hri_demo.harness.summary import latest_rows, summarize, to_markdown
-from hri_demo.scoring.splits import UNSEEN_SPLITS
+from hri_demo.scoring.splits import LIBRARY_DIR, UNSEEN_SPLITS, split_task_files
+from hri_demo.tasks.loader import task_names
 from hri_demo.training.detection import detector_map
 from hri_demo.training.recipes import same_recipe
-from hri_demo.vocab.paths import POLICIES_DIR, ROOT, RUNS_DIR, shown
+from hri_demo.vocab.paths import POLICIES_DIR, RUNS_DIR, shown
 
-DOCS = ROOT / "docs"
 LEARNED = ("vilingmmt", "vilingmmt_nograph")
 
 
@@ -113,9 +117,7 @@ def retrain_runs(
     episodes than the shipped file's rows in ``--eval`` ran on that split. ``summary`` is
     ``summarize(rows)``: the shipped file's figures are taken from it."""
     flag = f"--retrains {folder}"
-    theirs = latest_rows(results_or_fail(folder, "--retrains"))
-    if not theirs:
-        fail(f"{flag}: no results.jsonl rows (run python -m hri_demo.evaluate)")
+    theirs = latest_rows(evaluation_or_fail(folder, "--retrains"))
 
     recipe = dict(_recipe(shipped), seed=None)
     runs = [
@@ -198,7 +200,7 @@ def detector_lines(result: dict, checkpoint: Path, data: Path, split: str) -> li
 
 def _span(indices: list[int]) -> str:
     """Episode indices as ``--seeds`` takes them: ``0-15`` or ``0,2,5``."""
-    if indices == list(range(indices[0], indices[-1] + 1)):
+    if len(indices) > 1 and indices == list(range(indices[0], indices[-1] + 1)):
         return f"{indices[0]}-{indices[-1]}"
     return ",".join(map(str, indices))
 
@@ -218,6 +220,8 @@ def commands(rows: list[dict], args, retrains: list[dict] | None = None) -> list
             f" --out {args.retrains}"
         )
     also = f" --retrains {args.retrains}" if retrains else ""
+    if args.out != default_out(args.eval):
+        also += f" --out {shown(args.out)}"
     return [
         "```",
         f"python -m hri_demo.generate_data --split {args.split} --episodes "
@@ -234,18 +238,26 @@ def _episodes(rows: list[dict], split: str, policy: str = "vilingmmt") -> set[tu
     return {(r["task"], r["index"]) for r in rows if (r["policy"], r["split"]) == (policy, split)}
 
 
+def _task_arg(name: str) -> str:
+    """How ``evaluate --tasks`` names a task of the rows: a registry task by name, a library
+    task by its file; another task file by its name (rows keep no path)."""
+    library = LIBRARY_DIR / f"{name}.toml"
+    return shown(library) if library.is_file() and name not in task_names() else name
+
+
 def _evaluates(rows: list[dict], folder: Path) -> list[str]:
     runs: dict[tuple, list[str]] = {}
     for split in sorted({r["split"] for r in rows}):
         mine = [r for r in rows if r["split"] == split]
-        tasks = ",".join(sorted({r["task"] for r in mine}))
+        names = sorted({r["task"] for r in mine})
+        if split in UNSEEN_SPLITS and names == sorted(p.stem for p in split_task_files(split)):
+            names = ["all"]  # the generated library's tasks of that split
+        tasks = ",".join(map(_task_arg, names))
         policies = ",".join(sorted({r["policy"] for r in mine}))
         seeds = _span(sorted({r["index"] for r in mine}))
         runs.setdefault((tasks, policies, seeds), []).append(split)
     evaluate = []
     for (tasks, policies, seeds), splits in runs.items():
-        if set(splits) <= set(UNSEEN_SPLITS):
-            tasks = "all"  # the generated library's tasks of that split
         evaluate.append(
             f"python -m hri_demo.evaluate --tasks {tasks} --policies {policies} "
             f"--seeds {seeds} --split {','.join(splits)} --out {folder}"
@@ -266,13 +278,23 @@ def _spread_section(retrains: list[dict]) -> list[str]:
     ]
 
 
+def default_out(folder: Path) -> Path:
+    """Where the page goes without ``--out``: beside the evaluation it reports."""
+    return folder / "results.md"
+
+
 def build_parser() -> ArgumentParser:
     ap = ArgumentParser(prog="python -m hri_demo.results", description=__doc__)
     ap.add_argument("--eval", type=Path, default=RUNS_DIR / "results", help="evaluate's --out")
     ap.add_argument("--checkpoint", type=Path, default=POLICIES_DIR / "vilingmmt.pt")
     ap.add_argument("--data", type=Path, default=RUNS_DIR / "data", help="generate_data's --out")
     ap.add_argument("--split", default="test", help="generated split for the detector's mAP")
-    ap.add_argument("--out", type=Path, default=DOCS / "results.md")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        help="the page, FILE.md (and FILE.json beside it); default: EVAL/results.md; the"
+        " project's page: docs/results.md",
+    )
     ap.add_argument(
         "--retrains",
         type=Path,
@@ -284,9 +306,11 @@ def build_parser() -> ArgumentParser:
 @interruptible()
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    rows = latest_rows(results_or_fail(args.eval))
-    if not rows:
-        fail(f"--eval {args.eval}: no results.jsonl rows (run python -m hri_demo.evaluate)")
+    if args.out is None:
+        args.out = default_out(args.eval)
+    elif args.out.suffix != ".md":
+        fail(f"--out {args.out}: name the page's file, FILE.md (FILE.json is written beside it)")
+    rows = latest_rows(evaluation_or_fail(args.eval))
     try:
         data = SimDataset(args.data, args.split)
     except FileNotFoundError as err:
@@ -297,6 +321,9 @@ def main(argv=None) -> int:
     retrains = None
     if args.retrains:
         retrains = retrain_runs(args.retrains, rows, summary, shipped, args.checkpoint)
+    warn_unfinished(args.eval)
+    if args.retrains:
+        warn_unfinished(args.retrains, "--retrains")
     detection = detector_map(model, data)
     lines = [
         "# Results",

@@ -220,12 +220,43 @@ def _read(path: Path):
         why = err.strerror or _first_sentence(err)
         raise CheckpointError(f"{path}: cannot read the file ({why})") from None
     except UnpicklingError as err:
+        if not _pickled(path):  # garbage: torch's refusal would read like a security one
+            raise CheckpointError(f"{path}: {NOT_TORCH}") from None
         message = "refused by torch.load(weights_only=True), which reads tensors and plain data"
-        raise RefusedCheckpointError(f"{path}: {message} ({_first_sentence(err)})") from None
+        raise RefusedCheckpointError(f"{path}: {message} ({_refusal(err)})") from None
     except Exception as err:  # noqa: BLE001 - torch's readers fail on garbage in many ways
-        raise CheckpointError(
-            f"{path}: not a torch checkpoint file ({_first_sentence(err)})"
-        ) from None
+        cut = "central directory" in str(err)  # a zip (torch's format) without its end
+        why = f"{NOT_TORCH[:-1]}, or one cut short)" if cut else NOT_TORCH
+        raise CheckpointError(f"{path}: {why}") from None
+
+
+#: a file torch cannot read at all (the library's own words, e.g. ``KeyError: 101`` or
+#: ``[enforce fail at inline_container.cc:180]``, say nothing to a user)
+NOT_TORCH = "not a ViLing-MMT checkpoint (not a torch checkpoint file)"
+
+
+def _pickled(path: Path) -> bool:
+    """Whether the file is a pickle or a zip (torch's formats, the first a legacy one) rather
+    than other bytes: only then is an ``UnpicklingError`` torch refusing what the file holds."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4)
+    except OSError:
+        return False
+    return head.startswith(b"PK\x03\x04") or (
+        len(head) > 1 and head[0] == 0x80 and 2 <= head[1] <= 5
+    )
+
+
+def _refusal(err: BaseException) -> str:
+    """What ``torch.load(weights_only=True)`` refused (e.g. ``Unsupported global: GLOBAL exec
+    was not an allowed global by default``), not its paragraph about ``weights_only``."""
+    _, found, rest = str(err).partition("WeightsUnpickler error:")
+    lines = [line.strip() for line in rest.splitlines() if line.strip()]
+    if not found or not lines:
+        return _first_sentence(err)
+    text = lines[0].split(". ")[0].rstrip(".")
+    return text if len(text) <= 100 else text[:100] + "…"
 
 
 def _first_sentence(err: BaseException, chars: int = 100) -> str:
