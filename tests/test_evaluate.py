@@ -60,7 +60,9 @@ def test_summary_equals_a_recomputation_from_the_rows(full):
             metrics.f1,
         )
         assert s["completion_rate"] == sum(r["completed"] for r in mine) / len(mine)
-    assert (out / "summary.md").read_text().count("| oracle |") == 1
+    markdown = (out / "summary.md").read_text()
+    assert markdown.count("| oracle |") == 1
+    assert "(paper" not in markdown  # the paper's ViLing-MMT rows come beside a learned row only
     assert (out / "outcomes.png").stat().st_size > 5000
 
 

@@ -141,20 +141,23 @@ def build_parser() -> ArgumentParser:
     ap.add_argument(
         "--tasks",
         default="all",
-        help="comma-separated task names or task files anywhere (PATH.toml), or all (every"
-        " task of tasks/ that loads; python -m hri_demo.tasks list shows the broken ones)",
+        help="comma-separated task names, task files anywhere (PATH.toml) and library:train|val|"
+        "unseen, or all (default: every task of tasks/ that loads; python -m hri_demo.tasks list"
+        " shows the broken ones)",
     )
     ap.add_argument(
         "--policies",
         default="oracle,handcrafted,reactive,random,none",
-        help="comma-separated policy names, or all",
+        help="comma-separated policy names, or all (default: oracle,handcrafted,reactive,random,"
+        "none; none is always added: the speedup's baseline)",
     )
-    ap.add_argument("--seeds", default="0-9", help="episode indices within the split, e.g. 0-9")
+    ap.add_argument("--seeds", default="0-9", help="episode indices within the split (default 0-9)")
     ap.add_argument(
         "--split",
         default="test",
         help=f"one or more of {', '.join(EPISODE_SPLITS)}; {' and '.join(UNSEEN_SPLITS)} run the"
-        " generated library's tasks of that task split (tasks/generated) unless --tasks names some",
+        " generated library's tasks of that task split (tasks/generated) unless --tasks names some"
+        " (default: test)",
     )
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument(
@@ -162,7 +165,12 @@ def build_parser() -> ArgumentParser:
         type=int,
         help="torch threads per worker (default 1: workers never oversubscribe shared cores)",
     )
-    ap.add_argument("--out", type=Path, default=RUNS_DIR / "evaluate", help="output folder")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=RUNS_DIR / "evaluate",
+        help="output folder (default: runs/evaluate)",
+    )
     add_backend_flags(ap)
     return ap
 

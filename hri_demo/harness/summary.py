@@ -30,6 +30,7 @@ from hri_demo.scoring.outcomes import OUTCOMES, Counts, decision_metrics, speedu
 from hri_demo.scoring.splits import NOISY_OF
 from hri_demo.tasks.loader import load_tasks
 
+LEARNED_NAMES = ("vilingmmt", "vilingmmt_nograph")  # rows the paper's figures compare with
 PAPER = {"ViLing-MMT (paper, sim)": (0.838, 0.498), "ViLing-MMT (paper, real)": (0.857, 0.566)}
 
 
@@ -192,7 +193,8 @@ def to_markdown(summary: dict) -> str:
                 str(s["errors"]),
             ]
             out.append("| " + " | ".join(cells) + " |")
-        for name, (f1, bleu) in PAPER.items():
+        learned = any(p.split("=")[0].split(":")[0] in LEARNED_NAMES for p in by_policy)
+        for name, (f1, bleu) in PAPER.items() if learned else ():  # beside a learned row only
             out.append(f"| {name} | — | — | {f1:.3f} | {bleu:.3f} |" + " — |" * (len(head) - 5))
         out.append("")
         out += _descriptions_markdown(by_policy)
