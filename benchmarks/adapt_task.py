@@ -33,11 +33,12 @@ import sys
 import time
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.model.vilingmmt import load_checkpoint
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.tasks.loader import add_task_file, scan_tasks
+from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.paths import POLICIES_DIR, ROOT, TASKS_DIR
 
 
@@ -89,11 +90,14 @@ def main(argv=None) -> None:
         fail("--adapt-seeds: must be >= 1")
     missing = [seed_file(args.out, s, copy=False) for s in range(args.adapt_seeds)]
     missing = [p for p in missing if not p.is_file()]
+    try:  # the task file first: a bad one leaves no --out folder behind
+        new = add_task_file(args.task).name
+    except TaskFileError as err:
+        fail(f"--task: {err}")
     if args.no_adapt and missing:
         fail(f"--no-adapt: {missing[0]} is missing: run that seed without --no-adapt first")
-    args.out.mkdir(parents=True, exist_ok=True)
+    folder_or_fail(args.out, "--out")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    new = add_task_file(args.task).name
     shipped = list(scan_tasks(TASKS_DIR).tasks)
     results = args.out / f"results-{args.split}.jsonl"
 

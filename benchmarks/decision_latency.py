@@ -33,7 +33,9 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from hri_demo.cli.errors import ArgumentParser
+from hri_demo.cli.describe import load_policy
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.evaluate import MAX_PROCESSES
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.model.detector import decode
 from hri_demo.model.inputs import images_tensor, utterance_ids
@@ -179,6 +181,20 @@ def one_pass(policy: ViLingPolicy, threads: int, loaded: bool, decisions: int) -
     return float(np.median(ms)), float(np.percentile(ms, 95)), load
 
 
+def thread_counts(text: str) -> list[int]:
+    """``--threads``' comma-separated counts, each 1..MAX_PROCESSES, or a one-line error."""
+    counts = []
+    for item in text.split(","):
+        try:
+            count = int(item)
+        except ValueError:
+            fail(f"--threads: {item.strip()!r} is not a whole number (give e.g. 1,2)")
+        if not 1 <= count <= MAX_PROCESSES:
+            fail(f"--threads: each count must be 1..{MAX_PROCESSES}, got {count}")
+        counts.append(count)
+    return list(dict.fromkeys(counts))
+
+
 def main(argv=None) -> None:
     ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
@@ -186,11 +202,14 @@ def main(argv=None) -> None:
     ap.add_argument("--threads", default="1,2", help="torch thread counts, one pass each")
     ap.add_argument("--load", choices=("off", "on", "both"), default="both")
     args = ap.parse_args(argv)
+    if args.decisions < 1:
+        fail(f"--decisions: must be >= 1, got {args.decisions}")
+    counts = thread_counts(args.threads)
     loads = {"off": (False,), "on": (True,), "both": (False, True)}[args.load]
-    policy = ViLingPolicy(args.checkpoint)
+    policy = load_policy(args.checkpoint)  # a one-line error naming --checkpoint
     print(word_reading(policy))
     table = {}
-    for threads in (int(t) for t in args.threads.split(",")):
+    for threads in counts:
         for loaded in loads:
             table[threads, loaded] = one_pass(policy, threads, loaded, args.decisions)
         torch.set_num_threads(threads)

@@ -1,15 +1,17 @@
 """Latency of the play page: a human's step message to the simulated body starting to move.
 
 Starts ``python -m hri_demo.play`` on a free port of 127.0.0.1 (real-time pacing, as a user
-runs it), connects over the WebSocket as the page does, and plays ``--episodes`` make_tea
-episodes: whenever the person is idle it sends the next step not yet done, and times the
-message from the moment it is sent to the server's "started" message (pushed from the physics
-tick in which the body starts the step: the round trip, so the body starts sooner than this).
+runs it), connects over the WebSocket as the page does, and plays ``--episodes`` episodes of
+``--task`` (default make_tea; the server is started on the same task): whenever the person is
+idle it sends the next step not yet done, and times the message from the moment it is sent to
+the server's "started" message (pushed from the physics tick in which the body starts the step:
+the round trip, so the body starts sooner than this).
 Prints the median and p95 over all steps, split by whether the simulation was paused (the
 person deciding) or running (the robot moving) when the message was sent, with the machine's
 load beside them.
 
-    python benchmarks/play_latency.py [--policy vilingmmt] [--episodes 3] [--speed 1]
+    python benchmarks/play_latency.py [--policy vilingmmt] [--task make_tea] [--episodes 3]
+        [--speed 1]
 
 Needs the play page's optional extra (its server and its WebSocket client, ``websockets``):
 ``pip install -e '.[play]'``.
@@ -50,8 +52,11 @@ def connect_or_fail():
     return connect
 
 
-def start_server(policy: str, speed: float, out: Path) -> tuple[subprocess.Popen, str]:
-    cmd = [sys.executable, "-m", "hri_demo.play", "--policy", policy, "--port", "0"]
+def start_server(policy: str, task: str, speed: float, out: Path) -> tuple[subprocess.Popen, str]:
+    """``python -m hri_demo.play`` serving ``task`` on a free port, and its ``host:port``; the
+    server's own ``error:`` line (a policy it refuses) passed on as this command's."""
+    cmd = [sys.executable, "-m", "hri_demo.play", "--policy", policy, "--task", task]
+    cmd += ["--port", "0"]
     cmd += ["--speed", str(speed), "--out", str(out), "--no-baseline"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(
@@ -64,6 +69,9 @@ def start_server(policy: str, speed: float, out: Path) -> tuple[subprocess.Popen
             break
         if found := re.search(r"http://(127\.0\.0\.1:\d+)/", line):
             return proc, found.group(1)
+        if line.startswith("error: "):
+            proc.wait(WAIT_S)
+            fail(line.removeprefix("error: "))
     proc.kill()
     raise SystemExit("the play server did not start")
 
@@ -114,13 +122,17 @@ def main(argv=None) -> None:
     ap.add_argument("--episodes", type=int, default=3)
     ap.add_argument("--speed", type=float, default=1.0, help="the server's --speed (1: real time)")
     args = ap.parse_args(argv)
+    if args.episodes < 1:
+        fail(f"--episodes: must be >= 1, got {args.episodes}")
+    if not 0 <= args.speed <= 100:  # the server's range
+        fail(f"--speed: must be >= 0 and <= 100, got {args.speed:g}")
     tasks = load_tasks()
     if args.task not in tasks:
         fail(f"--task: unknown {args.task} (known: {', '.join(tasks)})")
     connect = connect_or_fail()
     steps = [s.id for s in tasks[args.task].steps]
     with tempfile.TemporaryDirectory() as out:
-        proc, url = start_server(args.policy, args.speed, Path(out))
+        proc, url = start_server(args.policy, args.task, args.speed, Path(out))
         try:
             timings = [t for _ in range(args.episodes) for t in one_episode(connect, url, steps)]
         finally:

@@ -22,9 +22,10 @@ import argparse
 import hashlib
 import json
 import re
+import tempfile
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.harness.summary import row_key
 from hri_demo.policies.options import UnknownPolicyError
@@ -38,9 +39,9 @@ from hri_demo.vocab.paths import ROOT
 NAME = re.compile(r'^name\s*=\s*"([^"]+)"', re.MULTILINE)
 
 
-def swapped_file(task: Path, swaps: list[tuple[str, str]], out: Path) -> Path:
-    """``task``'s text with each ``(old, new)`` utterance replaced and ``_swap_HASH`` added to
-    its name, written to ``out``; a one-line exit when an OLD is not one of its sentences."""
+def swapped_text(task: Path, swaps: list[tuple[str, str]]) -> tuple[str, str]:
+    """The name and text of ``task``'s copy: each ``(old, new)`` utterance replaced and
+    ``_swap_HASH`` added to its name; a one-line exit when an OLD is not one of its sentences."""
     text = task.read_text(encoding="utf-8")
     for old, new in swaps:
         quoted = json.dumps(old, ensure_ascii=False)
@@ -52,7 +53,30 @@ def swapped_file(task: Path, swaps: list[tuple[str, str]], out: Path) -> Path:
     text, found = NAME.subn(f'name = "{name}"', text, count=1)
     if not found:
         fail(f'--task {task}: no name = "..." line to rename')
-    path = out / f"{name}.toml"
+    return name, text
+
+
+def check_copy(name: str, text: str, out: Path) -> None:
+    """The copy loaded as a task file from a temporary folder (before ``out`` is made), or a
+    one-line error naming ``--swap`` and the file the copy will be, ``out/NAME.toml``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        trial = Path(tmp) / f"{name}.toml"
+        trial.write_text(text, encoding="utf-8")
+        try:
+            load_task(trial)
+        except TaskFileError as err:
+            message = str(err)
+            for shown in {str(trial.resolve()), str(trial)}:
+                message = message.replace(shown, str(out / trial.name))
+            fail(f"--swap: {message}")
+
+
+def swapped_file(task: Path, swaps: list[tuple[str, str]], out: Path) -> Path:
+    """``task``'s copy (:func:`swapped_text`) written to ``out`` once it loads as a task file;
+    a one-line exit, with ``out`` not made, when it does not."""
+    name, text = swapped_text(task, swaps)
+    check_copy(name, text, out)
+    path = folder_or_fail(out, "--out") / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return path
 
@@ -81,12 +105,16 @@ def main(argv=None) -> None:
         policy = make_policy(args.policy)
     except UnknownPolicyError as err:
         fail(f"--policy: {err}")
-    args.out.mkdir(parents=True, exist_ok=True)
-    try:
-        original = add_task_file(user_path(args.task)).name
-        changed = add_task_file(swapped_file(user_path(args.task), args.swap, args.out)).name
+    try:  # the task file and its copy first: a bad one leaves no --out folder behind
+        task = user_path(args.task)
+        original = add_task_file(task).name
     except TaskFileError as err:
-        fail(str(err))
+        fail(f"--task: {err}")
+    copy = swapped_file(task, args.swap, args.out)
+    try:
+        changed = add_task_file(copy).name
+    except TaskFileError as err:  # its name already another file's task
+        fail(f"--swap: {err}")
     jobs = [
         Job(t, args.policy, args.split, i) for t in (original, changed) for i in range(args.seeds)
     ]

@@ -21,11 +21,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from train_throughput import Subset  # benchmarks/ is the script's folder
+from train_throughput import Subset, dataset_or_fail  # benchmarks/ is the script's folder
 
-from hri_demo.cli.errors import ArgumentParser
-from hri_demo.data.dataset import SimDataset
-from hri_demo.model.vilingmmt import ViLingMMT, load_checkpoint
+from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail
+from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.training.recipes import CONFIGS, member_configs
 from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
 from hri_demo.training.train import build_vocabulary
@@ -69,11 +68,15 @@ def main(argv=None) -> None:
     ap.add_argument("--batches", type=int, default=30)
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
+    for flag, value in (("--batches", args.batches), ("--repeats", args.repeats)):
+        if value < 1:
+            fail(f"{flag}: must be >= 1, got {value}")
     members = member_configs(CONFIGS["default"])
     torch.set_num_threads(2)
-    full = SimDataset(args.data, "train")
+    full = dataset_or_fail(args.data)
     vocab = build_vocabulary(full)
-    source, _ = load_checkpoint(args.detector)  # its detector, a fresh rest for this vocabulary
+    # its detector, a fresh rest for this vocabulary
+    source, _ = checkpoint_or_fail(args.detector, "--detector")
     model = ViLingMMT(replace(source.config, vocab_size=len(vocab)))
     model.detector.load_state_dict(source.detector.state_dict())
     model.eval()

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hri_demo.cli.errors import ArgumentParser
+from hri_demo.cli.errors import ArgumentParser, fail
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.training.recipes import CONFIGS
@@ -42,15 +42,26 @@ class Subset:
         return self.data[i]
 
 
+def dataset_or_fail(folder: Path) -> SimDataset:
+    """``folder``'s train split (``generate_data --out``), or a one-line error naming ``--data``
+    (no such folder, or no episodes in it)."""
+    try:
+        return SimDataset(folder, "train")
+    except FileNotFoundError as err:  # the loader's words: the folder and what to run
+        fail(f"--data: {err}")
+
+
 def main(argv=None) -> None:
     ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", type=Path, default=Path("runs/data"))
     ap.add_argument("--config", choices=list(CONFIGS), default="default")
     ap.add_argument("--batches", type=int, default=5)
     args = ap.parse_args(argv)
+    if args.batches < 1:
+        fail(f"--batches: must be >= 1, got {args.batches}")
     torch.set_num_threads(2)
     cfg = CONFIGS[args.config]
-    full = SimDataset(args.data, "train")
+    full = dataset_or_fail(args.data)
     vocab = build_vocabulary(full)
     model = ViLingMMT(replace(cfg.model, vocab_size=len(vocab)))
     rng = np.random.default_rng(0)

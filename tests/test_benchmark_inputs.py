@@ -2,12 +2,17 @@
 ``--help`` shows a whole sentence; a missing optional extra is one line naming it."""
 
 import importlib.util
+import io
+import json
+import os
 import re
 import subprocess
 import sys
+import types
 
 import pytest
 
+from hri_demo.tasks.loader import TASK_FILES_VAR
 from hri_demo.vocab.paths import ROOT
 
 BENCHMARKS = ROOT / "benchmarks"
@@ -118,3 +123,171 @@ def test_no_pybullet_banner_before_help_or_a_bad_flag():
     assert procs[0].returncode == 0 and help_err == "" and help_out.startswith("usage:")
     assert procs[1].returncode == 2, bad_err
     assert bad_err.startswith("error: argument --batches") and len(bad_err.splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "flags, flag",
+    [
+        (["--threads", "x"], "--threads"),
+        (["--threads", "1,x"], "--threads"),
+        (["--threads", "0"], "--threads"),
+        (["--threads", "-2"], "--threads"),
+        (["--decisions", "0"], "--decisions"),
+        (["--decisions", "-1"], "--decisions"),
+        (["--checkpoint", "no/such.pt"], "--checkpoint"),
+    ],
+)
+def test_decision_latency_refuses_bad_input_before_any_work(flags, flag, monkeypatch, capsys):
+    err = one_line_error(bench("decision_latency", monkeypatch).main, flags, capsys)
+    assert err.startswith(f"error: {flag}"), err
+
+
+@pytest.mark.parametrize(
+    "flags, flag",
+    [
+        (["--runs", "0"], "--runs"),
+        (["--runs", "-1", "--views-only"], "--runs"),
+        (["--env-only", "--repeats", "0"], "--repeats"),
+        (["--env-only", "--env-steps", "0"], "--env-steps"),
+        (["--env-only", "--vec", "0"], "--vec"),
+    ],
+)
+def test_episode_speed_refuses_a_count_below_one(flags, flag, monkeypatch, capsys):
+    err = one_line_error(bench("episode_speed", monkeypatch).main, flags, capsys)
+    assert err.startswith(f"error: {flag}: must be >= 1"), err
+
+
+@pytest.mark.parametrize("count", ["0", "-2"])
+def test_data_throughput_refuses_episodes_below_one_itself(count, monkeypatch, capsys):
+    module = bench("data_throughput", monkeypatch)
+    monkeypatch.setattr(module, "generate_data", lambda argv: pytest.fail("generated data"))
+    err = one_line_error(module.main, ["--episodes", count], capsys)
+    assert err.startswith("error: --episodes: must be >= 1"), err
+
+
+@pytest.mark.parametrize("name", ["train_throughput", "stage_two_layouts"])
+@pytest.mark.parametrize("made", [False, True])  # no such folder; a folder with no episodes
+def test_training_benchmarks_name_data_without_episodes(name, made, tmp_path, monkeypatch, capsys):
+    data = tmp_path / "data"
+    if made:
+        (data / "train" / "episodes").mkdir(parents=True)
+    err = one_line_error(bench(name, monkeypatch).main, ["--data", str(data)], capsys)
+    assert err.startswith("error: --data: ") and "no episodes" in err and str(data) in err, err
+
+
+@pytest.mark.parametrize(
+    "name, flags, flag",
+    [
+        ("train_throughput", ["--batches", "0"], "--batches"),
+        ("stage_two_layouts", ["--batches", "0"], "--batches"),
+        ("stage_two_layouts", ["--repeats", "0"], "--repeats"),
+    ],
+)
+def test_training_benchmarks_refuse_a_count_below_one(
+    name, flags, flag, tmp_path, monkeypatch, capsys
+):
+    argv = [*flags, "--data", str(tmp_path / "none")]  # the count is refused before the data
+    err = one_line_error(bench(name, monkeypatch).main, argv, capsys)
+    assert err.startswith(f"error: {flag}: must be >= 1"), err
+
+
+def test_stage_two_layouts_names_a_detector_that_does_not_load(tmp_path, monkeypatch, capsys):
+    episodes = tmp_path / "data" / "train" / "episodes"
+    episodes.mkdir(parents=True)
+    (episodes / "000.json").write_text(json.dumps({"meta": {"behaviour": "oracle"}, "records": []}))
+    argv = ["--data", str(tmp_path / "data"), "--detector", str(tmp_path / "none.pt")]
+    err = one_line_error(bench("stage_two_layouts", monkeypatch).main, argv, capsys)
+    assert err.startswith("error: --detector") and "none.pt" in err, err
+
+
+NOT_A_TASK = 'name = "not_a_task"\n'  # no intent, objects, steps: the loader refuses it
+
+
+@pytest.mark.parametrize("task", ["missing.toml", "not_a_task.toml"])
+def test_adapt_task_refuses_a_bad_task_file_before_making_out(task, tmp_path, monkeypatch, capsys):
+    (tmp_path / "not_a_task.toml").write_text(NOT_A_TASK)
+    out = tmp_path / "out"
+    argv = ["--task", str(tmp_path / task), "--out", str(out)]
+    err = one_line_error(bench("adapt_task", monkeypatch).main, argv, capsys)
+    assert err.startswith(f"error: --task: {tmp_path / task}"), err
+    assert not out.exists()
+
+
+WARM_MILK = ROOT / "examples" / "tasks" / "warm_milk.toml"
+GLASS = "A glass of warm milk sounds perfect."
+
+
+@pytest.mark.parametrize(
+    "task, swap, flag",
+    [
+        ("not_a_task.toml", f"{GLASS}=>Milk.", "--task"),
+        ("missing.toml", f"{GLASS}=>Milk.", "--task"),
+        (WARM_MILK, "Not in the file.=>x", "--swap"),
+        (WARM_MILK, f"{GLASS}=>Nothing beats hot milk at night.", "--swap"),  # its val sentence
+    ],
+)
+def test_sentence_swap_checks_the_task_and_its_copy_before_making_out(
+    task, swap, flag, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.setenv(TASK_FILES_VAR, os.environ.get(TASK_FILES_VAR, ""))  # undone after
+    (tmp_path / "not_a_task.toml").write_text(NOT_A_TASK)
+    out = tmp_path / "out"
+    argv = ["--task", str(tmp_path / task), "--swap", swap, "--policy", "none"]
+    err = one_line_error(
+        bench("sentence_swap", monkeypatch).main, [*argv, "--out", str(out)], capsys
+    )
+    assert err.startswith(f"error: {flag}"), err
+    assert not out.exists()
+
+
+class FakeServer:
+    """``subprocess.Popen`` for play_latency's server: its command kept, ``lines`` its output."""
+
+    def __init__(self, lines: str):
+        self.lines, self.commands = lines, []
+
+    def __call__(self, cmd, **kwargs):
+        self.commands.append(cmd)
+        self.stdout = io.StringIO(self.lines)
+        return self
+
+    def terminate(self):
+        pass
+
+    def wait(self, timeout=None):
+        return 0
+
+
+def play_latency(server: FakeServer, monkeypatch):
+    """play_latency's ``main`` with ``server`` for its server and no socket (no episode)."""
+    module = bench("play_latency", monkeypatch)
+    fake = types.SimpleNamespace(Popen=server, PIPE=subprocess.PIPE, STDOUT=subprocess.STDOUT)
+    monkeypatch.setattr(module, "subprocess", fake)
+    monkeypatch.setattr(module, "connect_or_fail", lambda: None)
+    monkeypatch.setattr(module, "one_episode", lambda connect, url, steps: [])
+    return module.main
+
+
+def test_play_latency_starts_the_server_on_its_task(monkeypatch, capsys):
+    server = FakeServer("play make_coffee: open http://127.0.0.1:4321/ in a browser\n")
+    play_latency(server, monkeypatch)(["--task", "make_coffee", "--episodes", "1"])
+    (cmd,) = server.commands
+    assert cmd[cmd.index("--task") + 1] == "make_coffee", cmd
+    assert "task make_coffee, 1 episodes" in capsys.readouterr().out
+
+
+def test_play_latency_passes_on_the_server_s_error_line(monkeypatch, capsys):
+    server = FakeServer("error: --policy: unknown policy 'nope'\n")
+    err = one_line_error(play_latency(server, monkeypatch), ["--policy", "nope"], capsys)
+    assert err.startswith("error: --policy: unknown policy"), err
+
+
+@pytest.mark.parametrize(
+    "flags, flag",
+    [(["--episodes", "0"], "--episodes"), (["--speed", "-1"], "--speed")],
+)
+def test_play_latency_refuses_bad_counts_before_starting_a_server(flags, flag, monkeypatch, capsys):
+    server = FakeServer("")
+    err = one_line_error(play_latency(server, monkeypatch), flags, capsys)
+    assert err.startswith(f"error: {flag}: must be >= "), err
+    assert not server.commands

@@ -348,7 +348,7 @@ def test_results_tabulate_other_training_seeds_beside_the_shipped_file(
     mean, sd = statistics.fmean(f1), statistics.stdev(f1)
     assert row == f"| test | F1 | {f1[0]:.3f} | 1.000 | 0.500 | **{mean:.3f} ± {sd:.3f}** |"
     assert f"| test | proactive F1, mean of 3 training seeds (sd {sd:.3f}) | vilingmmt |" in text
-    assert f"--policies vilingmmt={files[1]},vilingmmt={files[0]} --seeds 0-0" in text
+    assert f"--policies vilingmmt={files[1]},vilingmmt={files[0]} --seeds 0 " in text
     assert [r["seed"] for r in json.loads(out.with_suffix(".json").read_text())["retrains"]] == [
         0,
         1,
