@@ -6,10 +6,16 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import cv2
+import numpy as np
 import torch
 from hypothesis import HealthCheck, settings
 
 from hri_demo.cli import evaluate, run
+from hri_demo.model.config import ModelConfig
+from hri_demo.model.relation import CooccurrenceCounts
+from hri_demo.model.vilingmmt import ViLingMMT, save_checkpoint
+from hri_demo.model.vocabulary import SPECIALS
 from hri_demo.policies.learned import ViLingPolicy
 from hri_demo.tasks.loader import TASK_FILES_VAR
 
@@ -84,3 +90,18 @@ def model_inputs(cfg, b: int = 2) -> tuple:
     words = torch.randint(1, cfg.vocab_size, (b, 7))
     target = torch.randint(1, cfg.vocab_size, (b, 9))
     return pooled, boxes, classes, rel, words, target
+
+
+def write_tiny_checkpoint(path: Path, width: float = 0.02) -> Path:
+    """A tiny untrained ViLing-MMT checkpoint (32 px, words ``a`` and ``cup``) at ``path``."""
+    words = [*SPECIALS, "a", "cup"]
+    model = ViLingMMT(ModelConfig.tiny(vocab_size=len(words), image_size=32, width=width))
+    save_checkpoint(path, model, words, CooccurrenceCounts.zeros(19).to_dict())
+    return path
+
+
+def write_frames(folder: Path) -> Path:
+    """``folder`` made with one black 40 x 40 PNG frame in it."""
+    folder.mkdir()
+    cv2.imwrite(str(folder / "a.png"), np.zeros((40, 40, 3), np.uint8))
+    return folder

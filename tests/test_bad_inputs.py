@@ -15,18 +15,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import cv2
-import numpy as np
 import pytest
-from helpers import Reached, stop, stub_the_work
+from helpers import Reached, stop, stub_the_work, write_frames, write_tiny_checkpoint
 
 from hri_demo.cli import describe, evaluate, run
 from hri_demo.cli import tasks as tasks_cli
 from hri_demo.harness.batch import read_rows
-from hri_demo.model.config import ModelConfig
-from hri_demo.model.relation import CooccurrenceCounts
-from hri_demo.model.vilingmmt import ViLingMMT, save_checkpoint
-from hri_demo.model.vocabulary import SPECIALS
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.vocab import paths as locations
 
@@ -63,19 +57,12 @@ def stubs(monkeypatch):
 
 @pytest.fixture
 def tiny_checkpoint(tmp_path) -> Path:
-    words = [*SPECIALS, "a", "cup"]
-    model = ViLingMMT(ModelConfig.tiny(vocab_size=len(words), image_size=32))
-    path = tmp_path / "tiny.pt"
-    save_checkpoint(path, model, words, CooccurrenceCounts.zeros(19).to_dict())
-    return path
+    return write_tiny_checkpoint(tmp_path / "tiny.pt", width=0.0625)
 
 
 @pytest.fixture
 def images(tmp_path) -> Path:
-    folder = tmp_path / "images"
-    folder.mkdir()
-    cv2.imwrite(str(folder / "a.png"), np.zeros((40, 40, 3), np.uint8))
-    return folder
+    return write_frames(tmp_path / "images")
 
 
 # ----------------------------------------------------------------------------- output folders

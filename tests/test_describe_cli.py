@@ -13,12 +13,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from helpers import write_frames, write_tiny_checkpoint
 
 from hri_demo.cli import describe
-from hri_demo.model.config import ModelConfig
-from hri_demo.model.relation import CooccurrenceCounts
-from hri_demo.model.vilingmmt import ViLingMMT, save_checkpoint
-from hri_demo.model.vocabulary import SPECIALS
 
 REPO = Path(__file__).resolve().parents[1]
 NOT_TORCH = "not a ViLing-MMT checkpoint (not a torch checkpoint file)"
@@ -26,19 +23,12 @@ NOT_TORCH = "not a ViLing-MMT checkpoint (not a torch checkpoint file)"
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory) -> Path:
-    words = [*SPECIALS, "a", "cup"]
-    model = ViLingMMT(ModelConfig.tiny(vocab_size=len(words), image_size=32, width=0.02))
-    path = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
-    save_checkpoint(path, model, words, CooccurrenceCounts.zeros(19).to_dict())
-    return path
+    return write_tiny_checkpoint(tmp_path_factory.mktemp("ckpt") / "tiny.pt")
 
 
 @pytest.fixture
 def images(tmp_path) -> Path:
-    folder = tmp_path / "frames"
-    folder.mkdir()
-    cv2.imwrite(str(folder / "a.png"), np.zeros((40, 40, 3), np.uint8))
-    return folder
+    return write_frames(tmp_path / "frames")
 
 
 def call(argv, capsys) -> tuple[int, str, str]:
