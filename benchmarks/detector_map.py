@@ -16,7 +16,8 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.loading import checkpoint_or_fail
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.inputs import CLASSES
 from hri_demo.training.detection import detector_map

@@ -32,8 +32,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail, results_or_fail
+from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail
 from hri_demo.cli.evaluate import MAX_PROCESSES, parse_list, parse_policies
+from hri_demo.cli.loading import results_or_fail
 from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.harness.batch import Job, check_checkpoints, check_tasks, read_rows, run_jobs
 from hri_demo.harness.summary import latest_rows, row_key

@@ -23,7 +23,8 @@ import numpy as np
 import torch
 from train_throughput import Subset, dataset_or_fail  # benchmarks/ is the script's folder
 
-from hri_demo.cli.errors import ArgumentParser, checkpoint_or_fail, fail
+from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.loading import checkpoint_or_fail
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.training.recipes import CONFIGS, member_configs
 from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder

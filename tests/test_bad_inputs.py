@@ -335,3 +335,20 @@ def test_argument_holding_a_nul_is_one_line(stubs, capsys, tmp_path):
 def test_evaluate_names_the_value_at_fault(stubs, capsys, tmp_path, argv, names):
     code, _, err = call(evaluate.main, ["--tasks", "make_tea", *argv, "--out", tmp_path], capsys)
     one_line(code, err, *names)
+
+
+def test_output_cut_short_by_a_closed_pipe_ends_quietly():
+    # `tasks check FILE | head -1`: the reader is gone before the command writes
+    argv = [sys.executable, "-m", "hri_demo.tasks", "check", "tasks/make_tea.toml"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141 and err == "", err
+
+
+def test_checking_a_task_file_loads_neither_torch_nor_the_policies():
+    # cli.errors is imported by every command first: what it imports, each start pays
+    heavy = "{'torch', 'hri_demo.policies'}"
+    code = f"import sys, hri_demo.cli.tasks; print(sorted({heavy} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]", out.stderr

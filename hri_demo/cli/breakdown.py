@@ -9,13 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import (
-    ArgumentParser,
-    evaluation_or_fail,
-    fail,
-    interruptible,
-    warn_unfinished,
-)
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible
+from hri_demo.cli.loading import evaluation_or_fail, warn_unfinished
 from hri_demo.harness.breakdown import (
     breakdown,
     facts_markdown,

@@ -11,13 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.cli.errors import (
-    ArgumentParser,
-    evaluation_or_fail,
-    fail,
-    interruptible,
-    warn_unfinished,
-)
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible
+from hri_demo.cli.loading import evaluation_or_fail, warn_unfinished
 from hri_demo.harness.paired import paired_gap, shared_episodes
 from hri_demo.harness.summary import latest_rows
 from hri_demo.scoring.splits import EPISODE_SPLITS

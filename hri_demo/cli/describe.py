@@ -20,14 +20,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hri_demo.cli.errors import (
-    ArgumentParser,
-    checkpoint_message,
-    fail,
-    file_or_fail,
-    interruptible,
-    warn,
-)
+from hri_demo.cli.errors import ArgumentParser, fail, file_or_fail, interruptible, warn
+from hri_demo.cli.loading import checkpoint_message
 from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
 from hri_demo.model.word_neighbours import EmbeddingMissingError
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy

@@ -2,14 +2,15 @@
 
 Every entry point imports this module before anything else of the package, so pybullet is
 imported here first, with its build-time banner (printed on stderr by the C library) held back:
-an error must be the only line on stderr.
+an error must be the only line on stderr. It imports neither torch nor the policies, so that
+``tasks``, ``--help`` and a refused flag answer at once; the readers of checkpoints and evaluation
+folders are in :mod:`hri_demo.cli.loading`.
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
-import json
 import os
 import signal
 import sys
@@ -24,9 +25,7 @@ from hri_demo.vocab.quiet import quiet_stderr
 with quiet_stderr():
     import pybullet  # noqa: F401 - imported first for its banner; the package imports it below
 
-from hri_demo.harness.batch import read_rows  # noqa: E402
-from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS, load_checkpoint  # noqa: E402
-from hri_demo.vocab.errors import CheckpointError, reason  # noqa: E402
+from hri_demo.vocab.errors import reason  # noqa: E402
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -49,7 +48,8 @@ def _terminated(signum, frame) -> NoReturn:
 def interruptible(kept: str | None = None) -> Callable:
     """Decorates a command's ``main(argv)``: Ctrl-C (SIGINT) or SIGTERM end it with one line,
     ``error: interrupted`` and ``kept`` (what stays and how to go on), exit code 130 or 143,
-    never a traceback. SIGTERM is raised like Ctrl-C, so the command's ``with`` blocks stop its
+    never a traceback; output cut short by a closed pipe (``| head``) ends quietly, exit code 141.
+    SIGTERM is raised like Ctrl-C, so the command's ``with`` blocks stop its
     workers (``hri_demo.vocab.processes``) and close its files before it ends."""
 
     def wrap(main: Callable) -> Callable:
@@ -64,6 +64,9 @@ def interruptible(kept: str | None = None) -> Callable:
                     ("SIGTERM", 143) if isinstance(err, Terminated) else ("Ctrl-C", 130)
                 )
                 fail(f"interrupted ({signal_name})" + (f": {kept}" if kept else ""), code)
+            except BrokenPipeError:  # stdout closed early (`| head`): stop quietly, as cat does
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                raise SystemExit(141) from None
             finally:
                 if main_thread:
                     signal.signal(signal.SIGTERM, before)
@@ -88,77 +91,9 @@ class ArgumentParser(argparse.ArgumentParser):
         return super().parse_args(args, namespace)
 
 
-def checkpoint_message(err: BaseException, path: Path, flag: str) -> str:
-    """The one line for a checkpoint that does not load: the loader's own words where it has
-    them (:class:`CheckpointError` names the file and what is wrong)."""
-    if isinstance(err, CheckpointError):
-        return f"{flag}: {err}"
-    return f"{flag} {path}: not a readable ViLing-MMT checkpoint ({reason(err)})"
-
-
-def checkpoint_or_fail(path: Path, flag: str):
-    """``load_checkpoint(path)``'s model and fields, or a one-line error naming ``flag`` and the
-    file (never a traceback): for the entry points that take a checkpoint by flag."""
-    try:
-        return load_checkpoint(Path(path))
-    except CHECKPOINT_ERRORS as err:
-        fail(checkpoint_message(err, path, flag))
-
-
-def results_or_fail(folder: Path, flag: str = "--eval") -> list[dict]:
-    """The rows of ``folder/results.jsonl`` (``evaluate``'s ``--out``; none where the file is not
-    there), or a one-line error naming ``flag`` and the line that is not JSON: for the entry
-    points that read an evaluation folder."""
-    try:
-        return read_rows(Path(folder) / "results.jsonl")
-    except ValueError as err:
-        fail(f"{flag}: {err}")
-
-
 def warn(message: str) -> None:
     """One warning line on stderr: the command goes on."""
     print(f"warning: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
-
-
-def evaluation_or_fail(folder: Path, flag: str = "--eval") -> list[dict]:
-    """The rows of an ``evaluate --out`` folder, for the commands that analyse one; a one-line
-    error naming ``flag`` when there is no such folder, it is a file, or it holds no rows."""
-    folder = Path(folder)
-    if not folder.exists():
-        fail(f"{flag} {folder}: no such folder")
-    if not folder.is_dir():
-        fail(f"{flag} {folder}: a file, not a folder (name evaluate's --out folder)")
-    if not (folder / "results.jsonl").is_file():
-        fail(f"{flag} {folder}: no results.jsonl there (not an evaluate --out folder)")
-    rows = results_or_fail(folder, flag)
-    if not rows:
-        fail(f"{flag} {folder}: results.jsonl holds no rows yet")
-    return rows
-
-
-def warn_unfinished(folder: Path, flag: str = "--eval") -> None:
-    """A warning line when the evaluation in ``folder`` had not finished (no ``summary.json``
-    written after its last row: an interrupted or running ``evaluate``) or the last line of its
-    ``results.jsonl`` is cut off: the figures then cover the episodes written so far. Called
-    once every argument has been checked, so that a refusal stays the only line."""
-    results, summary = Path(folder) / "results.jsonl", Path(folder) / "summary.json"
-    text = results.read_text(encoding="utf-8")
-    lines = [line for line in text.splitlines() if line.strip()]
-    if not summary.is_file() or summary.stat().st_mtime < results.stat().st_mtime:
-        warn(
-            f"{flag} {folder}: its evaluate has not finished (no summary.json after the last row):"
-            f" these figures cover the {len(read_rows(results))} rows written so far"
-        )
-    elif lines and not _is_json(lines[-1]):
-        warn(f"{flag} {folder}: the last line of results.jsonl is cut off and left out")
-
-
-def _is_json(line: str) -> bool:
-    try:
-        json.loads(line)
-    except ValueError:
-        return False
-    return True
 
 
 def folder_or_fail(folder: Path, flag: str) -> Path:

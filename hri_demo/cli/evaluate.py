@@ -13,15 +13,8 @@ import sys
 from pathlib import Path
 
 from hri_demo.cli.backend import add_backend_flags, map_jobs_or_fail
-from hri_demo.cli.errors import (
-    RESUMES,
-    ArgumentParser,
-    fail,
-    folder_or_fail,
-    interruptible,
-    results_or_fail,
-    warn,
-)
+from hri_demo.cli.errors import RESUMES, ArgumentParser, fail, folder_or_fail, interruptible, warn
+from hri_demo.cli.loading import results_or_fail
 from hri_demo.cli.tasks import resolve_tasks, scan_or_fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.harness.ray_backend import RayStartError

@@ -12,13 +12,8 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import (
-    ArgumentParser,
-    checkpoint_or_fail,
-    fail,
-    interruptible,
-    results_or_fail,
-)
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible
+from hri_demo.cli.loading import checkpoint_or_fail, results_or_fail
 from hri_demo.harness.report import FILES, find_runs, write_report
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.policies.registry import learned_policies

@@ -20,14 +20,8 @@ import statistics
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import (
-    ArgumentParser,
-    checkpoint_or_fail,
-    evaluation_or_fail,
-    fail,
-    interruptible,
-    warn_unfinished,
-)
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible
+from hri_demo.cli.loading import checkpoint_or_fail, evaluation_or_fail, warn_unfinished
 from hri_demo.data.dataset import SimDataset
 from hri_demo.harness.regression import compact_row
 from hri_demo.harness.summary import latest_rows, summarize, to_markdown

@@ -17,14 +17,8 @@ import sys
 from argparse import ArgumentTypeError
 from pathlib import Path
 
-from hri_demo.cli.errors import (
-    RESUMES,
-    ArgumentParser,
-    checkpoint_or_fail,
-    fail,
-    file_or_fail,
-    interruptible,
-)
+from hri_demo.cli.errors import RESUMES, ArgumentParser, fail, file_or_fail, interruptible
+from hri_demo.cli.loading import checkpoint_or_fail
 from hri_demo.cli.tasks import resolve_tasks, trainable_or_fail
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.adapt import AdaptOptions, adapt, check_adapt
