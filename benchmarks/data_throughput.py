@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail
 from hri_demo.cli.generate_data import main as generate_data
 
 
@@ -41,8 +41,7 @@ def main(argv=None) -> None:
     ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=4)
     args = ap.parse_args(argv)
-    if args.episodes < 1:  # refused here, not by the first generate_data run's check
-        fail(f"--episodes: must be >= 1, got {args.episodes}")
+    counts_or_fail({"--episodes": args.episodes})  # here, not by the first generate_data run
     one = frames_per_second(args.episodes, 1)
     two = frames_per_second(args.episodes, 2)
     print(

@@ -34,7 +34,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from hri_demo.cli.describe import load_policy
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail, fail
 from hri_demo.cli.evaluate import MAX_PROCESSES
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.model.detector import decode
@@ -202,8 +202,7 @@ def main(argv=None) -> None:
     ap.add_argument("--threads", default="1,2", help="torch thread counts, one pass each")
     ap.add_argument("--load", choices=("off", "on", "both"), default="both")
     args = ap.parse_args(argv)
-    if args.decisions < 1:
-        fail(f"--decisions: must be >= 1, got {args.decisions}")
+    counts_or_fail({"--decisions": args.decisions})
     counts = thread_counts(args.threads)
     loads = {"off": (False,), "on": (True,), "both": (False, True)}[args.load]
     policy = load_policy(args.checkpoint)  # a one-line error naming --checkpoint

@@ -32,7 +32,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.harness.episode import policy_rng, run_episode
 from hri_demo.policies.registry import make_policy
@@ -171,9 +171,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     counts = {"--runs": args.runs, "--env-steps": args.env_steps, "--repeats": args.repeats}
     counts["--vec"] = args.vec
-    for flag, value in counts.items():  # each a count: never a median of nothing, nor no env
-        if value < 1:
-            fail(f"{flag}: must be >= 1, got {value}")
+    counts_or_fail(counts)  # each a count: never a median of nothing, nor no env
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     if args.env_only:
         env_rates(args.env_steps, args.repeats, args.vec)

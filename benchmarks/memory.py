@@ -25,7 +25,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail, fail
 from hri_demo.harness.batch import policy_for
 from hri_demo.harness.episode import run_episode
 from hri_demo.tasks.loader import task_names
@@ -73,9 +73,7 @@ def main(argv=None) -> None:
     ap.add_argument("--policy", default="vilingmmt")
     ap.add_argument("--warmup", type=int, default=5)
     args = ap.parse_args(argv)
-    for flag, value in (("--episodes", args.episodes), ("--cycles", args.cycles)):
-        if value < 1:
-            fail(f"{flag}: must be >= 1, got {value}")
+    counts_or_fail({"--episodes": args.episodes, "--cycles": args.cycles})
     if args.warmup < 0:
         fail(f"--warmup: must be >= 0, got {args.warmup}")
     process = process_or_fail()

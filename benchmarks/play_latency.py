@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail, fail
 from hri_demo.tasks.loader import load_tasks
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -122,8 +122,7 @@ def main(argv=None) -> None:
     ap.add_argument("--episodes", type=int, default=3)
     ap.add_argument("--speed", type=float, default=1.0, help="the server's --speed (1: real time)")
     args = ap.parse_args(argv)
-    if args.episodes < 1:
-        fail(f"--episodes: must be >= 1, got {args.episodes}")
+    counts_or_fail({"--episodes": args.episodes})
     if not 0 <= args.speed <= 100:  # the server's range
         fail(f"--speed: must be >= 0 and <= 100, got {args.speed:g}")
     tasks = load_tasks()

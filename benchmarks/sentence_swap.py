@@ -25,7 +25,7 @@ import re
 import tempfile
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail, fail, folder_or_fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.harness.summary import row_key
 from hri_demo.policies.options import UnknownPolicyError
@@ -98,9 +98,7 @@ def main(argv=None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "sentence-swap")
     args = ap.parse_args(argv)
-    for flag, value in (("--seeds", args.seeds), ("--workers", args.workers)):
-        if value < 1:
-            fail(f"{flag}: must be >= 1, got {value}")
+    counts_or_fail({"--seeds": args.seeds, "--workers": args.workers})
     try:
         policy = make_policy(args.policy)
     except UnknownPolicyError as err:

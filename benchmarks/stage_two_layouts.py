@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from train_throughput import Subset, dataset_or_fail  # benchmarks/ is the script's folder
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail
 from hri_demo.cli.loading import checkpoint_or_fail
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.training.recipes import CONFIGS, member_configs
@@ -69,9 +69,7 @@ def main(argv=None) -> None:
     ap.add_argument("--batches", type=int, default=30)
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
-    for flag, value in (("--batches", args.batches), ("--repeats", args.repeats)):
-        if value < 1:
-            fail(f"{flag}: must be >= 1, got {value}")
+    counts_or_fail({"--batches": args.batches, "--repeats": args.repeats})
     members = member_configs(CONFIGS["default"])
     torch.set_num_threads(2)
     full = dataset_or_fail(args.data)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hri_demo.cli.errors import ArgumentParser, fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail, fail
 from hri_demo.data.dataset import SimDataset
 from hri_demo.model.vilingmmt import ViLingMMT
 from hri_demo.training.recipes import CONFIGS
@@ -57,8 +57,7 @@ def main(argv=None) -> None:
     ap.add_argument("--config", choices=list(CONFIGS), default="default")
     ap.add_argument("--batches", type=int, default=5)
     args = ap.parse_args(argv)
-    if args.batches < 1:
-        fail(f"--batches: must be >= 1, got {args.batches}")
+    counts_or_fail({"--batches": args.batches})
     torch.set_num_threads(2)
     cfg = CONFIGS[args.config]
     full = dataset_or_fail(args.data)

@@ -96,6 +96,13 @@ def warn(message: str) -> None:
     print(f"warning: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
 
 
+def counts_or_fail(counts: dict[str, int], low: int = 1) -> None:
+    """A one-line error naming the first flag of ``counts`` (flag -> value) under ``low``."""
+    for flag, value in counts.items():
+        if value < low:
+            fail(f"{flag}: must be >= {low}, got {value}")
+
+
 def folder_or_fail(folder: Path, flag: str) -> Path:
     """``folder`` created if need be and shown writable (a file is made in it and removed), or a
     one-line error naming ``flag``: call it after every other argument is checked and before
