@@ -46,8 +46,8 @@ def main(argv=None) -> int:
         fail("--resamples: must be at least 100")
     rows = _rows(args.eval)
     a, b = names
-    both = [sp for sp in EPISODE_SPLITS if shared_episodes(rows, a, b, sp)[0]]
     if args.split is None:
+        both = [sp for sp in EPISODE_SPLITS if shared_episodes(rows, a, b, sp)[0]]
         if not both:
             there = sorted({r["policy"] for r in rows})
             fail(f"--policies {args.policies}: no split on which both ran (there: {there})")

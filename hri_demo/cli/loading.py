@@ -66,12 +66,13 @@ def warn_unfinished(folder: Path, flag: str = "--eval") -> None:
     results, summary = Path(folder) / "results.jsonl", Path(folder) / "summary.json"
     text = results.read_text(encoding="utf-8")
     lines = [line for line in text.splitlines() if line.strip()]
+    torn = bool(lines) and not _is_json(lines[-1])  # read_rows leaves such a last line out
     if not summary.is_file() or summary.stat().st_mtime < results.stat().st_mtime:
         warn(
             f"{flag} {folder}: its evaluate has not finished (no summary.json after the last row):"
-            f" these figures cover the {len(read_rows(results))} rows written so far"
+            f" these figures cover the {len(lines) - torn} rows written so far"
         )
-    elif lines and not _is_json(lines[-1]):
+    elif torn:
         warn(f"{flag} {folder}: the last line of results.jsonl is cut off and left out")
 
 

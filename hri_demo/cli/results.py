@@ -232,21 +232,22 @@ def _episodes(rows: list[dict], split: str, policy: str = "vilingmmt") -> set[tu
     return {(r["task"], r["index"]) for r in rows if (r["policy"], r["split"]) == (policy, split)}
 
 
-def _task_arg(name: str) -> str:
+def _task_arg(name: str, registry: tuple[str, ...]) -> str:
     """How ``evaluate --tasks`` names a task of the rows: a registry task by name, a library
     task by its file; another task file by its name (rows keep no path)."""
     library = LIBRARY_DIR / f"{name}.toml"
-    return shown(library) if library.is_file() and name not in task_names() else name
+    return shown(library) if library.is_file() and name not in registry else name
 
 
 def _evaluates(rows: list[dict], folder: Path) -> list[str]:
     runs: dict[tuple, list[str]] = {}
+    registry = task_names()
     for split in sorted({r["split"] for r in rows}):
         mine = [r for r in rows if r["split"] == split]
         names = sorted({r["task"] for r in mine})
         if split in UNSEEN_SPLITS and names == sorted(p.stem for p in split_task_files(split)):
             names = ["all"]  # the generated library's tasks of that split
-        tasks = ",".join(map(_task_arg, names))
+        tasks = ",".join(_task_arg(name, registry) for name in names)
         policies = ",".join(sorted({r["policy"] for r in mine}))
         seeds = _span(sorted({r["index"] for r in mine}))
         runs.setdefault((tasks, policies, seeds), []).append(split)
