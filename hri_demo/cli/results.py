@@ -25,13 +25,12 @@ from hri_demo.cli.loading import checkpoint_or_fail, evaluation_or_fail, warn_un
 from hri_demo.data.dataset import SimDataset
 from hri_demo.harness.regression import compact_row
 from hri_demo.harness.summary import latest_rows, summarize, to_markdown
+from hri_demo.policies.options import LEARNED_NAMES
 from hri_demo.scoring.splits import LIBRARY_DIR, UNSEEN_SPLITS, split_task_files
 from hri_demo.tasks.loader import task_names
 from hri_demo.training.detection import detector_map
 from hri_demo.training.recipes import same_recipe
 from hri_demo.vocab.paths import POLICIES_DIR, RUNS_DIR, shown
-
-LEARNED = ("vilingmmt", "vilingmmt_nograph")
 
 
 def measure(s: dict, key: str) -> float | None:
@@ -169,10 +168,10 @@ def ablation_lines(summary: dict) -> list[str]:
         "|---|---|---|---|---|",
     ]
     for split, by_policy in summary.items():
-        if not all(p in by_policy for p in LEARNED):
+        if not all(p in by_policy for p in LEARNED_NAMES):
             continue
         for key, label in (("f1", "F1"), ("bleu4", "BLEU-4"), ("mean_speedup", "speedup")):
-            a, b = (by_policy[p][key] for p in LEARNED)
+            a, b = (by_policy[p][key] for p in LEARNED_NAMES)
             gap = "—" if a is None or b is None else f"{a - b:+.3f}"
             fa, fb = ("—" if v is None else f"{v:.3f}" for v in (a, b))
             out.append(f"| {split} | {label} | {fa} | {fb} | {gap} |")
@@ -356,7 +355,7 @@ def main(argv=None) -> int:
         "summary": summary,
         **({"retrains": retrains} if retrains else {}),
         "detector": detection,
-        "episodes": [compact_row(r) for r in rows if r["policy"] in LEARNED],
+        "episodes": [compact_row(r) for r in rows if r["policy"] in LEARNED_NAMES],
     }
     args.out.with_suffix(".json").write_text(json.dumps(blob, indent=1) + "\n")
     print(f"wrote {args.out} and {args.out.with_suffix('.json')}")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import statistics
 from collections import defaultdict
 
+from hri_demo.policies.options import LEARNED_NAMES
 from hri_demo.scoring.captions import (
     COCO_METRICS,
     coco_scores,
@@ -30,7 +31,6 @@ from hri_demo.scoring.outcomes import OUTCOMES, Counts, decision_metrics, speedu
 from hri_demo.scoring.splits import NOISY_OF
 from hri_demo.tasks.loader import load_tasks
 
-LEARNED_NAMES = ("vilingmmt", "vilingmmt_nograph")  # rows the paper's figures compare with
 PAPER = {"ViLing-MMT (paper, sim)": (0.838, 0.498), "ViLing-MMT (paper, real)": (0.857, 0.566)}
 
 

@@ -23,14 +23,11 @@ from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.model.word_neighbours import NearestWords, dictionary
 from hri_demo.policies.base import Attention, Decision, Policy
-from hri_demo.policies.options import count_range, in_count_range
+from hri_demo.policies.options import LEARNED_NAMES, count_range, in_count_range
 from hri_demo.vocab.paths import POLICIES_DIR
 
 #: Learned policies and the checkpoints they ship with (registered when the file exists).
-CHECKPOINTS = {
-    "vilingmmt": POLICIES_DIR / "vilingmmt.pt",
-    "vilingmmt_nograph": POLICIES_DIR / "vilingmmt_nograph.pt",
-}
+CHECKPOINTS = {name: POLICIES_DIR / f"{name}.pt" for name in LEARNED_NAMES}
 
 
 BUSY = "busy"  # an ``agree`` window's entry for a decision taken while the robot was busy

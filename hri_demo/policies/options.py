@@ -4,6 +4,10 @@ from __future__ import annotations
 
 from hri_demo.vocab.errors import HriError
 
+#: The learned policies, by name: ViLing-MMT and its ablation without the relation graph (each
+#: ships as ``policies/NAME.pt``, :data:`hri_demo.policies.learned.CHECKPOINTS`).
+LEARNED_NAMES = ("vilingmmt", "vilingmmt_nograph")
+
 
 class UnknownPolicyError(HriError, ValueError):
     pass

@@ -9,7 +9,7 @@ from hri_demo.model.word_neighbours import EmbeddingMissingError
 from hri_demo.policies.base import Policy
 from hri_demo.policies.handcrafted import HandcraftedPolicy
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
-from hri_demo.policies.options import UnknownPolicyError, learned_options
+from hri_demo.policies.options import LEARNED_NAMES, UnknownPolicyError, learned_options
 from hri_demo.policies.reactive import ReactivePolicy
 from hri_demo.policies.simple import NonePolicy, OraclePolicy, RandomPolicy
 from hri_demo.vocab.errors import reason
@@ -44,7 +44,7 @@ def make_policy(name: str) -> Policy:
     checkpoint = checkpoint_of(name)
     name, _, options = name.partition(":")
     base = name.partition("=")[0]
-    if base in ("vilingmmt", "vilingmmt_nograph") and checkpoint is not None:
+    if base in LEARNED_NAMES and checkpoint is not None:
         if not checkpoint.exists():
             raise UnknownPolicyError(f"policy {base!r}: checkpoint {checkpoint} does not exist")
         settings = learned_options(options)
