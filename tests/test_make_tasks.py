@@ -7,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import Reached, stub_the_work
 
-from hri_demo.cli import make_tasks
+from hri_demo.cli import evaluate, generate_data, make_tasks
+from hri_demo.cli.tasks import resolve_tasks, scan_or_fail, trainable_or_fail
 from hri_demo.envs import collab
 from hri_demo.envs.state import EpisodeConfig, EpisodeState
 from hri_demo.harness.episode import run_episode
@@ -16,7 +18,7 @@ from hri_demo.scoring import splits
 from hri_demo.sim.robot import Robot
 from hri_demo.sim.world import World
 from hri_demo.tasks import generator
-from hri_demo.tasks.loader import load_task, load_tasks, task_files
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_task, load_tasks, task_files
 from hri_demo.tasks.schema import Step, Task
 from hri_demo.vocab.catalog import STORAGE_SLOTS
 from hri_demo.vocab.paths import TASKS_DIR
@@ -240,10 +242,6 @@ def test_the_task_splits_are_disjoint_and_cover_the_library():
 def test_a_task_list_names_a_library_split_and_training_refuses_the_held_out_ones(
     monkeypatch, tmp_path, capsys
 ):
-    from hri_demo.cli import generate_data
-    from hri_demo.cli.tasks import resolve_tasks, scan_or_fail, trainable_or_fail
-    from hri_demo.tasks.loader import TASK_FILES_VAR
-
     monkeypatch.setenv(TASK_FILES_VAR, "")  # the library's files join this test's registry only
     names = resolve_tasks("library:val,make_tea", scan_or_fail(), "--tasks")
     val = [p.stem for p in splits.library_files("val")]
@@ -263,10 +261,6 @@ def test_a_task_list_names_a_library_split_and_training_refuses_the_held_out_one
 
 
 def test_an_unseen_split_of_tasks_training_saw_is_warned(monkeypatch, tmp_path, capsys):
-    from helpers import Reached, stub_the_work
-
-    from hri_demo.cli import evaluate
-
     stub_the_work(monkeypatch)
     trained_on = splits.library_files("train")[0]  # as make_tasks' default seed remakes it
     copy = tmp_path / trained_on.name
