@@ -33,7 +33,8 @@ import sys
 import time
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, folder_or_fail
+from hri_demo.cli.errors import ArgumentParser, counts_or_fail, fail, folder_or_fail
+from hri_demo.cli.loading import checkpoint_or_fail
 from hri_demo.harness.batch import Job, run_jobs
 from hri_demo.model.vilingmmt import load_checkpoint
 from hri_demo.scoring.outcomes import Counts, decision_metrics
@@ -86,8 +87,9 @@ def main(argv=None) -> None:
     ap.add_argument("--no-adapt", action="store_true", help="evaluate --out's checkpoints again")
     ap.add_argument("train_options", nargs="*", help="after --: options of train --adapt")
     args = ap.parse_args(argv)
-    if args.adapt_seeds < 1:
-        fail("--adapt-seeds: must be >= 1")
+    counts = {"--seeds": args.seeds, "--shipped-seeds": args.shipped_seeds}
+    counts_or_fail({**counts, "--adapt-seeds": args.adapt_seeds})
+    checkpoint_or_fail(args.checkpoint, "--checkpoint")
     missing = [seed_file(args.out, s, copy=False) for s in range(args.adapt_seeds)]
     missing = [p for p in missing if not p.is_file()]
     try:  # the task file first: a bad one leaves no --out folder behind

@@ -33,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 from hri_demo.cli.errors import ArgumentParser, counts_or_fail
+from hri_demo.cli.evaluate import policies_or_fail
 from hri_demo.envs.collab import CollabEnv
 from hri_demo.harness.episode import policy_rng, run_episode
 from hri_demo.policies.registry import make_policy
@@ -172,6 +173,7 @@ def main(argv=None) -> None:
     counts = {"--runs": args.runs, "--env-steps": args.env_steps, "--repeats": args.repeats}
     counts["--vec"] = args.vec
     counts_or_fail(counts)  # each a count: never a median of nothing, nor no env
+    policies = [] if args.env_only or args.views_only else policies_or_fail(args.policies)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     if args.env_only:
         env_rates(args.env_steps, args.repeats, args.vec)
@@ -179,7 +181,7 @@ def main(argv=None) -> None:
     view_ratios(args.runs)
     if args.views_only:
         return
-    for policy in args.policies.split(","):
+    for policy in policies:
         with tempfile.TemporaryDirectory() as tmp:
             ratios = [episode_ratio(policy, seed, Path(tmp))[0] for seed in range(args.runs)]
         print(

@@ -21,6 +21,7 @@ from helpers import Reached, stop, stub_the_work, write_frames, write_tiny_check
 from hri_demo.cli import describe, evaluate, run
 from hri_demo.cli import tasks as tasks_cli
 from hri_demo.harness.batch import read_rows
+from hri_demo.scoring.splits import LIBRARY_DIR
 from hri_demo.tasks.loader import load_tasks
 from hri_demo.vocab import paths as locations
 
@@ -282,6 +283,41 @@ def test_tasks_check_says_a_split_without_its_own_utterances_says_the_training_o
     file.write_text("\n".join(lines).replace('name = "make_tea"', 'name = "tea_no_val"') + "\n")
     code, out, _ = call(tasks_cli.main, ["check", file], capsys)
     assert code == 0 and "(said 3/train's/1)" in out, out
+
+
+def tea_file(tmp_path, name: str, edit=lambda text: text) -> Path:
+    """make_tea's file as task ``name`` beside the tests, through ``edit`` (text -> text)."""
+    source = (locations.TASKS_DIR / "make_tea.toml").read_text()
+    file = tmp_path / f"{name}.toml"
+    file.write_text(edit(source.replace('name = "make_tea"', f'name = "{name}"')))
+    return file
+
+
+@pytest.mark.parametrize(
+    "name, edit, said",
+    [
+        ("tea_quick", lambda t: t.replace("time_limit_s = 150", "time_limit_s = 10"), "is under"),
+        ("tea_alone", lambda t: t.replace("helpable = true", "helpable = false"), "nothing to do"),
+        ("make_tea", lambda t: t, "already the task of tasks/make_tea.toml"),
+    ],
+    ids=["time-limit", "no-help", "name-taken"],
+)
+def test_tasks_check_warns_of_a_file_that_loads_but_may_not_be_meant(
+    capsys, tmp_path, name, edit, said
+):
+    file = tea_file(tmp_path, name, edit)
+    code, out, err = call(tasks_cli.main, ["check", file], capsys)
+    assert code == 0 and out.startswith(f"{file}: loads"), out
+    (line,) = err.strip().splitlines()
+    assert line.startswith("warning: ") and said in line, err
+
+
+def test_no_shipped_example_or_library_task_draws_a_warning(capsys):
+    files = [*locations.TASKS_DIR.glob("*.toml"), *(ROOT / "examples" / "tasks").glob("*.toml")]
+    files += sorted(LIBRARY_DIR.glob("*.toml"))
+    for file in files:
+        code, _, err = call(tasks_cli.main, ["check", file], capsys)
+        assert code == 0 and err == "", (file, err)
 
 
 def test_unknown_task_names_the_known_and_path_forms(stubs, capsys, tmp_path):

@@ -157,6 +157,15 @@ def test_episode_speed_refuses_a_count_below_one(flags, flag, monkeypatch, capsy
     assert err.startswith(f"error: {flag}: must be >= 1"), err
 
 
+@pytest.mark.parametrize(
+    "policies, said",
+    [("oracle,nope", "nope"), ("vilingmmt=missing.pt", "missing.pt"), ("oracle:agree=1", "agree")],
+)
+def test_episode_speed_checks_its_policies_before_any_episode(policies, said, monkeypatch, capsys):
+    err = one_line_error(bench("episode_speed", monkeypatch).main, ["--policies", policies], capsys)
+    assert err.startswith("error: --policies: ") and said in err, err
+
+
 @pytest.mark.parametrize("count", ["0", "-2"])
 def test_data_throughput_refuses_episodes_below_one_itself(count, monkeypatch, capsys):
     module = bench("data_throughput", monkeypatch)
@@ -210,6 +219,25 @@ def test_adapt_task_refuses_a_bad_task_file_before_making_out(task, tmp_path, mo
     argv = ["--task", str(tmp_path / task), "--out", str(out)]
     err = one_line_error(bench("adapt_task", monkeypatch).main, argv, capsys)
     assert err.startswith(f"error: --task: {tmp_path / task}"), err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "flags, flag",
+    [
+        (["--seeds", "0"], "--seeds: must be >= 1"),
+        (["--shipped-seeds", "-1"], "--shipped-seeds: must be >= 1"),
+        (["--adapt-seeds", "0"], "--adapt-seeds: must be >= 1"),
+        (["--checkpoint", "missing.pt"], "--checkpoint"),
+    ],
+)
+def test_adapt_task_refuses_bad_counts_and_checkpoints_before_making_out(
+    flags, flag, tmp_path, monkeypatch, capsys
+):
+    out = tmp_path / "out"
+    argv = [*flags, "--out", str(out)]
+    err = one_line_error(bench("adapt_task", monkeypatch).main, argv, capsys)
+    assert err.startswith(f"error: {flag}"), err
     assert not out.exists()
 
 

@@ -260,6 +260,24 @@ def test_a_task_list_names_a_library_split_and_training_refuses_the_held_out_one
         assert not out.exists()
 
 
+def test_a_task_list_takes_a_folder_of_task_files(monkeypatch, tmp_path, capsys):
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the folder's files join this test's registry only
+    mine = tmp_path / "mine"
+    make_tasks.main(["--count", "2", "--seed", "7", "--out", str(mine)])
+    (mine / "notes.txt").write_text("not a task")
+    written = sorted(p.stem for p in mine.glob("*.toml"))
+    assert resolve_tasks(f"{mine},make_tea", scan_or_fail(), "--tasks") == [*written, "make_tea"]
+    assert resolve_tasks(f"{mine}/", scan_or_fail(), "--tasks") == written
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        resolve_tasks(str(empty), scan_or_fail(), "--tasks")
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2
+    assert line == f"error: --tasks {empty}: a folder without task files (*.toml)"
+
+
 def test_an_unseen_split_of_tasks_training_saw_is_warned(monkeypatch, tmp_path, capsys):
     stub_the_work(monkeypatch)
     trained_on = splits.library_files("train")[0]  # as make_tasks' default seed remakes it

@@ -50,7 +50,19 @@ def _known_or_fail(names: list[str], unknown: list[str], known, flag: str) -> No
         fail(f"{flag}: unknown {', '.join(unknown) or 'empty list'} (known: {', '.join(known)})")
 
 
-def parse_policies(text: str) -> list[str]:
+def policies_or_fail(text: str, flag: str = "--policies") -> list[str]:
+    """:func:`parse_policies`, each made once (a learned one's checkpoint and options read), or
+    a one-line error naming ``flag``: before any work."""
+    names = parse_policies(text, flag)
+    for name in names:
+        try:
+            make_policy(name)
+        except UnknownPolicyError as err:
+            fail(f"{flag}: {err}")
+    return names
+
+
+def parse_policies(text: str, flag: str = "--policies") -> list[str]:
     """``--policies``: as :func:`parse_list` over the registry's names, where a learned policy may
     also carry a checkpoint or options (``vilingmmt=FILE``, ``vilingmmt:agree=1``: checked when
     made) and a rule policy given options is named as taking none."""
@@ -62,8 +74,8 @@ def parse_policies(text: str) -> list[str]:
     for name in unknown:
         base = name.partition(":")[0]
         if base in known:  # "oracle:agree=1"
-            fail(f"--policies: {quote(name)}: {base} takes no options (the learned policies do)")
-    _known_or_fail(names, unknown, known, "--policies")
+            fail(f"{flag}: {quote(name)}: {base} takes no options (the learned policies do)")
+    _known_or_fail(names, unknown, known, flag)
     return names
 
 
@@ -134,9 +146,9 @@ def build_parser() -> ArgumentParser:
     ap.add_argument(
         "--tasks",
         default="all",
-        help="comma-separated task names, task files anywhere (PATH.toml) and library:train|val|"
-        "unseen, or all (default: every task of tasks/ that loads; python -m hri_demo.tasks list"
-        " shows the broken ones)",
+        help="comma-separated task names, task files anywhere (PATH.toml), folders of them and"
+        " library:train|val|unseen, or all (default: every task of tasks/ that loads; python -m"
+        " hri_demo.tasks list shows the broken ones)",
     )
     ap.add_argument(
         "--policies",
@@ -172,12 +184,7 @@ def build_parser() -> ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     names = resolve_tasks(args.tasks, scan_or_fail(), "--tasks")
-    policies = parse_policies(args.policies)
-    for name in policies:
-        try:
-            make_policy(name)
-        except UnknownPolicyError as err:
-            fail(f"--policies: {err}")
+    policies = policies_or_fail(args.policies)
     policies += [] if "none" in policies else ["none"]
     splits = parse_list(args.split, list(EPISODE_SPLITS), "--split")
     seeds = parse_seeds(args.seeds)

@@ -35,9 +35,9 @@ def parser() -> ArgumentParser:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
         "--tasks",
-        help="the tasks episodes cycle through, comma-separated names, task files and"
-        " library:train|val|unseen (the generated library's tasks of that task split; the train"
-        " split takes library:train only; default: every task in tasks/)",
+        help="the tasks episodes cycle through, comma-separated names, task files, folders of"
+        " them and library:train|val|unseen (the generated library's tasks of that task split;"
+        " the train split takes library:train only; default: every task in tasks/)",
     )
     ap.add_argument(
         "--randomise-look",

@@ -1,12 +1,15 @@
 """``python -m hri_demo.tasks``: check a task file, or list the registry with its broken files.
 
 ``check FILE`` prints what the loader found (name, intent, time limit, objects, each step with
-its object -> destination, whether the robot may help and after which steps) or the file's one
+its object -> destination, whether the robot may help and after which steps) and a warning line
+for each thing that loads but may not be meant (:mod:`hri_demo.tasks.doubts`: nothing to help
+with, a time limit the person alone may miss, a name another file has), or the file's one
 problem in one line, exit code 2. ``list`` prints every task of ``tasks/`` and, for each file
 that does not load, its one-line reason (a broken file takes out its own task only).
 
 Also here: how ``run --task`` and ``evaluate --tasks`` read a task given by name or by path,
-and a task list's ``library:SPLIT`` (the generated library's tasks of one task split).
+and a task list's folders (their ``*.toml`` files) and ``library:SPLIT`` (the generated
+library's tasks of one task split).
 """
 
 from __future__ import annotations
@@ -14,9 +17,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, interruptible
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible, warn
 from hri_demo.scoring.splits import LIBRARY_DIR, TASK_SPLITS, library_files, task_splits
 from hri_demo.tasks.cues import cue_step
+from hri_demo.tasks.doubts import doubts
 from hri_demo.tasks.loader import (
     TaskScan,
     add_task_file,
@@ -73,13 +77,36 @@ def library_part(text: str, flag: str) -> list[str]:
     return [str(path) for path in files]
 
 
+def folder_part(folder: Path, flag: str) -> list[str]:
+    """The task files (``*.toml``, sorted) of a folder named in a task list."""
+    files = sorted(str(f) for f in folder.glob("*.toml") if f.is_file())
+    if not files:
+        fail(f"{flag} {folder}: a folder without task files (*.toml)")
+    return files
+
+
+def _expanded(part: str, scan: TaskScan, flag: str) -> list[str]:
+    """One entry of a task list as task names and files: ``library:SPLIT``'s files, a folder's
+    files (a task's name wins over a folder of that name), or the entry itself."""
+    if part.startswith(LIBRARY):
+        return library_part(part, flag)
+    try:
+        folder = user_path(Path(part))
+    except TaskFileError:
+        return [part]  # resolve_task says why
+    if part not in scan.tasks and folder.is_dir():
+        return folder_part(folder, flag)
+    return [part]
+
+
 def resolve_tasks(text: str, scan: TaskScan, flag: str) -> list[str]:
-    """``all`` (every task that loads) or comma-separated names, task files and ``library:SPLIT``
-    (the generated library's tasks of a task split: ``train``, ``val`` or ``unseen``), as names."""
+    """``all`` (every task that loads) or comma-separated names, task files, folders of task
+    files and ``library:SPLIT`` (the generated library's tasks of a task split: ``train``,
+    ``val`` or ``unseen``), as names."""
     if text == "all":
         return list(scan.tasks)
     parts = [p.strip() for p in text.split(",") if p.strip()]
-    parts = [f for p in parts for f in (library_part(p, flag) if p.startswith(LIBRARY) else [p])]
+    parts = [f for p in parts for f in _expanded(p, scan, flag)]
     if not parts:
         fail(f"{flag}: unknown empty list (known: {', '.join(scan.tasks)})")
     unknown = [p for p in parts if not is_path(p) and p not in scan.tasks and p not in scan.broken]
@@ -146,9 +173,12 @@ def check(text: str) -> int:
         task = load_task(user_path(path))
     except TaskFileError as err:
         fail(str(err))
-    others = {n: t for n, t in scan_or_fail().tasks.items() if n != task.name}
+    registry = scan_or_fail().tasks
+    others = {n: t for n, t in registry.items() if n != task.name}
     print(f"{path}: loads")
-    print("\n".join(describe_task(task, cue_step(task, {**others, task.name: task}))))
+    print("\n".join(describe_task(task, cue_step(task, {**others, task.name: task}))), flush=True)
+    for line in doubts(task, registry):
+        warn(line)
     return 0
 
 

@@ -109,7 +109,7 @@ def task_files(tasks_dir: Path = locations.TASKS_DIR) -> tuple[Path, ...]:
     """The task files in ``tasks_dir`` (``*.toml``), sorted by name; nothing is loaded."""
     tasks_dir = Path(tasks_dir)
     if not tasks_dir.is_dir():
-        raise TaskFileError(f"{_display(tasks_dir)}: tasks folder not found")
+        raise TaskFileError(f"{display_path(tasks_dir)}: tasks folder not found")
     return tuple(sorted(tasks_dir.glob("*.toml")))
 
 
@@ -142,13 +142,13 @@ def add_task_file(path: Path) -> Task:
     path = user_path(path).resolve()
     task = load_task(path)
     if os.pathsep in str(path):
-        raise TaskFileError(f"{_display(path)}: a task file's path cannot hold {os.pathsep!r}")
+        raise TaskFileError(f"{display_path(path)}: a task file's path cannot hold {os.pathsep!r}")
     folder = locations.TASKS_DIR / path.name
     others = [p for p in [folder, *added_task_files()] if p.stem == task.name and p.exists()]
     other = next((p for p in others if not p.samefile(path)), None)
     if other is not None:
-        message = f"its name {quote(task.name)} is already the task of {_display(other)}"
-        raise TaskFileError(f"{_display(path)}: {message}; rename the file and its 'name'")
+        message = f"its name {quote(task.name)} is already the task of {display_path(other)}"
+        raise TaskFileError(f"{display_path(path)}: {message}; rename the file and its 'name'")
     if others:  # the same file: in the registry already
         return task
     known = [str(p) for p in added_task_files()]
@@ -159,7 +159,7 @@ def add_task_file(path: Path) -> Task:
 def load_task(path: Path) -> Task:
     """Read and validate one task file; raises :class:`TaskFileError` on any problem."""
     path = Path(path)
-    where = _Where(_display(path))
+    where = _Where(display_path(path))
     data = _read_toml(path, where)
     _check_keys(data, TASK_FIELDS, TASK_REQUIRED, where)
     name = _name(data["name"], where, "name")
@@ -194,7 +194,7 @@ def quote(value: Any, chars: int = 40) -> str:
 # ------------------------------------------------------------------------- reading and fields
 
 
-def _display(path: Path) -> str:
+def display_path(path: Path) -> str:
     """The path as shown in messages: relative to the repository root when inside it."""
     try:
         return str(path.resolve().relative_to(locations.ROOT))
