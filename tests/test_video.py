@@ -1,4 +1,6 @@
+import itertools
 import json
+import types
 
 import cv2
 import numpy as np
@@ -130,6 +132,33 @@ def test_an_episode_with_the_overview_video_scores_exactly_as_one_without(tmp_pa
     assert len(plain["captions"]) + SUMMARY_FRAMES == sum(
         1 for _ in iter(lambda: cap.read()[0], False)
     )
+
+
+def test_each_overview_frame_is_the_moment_of_its_decision(tmp_path, monkeypatch):
+    """A frame's panel shows the decision taken at its time, from the frame it inset (the state
+    the policy read, not the one after the step), and an outcome from the next frame on."""
+    sent = []
+
+    def start(self, path, env):
+        self.env, self.path, self.outcomes, self._decision = env, path, [], None
+        self._frames = types.SimpleNamespace(put=sent.append)  # no renderer: what it would get
+
+    monkeypatch.setattr(OverviewRecorder, "__init__", start)
+    monkeypatch.setattr(OverviewRecorder, "close", lambda self: None)
+    record = run_episode(
+        "make_tea", "oracle", 3, "test", video=tmp_path / "v.webm", view="overview"
+    )
+    captions = record.record["captions"]
+    frames, held = sent[: len(captions)], sent[len(captions) :]
+    assert len(held) == SUMMARY_FRAMES and all(p.summary for _, _, p in held)
+    assert [p.t for _, _, p in frames] == [c["t"] for c in captions]
+    assert [p.description for _, _, p in frames] == [c["generated"] for c in captions]
+    scored = [line for line, _ in held[-1][2].outcomes]
+    assert scored and not frames[0][2].outcomes
+    for (_, _, panel), (_, _, after) in itertools.pairwise(frames):
+        for line, _ in after.outcomes[len(panel.outcomes) :]:
+            assert float(line.split()[0]) == panel.t  # scored by the step this frame began
+    assert all(pose is not None for pose, _, _ in frames) and held[0][0] is not None
 
 
 def test_run_names_an_unknown_view_in_one_line(capsys):

@@ -140,13 +140,16 @@ def run_episode(
             captions.append(caption_of(s, decision, uses_heldout_references(split)))
             if explained:
                 explained.add(s.time, obs["image"], decision)
+            if overview:
+                writer.record(decision, obs["image"])
+            t = s.time
             started = time.perf_counter()
             obs, _, terminated, truncated, info = env.step(encode(decision.move))
             if gui:  # pace the window at about real time; the simulation itself never reads clocks
                 time.sleep(max(0.0, env.decision_interval - (time.perf_counter() - started)))
             events += info["events"]
             if overview:
-                writer.record(decision, info["intervention_outcomes"], obs["image"])
+                writer.scored(t, decision.move, info["intervention_outcomes"])
             elif writer:
                 write_policy_frames(writer, env, s)
             if terminated or truncated:
@@ -155,7 +158,7 @@ def run_episode(
         if explained:
             explained.write()
         if overview:
-            writer.finish(record)
+            writer.finish(record, obs["image"])
         return EpisodeResult(record, events)
     finally:
         agent.keep_attention = False

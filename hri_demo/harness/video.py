@@ -5,8 +5,9 @@ Two views. ``policy``: the frames the policy sees, upscaled, with a two-line cap
 the policy's own view inset in a corner and a side panel: the time, what the person said last,
 the policy's description, intent and suggested move, what the robot does, each intervention's
 outcome as it is scored, and the final score on the last frames. The overview is rendered once per
-decision step (the video's frame rate), and only when a video is asked for, in a process of its
-own (:class:`OverviewRecorder`).
+decision step (the video's frame rate), at the moment of the decision: the scene, the frame the
+policy read and what it made of it belong together; an outcome shows from the next frame. It is
+rendered only when a video is asked for, in a process of its own (:class:`OverviewRecorder`).
 """
 
 from __future__ import annotations
@@ -227,38 +228,26 @@ class OverviewRecorder:
         fps = 1.0 / env.decision_interval
         self._frames.put((mirror.describe(world.sim), world.static_bodies(), str(self.path), fps))
         self.outcomes: list[tuple[str, str]] = []
-        self._last: tuple | None = None
+        self._decision = None  # the last decision recorded
 
-    def record(self, decision, outcomes: list[str], image: np.ndarray) -> None:
-        """One frame of the state after a step: ``decision`` is what the policy chose at its
-        start, ``outcomes`` the outcomes the step scored, ``image`` the policy's view now."""
-        s = self.env.state
-        move = decision.move
+    def record(self, decision, image: np.ndarray) -> None:
+        """One frame of the state at a decision: ``decision`` is what the policy chose from
+        ``image``, its view now (the step it starts has not run yet)."""
+        self._decision = decision
+        self._frames.put((mirror.poses(self.env.state.world.sim), image.copy(), self._panel()))
+
+    def scored(self, t: float, move, outcomes: list[str]) -> None:
+        """The outcomes the step of the decision at ``t`` scored for ``move`` (shown from the
+        next frame on)."""
         for outcome in outcomes:
-            t = s.time - self.env.decision_interval
             line = f"{t:5.1f} s  {move.object} -> {move.destination}: {outcome}"
             self.outcomes.append((line, outcome))
-        said = s.utterances[-1][1] if s.utterances else ""
-        skill = s.current_skill
-        panel = Panel(
-            t=s.time,
-            time_limit=self.env.task.time_limit_s,
-            said=said,
-            person=_activity(s.person.activity),
-            robot=f"move({skill[1]}, {skill[2]})" if skill else "-",
-            description=decision.description,
-            intent=decision.intent,
-            suggestion=str(move) if move else None,
-            outcomes=tuple(self.outcomes),
-        )
-        self._last = (image.copy(), panel)
-        self._frames.put((mirror.poses(s.world.sim), *self._last))
 
-    def finish(self, record: dict) -> None:
-        """Hold the last frame with the episode's final score (``episode.json``'s record)."""
-        if self._last is None:
+    def finish(self, record: dict, image: np.ndarray) -> None:
+        """Hold the episode's end, ``image`` the policy's last view, with the last decision and
+        the final score (``episode.json``'s record)."""
+        if self._decision is None:
             return
-        image, panel = self._last
         c = record["counts"]
         done = (
             f"done in {record['completion_time_s']:.1f} s"
@@ -272,9 +261,26 @@ class OverviewRecorder:
             f"opportunities {c['opportunities']}: helped {c['helped']}",
             f"  pre-empted {c['pre_empted']}, missed {c['missed']}",
         )
-        final = Panel(**{**panel.__dict__, "summary": summary})
-        for _ in range(SUMMARY_FRAMES):
-            self._frames.put((None, image, final))  # None: the scene as in the frame before
+        final, poses = self._panel(summary), mirror.poses(self.env.state.world.sim)
+        for i in range(SUMMARY_FRAMES):  # None: the scene as in the frame before
+            self._frames.put((poses if i == 0 else None, image.copy(), final))
+
+    def _panel(self, summary: tuple[str, ...] = ()) -> Panel:
+        """The panel of the state now, with the last decision's outputs."""
+        s, decision = self.env.state, self._decision
+        move, skill = decision.move, s.current_skill
+        return Panel(
+            t=s.time,
+            time_limit=self.env.task.time_limit_s,
+            said=s.utterances[-1][1] if s.utterances else "",
+            person=_activity(s.person.activity),
+            robot=f"move({skill[1]}, {skill[2]})" if skill else "-",
+            description=decision.description,
+            intent=decision.intent,
+            suggestion=str(move) if move else None,
+            outcomes=tuple(self.outcomes),
+            summary=summary,
+        )
 
     def _feed(self) -> None:
         """Send the queued messages to the renderer (on a thread: a full pipe blocks only it)."""
