@@ -817,7 +817,7 @@ def test_an_adapt_seed_draws_other_weights_and_never_resumes_another_seeds_run(
     with pytest.raises(SystemExit):
         train([*args, "--seed", "2"])  # seed 0's members are in out's folder
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "fine-tuned with --seed 0, not 2" in err, err
+    assert len(err.splitlines()) == 1 and "fine-tuned with --seed 0, not --seed 2" in err, err
 
 
 def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path):
@@ -832,6 +832,32 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
     third = load_checkpoint(recipe)[0].state_dict()
     assert any(not torch.equal(first[k], third[k]) for k in first)
     assert load_checkpoint(recipe)[1]["extra"]["adapt_options"]["word_dropout"] is None
+
+
+def test_adapt_detector_epochs_fine_tune_the_shared_detector_and_resume_it(
+    adapted, tmp_path, capsys
+):
+    """``--detector-epochs N``: the detector moves (frozen without it), is kept in
+    ``OUT.adapt/detector.pt`` for a resumed run, and a run with another N refuses that folder."""
+    trained, _, out, args = adapted
+    other = tmp_path / "detector.pt"
+    adapt_beside(adapted, other, "--detector-epochs", "1")
+    det = lambda path: load_checkpoint(path)[0].detector.state_dict()  # noqa: E731
+    frozen, moved = det(trained), det(other)
+    assert all(torch.equal(frozen[k], det(out)[k]) for k in frozen)  # the fixture's: frozen
+    assert any(not torch.equal(frozen[k], moved[k]) for k in frozen)
+    saved = torch.load(other.with_suffix(".adapt") / "detector.pt", weights_only=True)
+    assert (saved["seed"], saved["detector_epochs"]) == (0, 1)
+    assert load_checkpoint(other)[1]["extra"]["adapt_options"]["detector_epochs"] == 1
+    again = [*(str(other) if a == str(out) else a for a in args), "--detector-epochs", "1"]
+    assert train(again) == 0  # resumed: the same weights
+    assert all(torch.equal(moved[k], det(other)[k]) for k in moved)
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        train([*again[:-1], "2"])
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "fine-tuned with --detector-epochs 1, not --detector-epochs 2" in err, err
 
 
 def test_adapt_gives_each_member_its_recipe_rate_or_the_flag_s():
@@ -886,6 +912,10 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--episodes", "0"],
             "--episodes: must be >= 1, got 0",  # before the start line: the only line
+        ),
+        (
+            ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--detector-epochs", "-1"],
+            "--detector-epochs: must be >= 0, got -1",
         ),
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "2"],

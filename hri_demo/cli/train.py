@@ -60,8 +60,8 @@ def _adapt_flags(ap: ArgumentParser) -> None:
     )
     ap.add_argument(
         "--tasks",
-        help="with --adapt: the new tasks, comma-separated names, task files and library:train"
-        " (the generated library's training tasks)",
+        help="with --adapt: the new tasks, comma-separated names, task files, folders of them and"
+        " library:train (the generated library's training tasks)",
     )
     d = AdaptOptions()
     for flag, default, what in (
@@ -69,6 +69,12 @@ def _adapt_flags(ap: ArgumentParser) -> None:
         ("--replay", d.replay, "episodes of the checkpoint's own tasks, trained on beside them"),
         ("--epochs", d.epochs, "stage-two epochs of each ensemble member"),
         ("--workers", d.workers, "data-generation processes"),
+        (
+            "--detector-epochs",
+            d.detector_epochs,
+            "stage-one epochs of the shared detector on"
+            " the new and replayed frames first (0: the detector stays frozen)",
+        ),
     ):
         ap.add_argument(
             flag, type=int, default=default, help=f"with --adapt: {what} (default {default})"
@@ -203,12 +209,16 @@ def adapt_main(args) -> int:
         workers=args.workers,
         seed=0 if args.seed is None else args.seed,
         word_dropout=args.word_dropout,
+        detector_epochs=args.detector_epochs,
     )
+    epochs = options.detector_epochs
+    detector = f"{epochs} detector epoch{'s' * (epochs > 1)}, " if epochs else ""
     try:
         work = check_adapt(args.out, options)
         print(
             f"train --adapt: teaching {args.adapt} {listed(tasks)}: {options.episodes} new"
-            f" episodes, {options.replay} replayed, {options.epochs} epochs a member, in {work}",
+            f" episodes, {options.replay} replayed, {detector}{options.epochs} epochs a member,"
+            f" in {work}",
             file=sys.stderr,
             flush=True,
         )

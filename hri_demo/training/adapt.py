@@ -12,6 +12,11 @@ by side, one process each, as ``train`` trains an ensemble. The data go to ``OUT
 the output; running the same command again resumes: episodes on disk are kept and each member's
 epochs so far too. ``options.seed`` (``--seed``) draws the fine-tuning's batches, word masks and
 dropout; the episodes do not depend on it.
+
+With ``options.detector_epochs`` the shared detector first fine-tunes that many stage-one epochs
+on every third frame of both (new and replay), half of them randomised in image space as stage
+one's are, at ``options.detector_lr``; the members then learn on its features. It is written to
+``OUT.adapt/detector.pt`` and a resumed run takes it from there.
 """
 
 from __future__ import annotations
@@ -35,7 +40,15 @@ from hri_demo.model.vilingmmt import (
 )
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
 from hri_demo.tasks.loader import scan_tasks
-from hri_demo.training.stages import cache_split, detect_split, prior_from, train_encoder_decoder
+from hri_demo.training.augment import Randomisation
+from hri_demo.training.recipes import TrainConfig
+from hri_demo.training.stages import (
+    cache_split,
+    detect_split,
+    prior_from,
+    train_detector,
+    train_encoder_decoder,
+)
 from hri_demo.training.train import TrainingLog, build_vocabulary, in_processes, thread_shares
 from hri_demo.vocab.errors import TrainingError, reason
 from hri_demo.vocab.paths import TASKS_DIR
@@ -58,6 +71,8 @@ class AdaptOptions:
     workers: int = 2  # data-generation processes
     seed: int = 0
     word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
+    detector_epochs: int = 0  # stage-one epochs of the shared detector first (0: frozen)
+    detector_lr: float = 5e-4  # their peak learning rate (stage one's is 2e-3)
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
@@ -80,15 +95,17 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     members = [grown(m, len(vocab)) for m in load_members(model, blob)]
     for member in members[1:]:
         member.detector = members[0].detector
+    rngs = np.random.default_rng(options.seed).spawn(len(members) + 1)  # the last: the detector's
+    if options.detector_epochs:
+        _fine_tune_detector(members[0], data, work, blob["extra"], options, rngs[-1])
     detected = detect_split(members[0], data)
     frames = len(new_data)  # the new episodes' frames come first
     prior = CooccurrenceCounts.from_dict(blob["prior"]) + prior_from(detected[:frames])
     cached = cache_split(members[0], data, vocab, prior, detected)
     dropouts = _word_dropouts(blob["extra"].get("train_config", {}), len(members), options)
-    rngs = np.random.default_rng(options.seed).spawn(len(members))
     jobs = [
         (member, i, work, cached, vocab, prior, options, dropout, rng)
-        for i, (member, dropout, rng) in enumerate(zip(members, dropouts, rngs, strict=True))
+        for i, (member, dropout, rng) in enumerate(zip(members, dropouts, rngs[:-1], strict=True))
     ]
     if 2 <= len(members) <= options.threads:
         _side_by_side(jobs, options.threads)
@@ -111,11 +128,12 @@ def check_adapt(out: Path, options: AdaptOptions) -> Path:
     """``out``'s work folder, once the options' sizes are in range and the folder's members (of
     a run to resume) were fine-tuned with this seed: a :class:`TrainingError` before any work."""
     least = (("--episodes", options.episodes, 1), ("--epochs", options.epochs, 1))
-    for flag, value, low in (*least, ("--replay", options.replay, 0)):
+    none = (("--replay", options.replay, 0), ("--detector-epochs", options.detector_epochs, 0))
+    for flag, value, low in (*least, *none):
         if value < low:
             raise TrainingError(f"{flag}: must be >= {low}, got {value}")
     work = out.with_name(out.stem + ".adapt")
-    _check_seed(work, options.seed)
+    _check_seed(work, options)
     return work
 
 
@@ -132,21 +150,58 @@ def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[fl
     return rates + [0.0] * (members - len(rates))
 
 
-def _check_seed(work: Path, seed: int) -> None:
-    """Before any work: every member ``work`` holds is readable and was fine-tuned with this
-    ``seed`` (a run resumes only its own seed's epochs)."""
-    for path in sorted(work.glob("member*.pt")):
+def _check_seed(work: Path, options: AdaptOptions) -> None:
+    """Before any work: every member and the detector ``work`` holds is readable and was
+    fine-tuned with this ``--seed`` and ``--detector-epochs`` (a run resumes only its own)."""
+    seed, epochs = options.seed, options.detector_epochs
+    saved = [(p, "member") for p in sorted(work.glob("member*.pt"))]
+    saved += [(p, "detector") for p in [work / "detector.pt"] if p.exists()]
+    for path, what in saved:
         try:
-            done = load_checkpoint(path)[1]["extra"].get("seed", 0)
+            extra = (
+                _read_detector(path) if what == "detector" else load_checkpoint(path)[1]["extra"]
+            )
         except CHECKPOINT_ERRORS as err:
             raise TrainingError(
-                f"{path}: not a readable member ({reason(err)}): delete it to fine-tune it afresh"
+                f"{path}: not a readable {what} ({reason(err)}): delete it to fine-tune it afresh"
             ) from None
-        if done != seed:
+        done = {
+            "--seed": extra.get("seed", 0),
+            "--detector-epochs": extra.get("detector_epochs", 0),
+        }
+        asked = {"--seed": seed, "--detector-epochs": epochs}
+        other = [flag for flag in asked if done[flag] != asked[flag]]
+        if other:
+            then = " ".join(f"{f} {done[f]}" for f in other)
+            now = " ".join(f"{f} {asked[f]}" for f in other)
             raise TrainingError(
-                f"{path}: fine-tuned with --seed {done}, not {seed}: give this seed another"
-                " --out, or the same seed to resume"
+                f"{path}: fine-tuned with {then}, not {now}: give this run another --out, or"
+                " the same flags to resume"
             )
+
+
+def _read_detector(path: Path) -> dict:
+    """``detector.pt``'s record (its ``detector`` state dict, ``seed``, ``detector_epochs``)."""
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
+def _fine_tune_detector(model, data, work: Path, extra: dict, options, rng) -> None:
+    """The shared detector's ``options.detector_epochs`` stage-one epochs on ``data``, written to
+    ``work/detector.pt`` (taken from there when a run resumes)."""
+    path = work / "detector.pt"
+    if path.exists():
+        model.detector.load_state_dict(_read_detector(path)["detector"])
+        return
+    recipe, d = extra.get("train_config", {}), TrainConfig()  # the checkpoint's stage one
+    looks = recipe.get("detector_randomisation")
+    looks = Randomisation(**looks) if looks else None
+    stride = recipe.get("detector_stride", d.detector_stride)
+    batch = recipe.get("detector_batch", d.detector_batch)
+    log = TrainingLog(work / "detector.log.jsonl", echo=False)
+    args = (stride, batch, options.detector_lr, rng, log, looks)
+    train_detector(model, data, options.detector_epochs, *args)
+    state = {"seed": options.seed, "detector_epochs": options.detector_epochs}
+    torch.save({**state, "detector": model.detector.state_dict()}, path)
 
 
 def _generate(root: Path, tasks: list[str], episodes: int, workers: int, label: str) -> SimDataset:
@@ -214,6 +269,7 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, pos
 
     def save(epoch: int) -> None:
         extra = {"epoch": done + epoch, "seed": options.seed}
+        extra["detector_epochs"] = options.detector_epochs
         save_checkpoint(path, member, vocab.to_json(), prior.to_dict(), extra)
 
     train_encoder_decoder(
