@@ -40,6 +40,7 @@ from hri_demo.model.vilingmmt import load_checkpoint
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.tasks.loader import add_task_file, scan_tasks
 from hri_demo.tasks.schema import TaskFileError
+from hri_demo.training.adapt import FINE_TUNED
 from hri_demo.vocab.paths import POLICIES_DIR, ROOT, TASKS_DIR
 
 
@@ -64,7 +65,7 @@ def seed_file(out: Path, seed: int, copy: bool = True) -> Path:
     path = out / ("adapted.pt" if seed == 0 else f"adapted-s{seed}.pt")
     first, work = out / "adapted.adapt", path.with_suffix(".adapt")
     if copy and seed and first.is_dir() and not work.exists():
-        shutil.copytree(first, work, ignore=shutil.ignore_patterns("member*"))
+        shutil.copytree(first, work, ignore=shutil.ignore_patterns(*FINE_TUNED))
     return path
 
 

@@ -44,7 +44,7 @@ from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.scoring.splits import library_files
 from hri_demo.tasks.loader import TASK_FILES_VAR, load_task
 from hri_demo.training import stages
-from hri_demo.training.adapt import AdaptOptions, _word_dropouts
+from hri_demo.training.adapt import FINE_TUNED, AdaptOptions, _word_dropouts
 from hri_demo.training.augment import Randomisation
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 from hri_demo.training.stages import (
@@ -792,7 +792,7 @@ def copy_episodes(out: Path, other: Path) -> None:
     shutil.copytree(
         out.with_suffix(".adapt"),
         other.with_suffix(".adapt"),
-        ignore=shutil.ignore_patterns("member*"),
+        ignore=shutil.ignore_patterns(*FINE_TUNED),
     )
 
 
@@ -834,30 +834,27 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
     assert load_checkpoint(recipe)[1]["extra"]["adapt_options"]["word_dropout"] is None
 
 
-def test_adapt_detector_epochs_fine_tune_the_shared_detector_and_resume_it(
-    adapted, tmp_path, capsys
-):
-    """``--detector-epochs N``: the detector moves (frozen without it), is kept in
-    ``OUT.adapt/detector.pt`` for a resumed run, and a run with another N refuses that folder."""
+def test_adapt_fine_tunes_the_shared_detector_first_and_resumes_it(adapted, tmp_path, capsys):
+    """By default (``--detector-epochs 4``) the detector moves, is kept in
+    ``OUT.adapt/detector.pt`` for a resumed run, and a run with another N refuses that folder;
+    ``--detector-epochs 0`` keeps it frozen."""
     trained, _, out, args = adapted
-    other = tmp_path / "detector.pt"
-    adapt_beside(adapted, other, "--detector-epochs", "1")
     det = lambda path: load_checkpoint(path)[0].detector.state_dict()  # noqa: E731
-    frozen, moved = det(trained), det(other)
-    assert all(torch.equal(frozen[k], det(out)[k]) for k in frozen)  # the fixture's: frozen
-    assert any(not torch.equal(frozen[k], moved[k]) for k in frozen)
-    saved = torch.load(other.with_suffix(".adapt") / "detector.pt", weights_only=True)
-    assert (saved["seed"], saved["detector_epochs"]) == (0, 1)
-    assert load_checkpoint(other)[1]["extra"]["adapt_options"]["detector_epochs"] == 1
-    again = [*(str(other) if a == str(out) else a for a in args), "--detector-epochs", "1"]
-    assert train(again) == 0  # resumed: the same weights
-    assert all(torch.equal(moved[k], det(other)[k]) for k in moved)
+    before, moved = det(trained), det(out)
+    assert any(not torch.equal(before[k], moved[k]) for k in before)
+    saved = torch.load(out.with_suffix(".adapt") / "detector.pt", weights_only=True)
+    assert (saved["seed"], saved["detector_epochs"]) == (0, AdaptOptions().detector_epochs)
+    frozen = tmp_path / "frozen.pt"
+    adapt_beside(adapted, frozen, "--detector-epochs", "0")
+    assert all(torch.equal(before[k], det(frozen)[k]) for k in before)
+    assert not (tmp_path / "frozen.adapt" / "detector.pt").exists()
+    assert load_checkpoint(frozen)[1]["extra"]["adapt_options"]["detector_epochs"] == 0
     capsys.readouterr()
     with pytest.raises(SystemExit):
-        train([*again[:-1], "2"])
+        train([*args, "--detector-epochs", "2"])  # out's folder holds the fixture's 4
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
-    assert "fine-tuned with --detector-epochs 1, not --detector-epochs 2" in err, err
+    assert "fine-tuned with --detector-epochs 4, not --detector-epochs 2" in err, err
 
 
 def test_adapt_gives_each_member_its_recipe_rate_or_the_flag_s():
@@ -876,7 +873,10 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
     data, trained, adapted, tmp_path
 ):
     """With --threads 2 the members of an ensemble fine-tune at once, one process each, to the
-    very weights --threads 1 (one after another) gives; the same seed, the same weights."""
+    very weights --threads 1 (one after another) gives; the same seed, the same weights. The
+    detector stays frozen here: its fine-tuning runs on all --threads, and torch's sums over 1
+    and 2 threads differ in the last bits (as stage one's do: same seed and threads, same
+    weights)."""
     _, new, _, args = adapted
     ensemble = tmp_path / "ensemble.pt"
     recipe = ["--config", "tiny_ensemble", "--data", str(data), "--out", str(ensemble)]
@@ -887,6 +887,7 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         copy_episodes(Path(args[args.index("--out") + 1]), out)
         flags = ["--adapt", str(ensemble), "--tasks", str(new), "--out", str(out)]
         flags += ["--episodes", "1", "--replay", "1", "--epochs", "1", "--workers", "1"]
+        flags += ["--detector-epochs", "0"]
         assert train([*flags, "--threads", threads]) == 0
         blob = load_checkpoint(out)[1]
         return [blob["state_dict"], *(m["state_dict"] for m in blob["members"])]

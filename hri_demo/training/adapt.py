@@ -53,6 +53,10 @@ from hri_demo.training.train import TrainingLog, build_vocabulary, in_processes,
 from hri_demo.vocab.errors import TrainingError, reason
 from hri_demo.vocab.paths import TASKS_DIR
 
+#: the work folder's files of one fine-tuning seed (a copy of its episodes for another seed
+#: leaves them out: shutil.ignore_patterns(*FINE_TUNED))
+FINE_TUNED = ("member*", "detector*")
+
 #: state-dict entries with one row per vocabulary word (the utterance and output embeddings and
 #: the tied output layer)
 VOCAB_ROWS = ("language.token.weight", "decoder.embed.token.weight", "decoder.head.weight")
@@ -71,7 +75,7 @@ class AdaptOptions:
     workers: int = 2  # data-generation processes
     seed: int = 0
     word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
-    detector_epochs: int = 0  # stage-one epochs of the shared detector first (0: frozen)
+    detector_epochs: int = 4  # stage-one epochs of the shared detector first (0: frozen)
     detector_lr: float = 5e-4  # their peak learning rate (stage one's is 2e-3)
 
 
