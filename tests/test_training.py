@@ -834,21 +834,16 @@ def test_adapt_word_dropout_masks_every_member_and_is_recorded(adapted, tmp_path
     assert load_checkpoint(recipe)[1]["extra"]["adapt_options"]["word_dropout"] is None
 
 
-def test_adapt_fine_tunes_the_shared_detector_first_and_resumes_it(adapted, tmp_path, capsys):
+def test_adapt_fine_tunes_the_shared_detector_first_and_resumes_it(adapted, capsys):
     """By default (``--detector-epochs 4``) the detector moves, is kept in
-    ``OUT.adapt/detector.pt`` for a resumed run, and a run with another N refuses that folder;
-    ``--detector-epochs 0`` keeps it frozen."""
+    ``OUT.adapt/detector.pt`` for a resumed run, and a run with another N refuses that folder
+    (``--detector-epochs 0`` keeps it frozen: the side-by-side test below)."""
     trained, _, out, args = adapted
     det = lambda path: load_checkpoint(path)[0].detector.state_dict()  # noqa: E731
     before, moved = det(trained), det(out)
     assert any(not torch.equal(before[k], moved[k]) for k in before)
     saved = torch.load(out.with_suffix(".adapt") / "detector.pt", weights_only=True)
     assert (saved["seed"], saved["detector_epochs"]) == (0, AdaptOptions().detector_epochs)
-    frozen = tmp_path / "frozen.pt"
-    adapt_beside(adapted, frozen, "--detector-epochs", "0")
-    assert all(torch.equal(before[k], det(frozen)[k]) for k in before)
-    assert not (tmp_path / "frozen.adapt" / "detector.pt").exists()
-    assert load_checkpoint(frozen)[1]["extra"]["adapt_options"]["detector_epochs"] == 0
     capsys.readouterr()
     with pytest.raises(SystemExit):
         train([*args, "--detector-epochs", "2"])  # out's folder holds the fixture's 4
@@ -894,6 +889,11 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
 
     in_turn, at_once = adapt("in_turn.pt", "1"), adapt("at_once.pt", "2")
     assert len(in_turn) == len(at_once) == 2
+    detector = {
+        k: v for k, v in load_checkpoint(ensemble)[1]["state_dict"].items() if "detector." in k
+    }
+    assert detector and all(torch.equal(in_turn[0][k], v) for k, v in detector.items())  # frozen
+    assert not (tmp_path / "in_turn.adapt" / "detector.pt").exists()
     for x, y in zip(in_turn, at_once, strict=True):
         assert x.keys() == y.keys() and all(torch.equal(x[k], y[k]) for k in x)
 
