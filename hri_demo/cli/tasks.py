@@ -174,9 +174,8 @@ def check(text: str) -> int:
     except TaskFileError as err:
         fail(str(err))
     registry = scan_or_fail().tasks
-    others = {n: t for n, t in registry.items() if n != task.name}
     print(f"{path}: loads")
-    print("\n".join(describe_task(task, cue_step(task, {**others, task.name: task}))), flush=True)
+    print("\n".join(describe_task(task, cue_step(task, {**registry, task.name: task}))), flush=True)
     for line in doubts(task, registry):
         warn(line)
     return 0

@@ -262,8 +262,9 @@ class OverviewRecorder:
             f"  pre-empted {c['pre_empted']}, missed {c['missed']}",
         )
         final, poses = self._panel(summary), mirror.poses(self.env.state.world.sim)
+        image = image.copy()  # one copy: the held frames share it
         for i in range(SUMMARY_FRAMES):  # None: the scene as in the frame before
-            self._frames.put((poses if i == 0 else None, image.copy(), final))
+            self._frames.put((poses if i == 0 else None, image, final))
 
     def _panel(self, summary: tuple[str, ...] = ()) -> Panel:
         """The panel of the state now, with the last decision's outputs."""

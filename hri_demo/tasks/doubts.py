@@ -8,15 +8,9 @@ name another file of the registry already has.
 
 from __future__ import annotations
 
-from hri_demo.tasks.generator import REQUEST_WAIT_S, STEP_ALONE_S
+from hri_demo.tasks.generator import REQUEST_WAIT_S, STEP_ALONE_S, alone_s
 from hri_demo.tasks.loader import display_path
 from hri_demo.tasks.schema import Task
-
-
-def alone_s(task: Task) -> float:
-    """The slowest the person alone may take for ``task``'s steps, s (the generator's figures:
-    ``STEP_ALONE_S`` a step, ``REQUEST_WAIT_S`` more for a request's wait)."""
-    return sum(STEP_ALONE_S + (REQUEST_WAIT_S if s.request else 0.0) for s in task.steps)
 
 
 def doubts(task: Task, registry: dict[str, Task]) -> list[str]:
@@ -27,7 +21,7 @@ def doubts(task: Task, registry: dict[str, Task]) -> list[str]:
             "no step is helpable or a request: the robot has nothing to do here, and F1 has no"
             " opportunity to count"
         )
-    need = alone_s(task)
+    need = alone_s(s.request for s in task.steps)
     if task.time_limit_s < need:
         lines.append(
             f"time_limit_s {task.time_limit_s:g} is under the {need:g} s the person alone may"

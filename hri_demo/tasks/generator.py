@@ -734,10 +734,16 @@ def _distractors(rng, activity: Activity, used: set[str], room: int) -> list[str
     return (_choose(rng, near, n) + _choose(rng, far, n))[:n]
 
 
+def alone_s(requests) -> float:
+    """The slowest the person alone does steps, s, given whether each is a request
+    (``STEP_ALONE_S`` a step, ``REQUEST_WAIT_S`` more for a request's wait)."""
+    return sum(STEP_ALONE_S + (REQUEST_WAIT_S if request else 0.0) for request in requests)
+
+
 def time_limit(steps: list[dict]) -> float:
     """``TIME_MARGIN`` times the slowest the person alone does the steps, up to a multiple of
     10 s."""
-    alone = sum(STEP_ALONE_S + (REQUEST_WAIT_S if s.get("request") else 0.0) for s in steps)
+    alone = alone_s(s.get("request") for s in steps)
     return float(10 * math.ceil(TIME_MARGIN * alone / 10))
 
 

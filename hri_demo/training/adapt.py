@@ -137,7 +137,7 @@ def check_adapt(out: Path, options: AdaptOptions) -> Path:
         if value < low:
             raise TrainingError(f"{flag}: must be >= {low}, got {value}")
     work = out.with_name(out.stem + ".adapt")
-    _check_seed(work, options)
+    _check_resumable(work, options)
     return work
 
 
@@ -154,7 +154,7 @@ def _word_dropouts(recipe: dict, members: int, options: AdaptOptions) -> list[fl
     return rates + [0.0] * (members - len(rates))
 
 
-def _check_seed(work: Path, options: AdaptOptions) -> None:
+def _check_resumable(work: Path, options: AdaptOptions) -> None:
     """Before any work: every member and the detector ``work`` holds is readable and was
     fine-tuned with this ``--seed`` and ``--detector-epochs`` (a run resumes only its own)."""
     seed, epochs = options.seed, options.detector_epochs
