@@ -207,5 +207,8 @@ def test_a_ray_map_left_early_cancels_the_tasks_not_done(ray_shut_down, tmp_path
     next(results)
     results.close()  # what an interrupt in the command does to the map
     time.sleep(6)  # left running, the other three would be done by now
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["0"]
+    done = sorted(p.name for p in tmp_path.iterdir())
+    # The one that may have begun between the first result and the close is killed by a cancel
+    # that Ray carries out later, so under load it can finish; the two never begun must not.
+    assert done in (["0"], ["0", "1"])
     assert ray_shut_down.is_initialized()  # a Ray it did not start stays up
