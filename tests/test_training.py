@@ -42,9 +42,9 @@ from hri_demo.policies.learned import ViLingPolicy
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.scoring.splits import library_files
-from hri_demo.tasks.loader import TASK_FILES_VAR, load_task, load_tasks
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_task
 from hri_demo.training import stages
-from hri_demo.training.adapt import FINE_TUNED, AdaptOptions, _word_dropouts, replay_tasks
+from hri_demo.training.adapt import FINE_TUNED, AdaptOptions, _word_dropouts
 from hri_demo.training.augment import Randomisation
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 from hri_demo.training.stages import (
@@ -864,21 +864,6 @@ def test_adapt_gives_each_member_its_recipe_rate_or_the_flag_s():
         _word_dropouts(recipe, 1, by_recipe)
 
 
-def test_adapt_replay_leans_towards_the_old_tasks_most_like_the_new_ones():
-    """``--replay-like``: jam_sandwich has make_toast's objects exactly and pour_juice's mostly,
-    so they get the most replayed episodes; every old task keeps its even share of the rest."""
-    own = load_tasks(ROOT / "tasks")
-    jam = load_task(ROOT / "examples" / "tasks" / "jam_sandwich.toml")
-    even = replay_tasks(own, [jam], AdaptOptions(replay=50, replay_like=0.0))
-    assert even == [sorted(own)[i % 6] for i in range(50)]  # as the generator cycles a list
-    leaning = replay_tasks(own, [jam], AdaptOptions(replay=48, replay_like=0.5))
-    counts = {name: leaning.count(name) for name in own}
-    assert len(leaning) == 48 and min(counts.values()) >= 4  # half of 48, evenly over 6
-    assert max(counts, key=counts.get) == "make_toast" and counts["pour_juice"] > counts["make_tea"]
-    assert counts["make_coffee"] < 8 < counts["make_toast"]
-    assert replay_tasks(own, [jam], AdaptOptions(replay=48, replay_like=0.5)) == leaning
-
-
 def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_turn(
     data, trained, adapted, tmp_path
 ):
@@ -932,10 +917,6 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--detector-epochs", "-1"],
             "--detector-epochs: must be >= 0, got -1",
-        ),
-        (
-            ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--replay-like", "1.5"],
-            "--replay-like: must be from 0 to 1, got 1.5",
         ),
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o", "--word-dropout", "2"],

@@ -80,14 +80,6 @@ def _adapt_flags(ap: ArgumentParser) -> None:
             flag, type=int, default=default, help=f"with --adapt: {what} (default {default})"
         )
     ap.add_argument(
-        "--replay-like",
-        type=float,
-        metavar="P",
-        default=d.replay_like,
-        help="with --adapt: share of the --replay given to the checkpoint's tasks in proportion"
-        f" to their object overlap with the new tasks, the rest evenly (default {d.replay_like})",
-    )
-    ap.add_argument(
         "--word-dropout",
         type=_dropout,
         metavar="P|recipe",
@@ -218,7 +210,6 @@ def adapt_main(args) -> int:
         seed=0 if args.seed is None else args.seed,
         word_dropout=args.word_dropout,
         detector_epochs=args.detector_epochs,
-        replay_like=args.replay_like,
     )
     epochs = options.detector_epochs
     detector = f"{epochs} detector epoch{'s' * (epochs > 1)}, " if epochs else ""

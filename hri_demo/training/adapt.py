@@ -40,7 +40,6 @@ from hri_demo.model.vilingmmt import (
 )
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
 from hri_demo.tasks.loader import scan_tasks
-from hri_demo.tasks.schema import Task
 from hri_demo.training.augment import Randomisation
 from hri_demo.training.recipes import TrainConfig
 from hri_demo.training.stages import (
@@ -78,7 +77,6 @@ class AdaptOptions:
     word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
     detector_epochs: int = 4  # stage-one epochs of the shared detector first (0: frozen)
     detector_lr: float = 5e-4  # their peak learning rate (stage one's is 2e-3)
-    replay_like: float = 0.0  # share of the replay given out by object overlap with the new tasks
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
@@ -92,14 +90,11 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
         raise TrainingError(
             f"--adapt {checkpoint}: not a readable ViLing-MMT checkpoint ({reason(err)})"
         ) from None
-    own = {n: t for n, t in scan_tasks(TASKS_DIR).tasks.items() if n not in tasks}  # it knows
+    own = [t for t in scan_tasks(TASKS_DIR).tasks if t not in tasks]  # the tasks it knows
     new_data = _generate(work / "new", tasks, options.episodes, options.workers, "new tasks")
     data = new_data
     if options.replay:
-        registry = scan_tasks().tasks
-        replayed = replay_tasks(own, [registry[n] for n in tasks], options)
-        replay = _generate(work / "replay", replayed, len(replayed), options.workers, "replay")
-        data = new_data + replay
+        data = new_data + _generate(work / "replay", own, options.replay, options.workers, "replay")
     vocab = grown_vocabulary(Vocabulary(tuple(blob["vocab"])), build_vocabulary(data))
     members = [grown(m, len(vocab)) for m in load_members(model, blob)]
     for member in members[1:]:
@@ -141,8 +136,6 @@ def check_adapt(out: Path, options: AdaptOptions) -> Path:
     for flag, value, low in (*least, *none):
         if value < low:
             raise TrainingError(f"{flag}: must be >= {low}, got {value}")
-    if not 0 <= options.replay_like <= 1:
-        raise TrainingError(f"--replay-like: must be from 0 to 1, got {options.replay_like}")
     work = out.with_name(out.stem + ".adapt")
     _check_resumable(work, options)
     return work
@@ -218,35 +211,6 @@ def _fine_tune_detector(model, data, work: Path, extra: dict, options, rng) -> N
 def _generate(root: Path, tasks: list[str], episodes: int, workers: int, label: str) -> SimDataset:
     generate("train", episodes, root, workers, tasks=tasks, label=label)
     return SimDataset(root, "train")
-
-
-def replay_tasks(own: dict[str, Task], new: list[Task], options: AdaptOptions) -> list[str]:
-    """The task of each of the ``options.replay`` replayed episodes, in turn: a share
-    ``1 - options.replay_like`` of them spread evenly over the checkpoint's own tasks ``own``, the
-    rest in proportion to each one's object overlap with the ``new`` tasks (the Jaccard index of
-    the object sets, the highest over the new tasks): the old tasks a new one is most like are the
-    ones its training overwrites. Counts are rounded by largest remainder, ties to the first name;
-    ``replay_like`` 0 cycles through ``own`` in name order."""
-    names = sorted(own)
-    if not names:
-        raise TrainingError("--replay: the new tasks are all the checkpoint's own; use --replay 0")
-    overlap = np.array([max(_jaccard(own[n], t) for t in new) for n in names])
-    like = options.replay_like if overlap.sum() > 0 else 0.0
-    share = (1 - like) / len(names) + like * overlap / max(overlap.sum(), 1e-12)
-    exact = options.replay * share
-    counts = np.floor(exact).astype(int)
-    rest = np.argsort(-(exact - counts), kind="stable")[: options.replay - counts.sum()]
-    counts[rest] += 1
-    order = []
-    while len(order) < options.replay:  # one of each task still owed, in name order
-        order += [n for i, n in enumerate(names) if counts[i] > order.count(n)]
-    return order
-
-
-def _jaccard(a: Task, b: Task) -> float:
-    """The Jaccard index of two tasks' object sets."""
-    x, y = set(a.objects), set(b.objects)
-    return len(x & y) / len(x | y)
 
 
 def grown_vocabulary(old: Vocabulary, new: Vocabulary) -> Vocabulary:
