@@ -10,7 +10,8 @@
    ``--no-adapt`` evaluates an ``--out`` folder's checkpoints again (another split) without
    training them again. ``--adapt-seeds N`` fine-tunes with seeds 0..N-1 (the episodes are
    generated once) and reports each seed and the mean ± sd: the figures of the recipe, not of
-   one draw.
+   one draw. A seed whose checkpoint ``--out`` holds already is not adapted again (its time is
+   the one its run recorded), so a larger ``--adapt-seeds`` adds seeds to a folder.
 
 Targets (issue #33): adapting takes <= 15 min on 2 cores; F1 >= 0.95 on the new task's test
 seeds; F1 on the shipped tasks drops by <= 0.01.
@@ -76,6 +77,15 @@ def spread(values: list[float]) -> str:
     return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f}"
 
 
+def _earlier_seeds(path: Path) -> list[dict]:
+    """The seeds of an earlier run's summary at ``path`` (none when it is missing or unreadable):
+    a seed adapted before keeps the time it was measured at."""
+    try:
+        return list(json.loads(path.read_text())["seeds"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+
+
 def main(argv=None) -> None:
     ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--task", type=Path, default=ROOT / "examples" / "tasks" / "warm_milk.toml")
@@ -114,22 +124,28 @@ def main(argv=None) -> None:
     if args.checkpoint != POLICIES_DIR / "vilingmmt.pt":
         before = f"vilingmmt={args.checkpoint}"
     b_new, b_old = scores(before)
+    summary_file = args.out / f"adapt_task-{args.split}.json"
+    timed = {r["seed"]: r for r in _earlier_seeds(summary_file)}
     runs = []
     for seed in range(args.adapt_seeds):
+        done = seed_file(args.out, seed, copy=False).is_file()  # written last: a finished run
         adapted = seed_file(args.out, seed, copy=not args.no_adapt)
         command = [sys.executable, "-m", "hri_demo.train", "--adapt", str(args.checkpoint)]
         command += ["--tasks", str(args.task), "--out", str(adapted), "--seed", str(seed)]
         command += args.train_options
-        minutes = None
-        if not args.no_adapt:
+        if done:  # run again it would be rewritten, and its rows would be of another file
+            print(f"seed {seed}: {adapted} is there already, not adapted again")
+            minutes = timed.get(seed, {}).get("adapt_minutes")
+        else:  # (--no-adapt refused a missing one above)
             print(" ".join(command[1:]))
             t0 = time.perf_counter()
             subprocess.run(command, check=True)
             minutes = (time.perf_counter() - t0) / 60
         extra = load_checkpoint(adapted)[1]["extra"]
-        seconds = extra.get("adapt_seconds")
+        seconds = timed.get(seed, {}).get("adapt_seconds") if done else None
+        seconds = seconds or extra.get("adapt_seconds")
         print(f"seed {seed}: adapt options {extra.get('adapt_options')}")
-        wall = "not timed (--no-adapt)" if minutes is None else f"{minutes:.1f} min wall"
+        wall = "not timed in this run" if minutes is None else f"{minutes:.1f} min wall"
         print(f"seed {seed}: adapt {wall} ({seconds} s inside train --adapt)  target <= 15 min")
         a_new, a_old = scores(f"vilingmmt={adapted}")
         print(
@@ -154,7 +170,7 @@ def main(argv=None) -> None:
     if len(runs) == 1:  # the one-seed form of earlier runs
         summary |= {k: runs[0][k] for k in ("adapt_minutes", "adapt_seconds")}
         summary |= {"new": [b_new, runs[0]["new"]], "shipped": [b_old, runs[0]["shipped"]]}
-    (args.out / f"adapt_task-{args.split}.json").write_text(json.dumps(summary, indent=1) + "\n")
+    summary_file.write_text(json.dumps(summary, indent=1) + "\n")
 
 
 if __name__ == "__main__":
