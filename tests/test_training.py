@@ -397,21 +397,6 @@ def test_stage_one_runs_on_randomised_frames(data, trained):
     )
 
 
-def test_stage_one_heads_only_keeps_the_backbone_and_its_batch_statistics(data, trained):
-    """``train --adapt --detector-heads-only``: the features stage two pools stay the same."""
-
-    model, _ = load_checkpoint(trained)
-    sub = torch.utils.data.Subset(SimDataset(data, "train"), range(8))
-    state = {k: v.clone() for k, v in model.detector.state_dict().items()}
-    rng = np.random.default_rng(0)
-    stages.train_detector(model, sub, 1, 2, 4, 1e-3, rng, [].append, None, heads_only=True)
-    after = model.detector.state_dict()
-    moved = {k for k in state if not torch.equal(state[k], after[k])}
-    assert moved and all(not k.startswith("backbone.") for k in moved)  # running stats too
-    assert any(k.startswith("head") for k in moved)
-    assert all(p.requires_grad for p in model.detector.parameters())  # as it was given
-
-
 def test_stage_two_leaves_only_robot_busy_frames_moves_out_of_the_loss(data, trained):
     """The cache marks the suggestion tokens of exactly the frames recorded while the robot was
     busy; description and intent stay learned."""

@@ -80,11 +80,6 @@ def _adapt_flags(ap: ArgumentParser) -> None:
             flag, type=int, default=default, help=f"with --adapt: {what} (default {default})"
         )
     ap.add_argument(
-        "--detector-heads-only",
-        action="store_true",
-        help="with --adapt: the detector's backbone stays frozen; only its neck and heads train",
-    )
-    ap.add_argument(
         "--word-dropout",
         type=_dropout,
         metavar="P|recipe",
@@ -215,7 +210,6 @@ def adapt_main(args) -> int:
         seed=0 if args.seed is None else args.seed,
         word_dropout=args.word_dropout,
         detector_epochs=args.detector_epochs,
-        detector_heads_only=args.detector_heads_only,
     )
     epochs = options.detector_epochs
     detector = f"{epochs} detector epoch{'s' * (epochs > 1)}, " if epochs else ""

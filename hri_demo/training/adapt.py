@@ -77,7 +77,6 @@ class AdaptOptions:
     word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
     detector_epochs: int = 4  # stage-one epochs of the shared detector first (0: frozen)
     detector_lr: float = 5e-4  # their peak learning rate (stage one's is 2e-3)
-    detector_heads_only: bool = False  # the detector's backbone stays frozen (neck and heads train)
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
@@ -173,10 +172,8 @@ def _check_resumable(work: Path, options: AdaptOptions) -> None:
         done = {
             "--seed": extra.get("seed", 0),
             "--detector-epochs": extra.get("detector_epochs", 0),
-            "--detector-heads-only": extra.get("detector_heads_only", False),
         }
         asked = {"--seed": seed, "--detector-epochs": epochs}
-        asked["--detector-heads-only"] = options.detector_heads_only
         other = [flag for flag in asked if done[flag] != asked[flag]]
         if other:
             then = " ".join(f"{f} {done[f]}" for f in other)
@@ -205,10 +202,9 @@ def _fine_tune_detector(model, data, work: Path, extra: dict, options, rng) -> N
     stride = recipe.get("detector_stride", d.detector_stride)
     batch = recipe.get("detector_batch", d.detector_batch)
     log = TrainingLog(work / "detector.log.jsonl", echo=False)
-    args = (stride, batch, options.detector_lr, rng, log, looks, options.detector_heads_only)
+    args = (stride, batch, options.detector_lr, rng, log, looks)
     train_detector(model, data, options.detector_epochs, *args)
     state = {"seed": options.seed, "detector_epochs": options.detector_epochs}
-    state["detector_heads_only"] = options.detector_heads_only
     torch.save({**state, "detector": model.detector.state_dict()}, path)
 
 
@@ -278,7 +274,6 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, pos
     def save(epoch: int) -> None:
         extra = {"epoch": done + epoch, "seed": options.seed}
         extra["detector_epochs"] = options.detector_epochs
-        extra["detector_heads_only"] = options.detector_heads_only
         save_checkpoint(path, member, vocab.to_json(), prior.to_dict(), extra)
 
     train_encoder_decoder(

@@ -72,22 +72,16 @@ def train_detector(
     rng: np.random.Generator,
     log,
     randomisation: Randomisation | None = None,
-    heads_only: bool = False,
 ) -> None:
     """Stage one: the YOLOv3 loss on every ``stride``-th frame, shuffled each epoch; each frame
     and its boxes randomised first (:func:`randomise`, from ``rng``) when ``randomisation`` is
-    given. ``heads_only``: the backbone stays as it is, batch statistics included (the features
-    stage two pools do not move); only the neck and heads train."""
+    given."""
     det, size = model.detector, model.config.image_size
-    frozen = "backbone." if heads_only else None
-    trained = [p for n, p in det.named_parameters() if not (frozen and n.startswith(frozen))]
-    opt = torch.optim.AdamW(trained, lr=lr, weight_decay=1e-4)
+    opt = torch.optim.AdamW(det.parameters(), lr=lr, weight_decay=1e-4)
     frames = np.arange(0, len(data), stride)
     steps_per_epoch = -(-len(frames) // batch)
     schedule = cosine_schedule(opt, epochs * steps_per_epoch)
     det.train()
-    if heads_only:
-        det.backbone.eval().requires_grad_(False)
     for epoch in range(epochs):
         order, total = rng.permutation(frames), 0.0
         for i in tqdm(range(0, len(order), batch), desc=f"detector {epoch + 1}/{epochs}"):
@@ -105,7 +99,7 @@ def train_detector(
             schedule.step()
             total += loss.item() * len(samples)
         log({"stage": "detector", "epoch": epoch + 1, "loss": total / len(frames)})
-    det.eval().requires_grad_(True)
+    det.eval()
 
 
 @dataclass
