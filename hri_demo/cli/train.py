@@ -80,14 +80,6 @@ def _adapt_flags(ap: ArgumentParser) -> None:
             flag, type=int, default=default, help=f"with --adapt: {what} (default {default})"
         )
     ap.add_argument(
-        "--anchor",
-        type=float,
-        metavar="W",
-        default=d.anchor,
-        help="with --adapt: after each step the members' weights move back towards the"
-        f" checkpoint's by W times the learning rate (default {d.anchor}: not at all)",
-    )
-    ap.add_argument(
         "--word-dropout",
         type=_dropout,
         metavar="P|recipe",
@@ -218,7 +210,6 @@ def adapt_main(args) -> int:
         seed=0 if args.seed is None else args.seed,
         word_dropout=args.word_dropout,
         detector_epochs=args.detector_epochs,
-        anchor=args.anchor,
     )
     epochs = options.detector_epochs
     detector = f"{epochs} detector epoch{'s' * (epochs > 1)}, " if epochs else ""

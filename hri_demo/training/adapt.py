@@ -77,7 +77,6 @@ class AdaptOptions:
     word_dropout: float | None = 0.6  # every member's word-masking rate (None: its recipe's)
     detector_epochs: int = 4  # stage-one epochs of the shared detector first (0: frozen)
     detector_lr: float = 5e-4  # their peak learning rate (stage one's is 2e-3)
-    anchor: float = 0.0  # each step pulls the members' weights back towards the checkpoint's
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
@@ -289,5 +288,4 @@ def _fine_tune(member, i, work, cached, vocab, prior, options, dropout, rng, pos
         done_epochs=done,
         word_dropout=dropout,
         bar=(f"member {i + 1}", position),
-        anchor=options.anchor,
     )

@@ -226,16 +226,13 @@ def train_encoder_decoder(
     done_epochs: int = 0,
     word_dropout: float = 0.0,
     bar: tuple[str, int | None] = ("encoder-decoder", None),
-    anchor: float = 0.0,
 ) -> list[float]:
     """Stage two: teacher-forced cross-entropy of the output sequence; detector frozen.
 
     Trains ``epochs`` more epochs; ``done_epochs`` were taken by an earlier run (resume), so the
     learning-rate curve spans ``done_epochs + epochs``. ``word_dropout`` is :func:`mask_words`'
     largest rate. ``bar``: the progress bar's label and line (members trained side by side each
-    take a line of their own). ``anchor``: after each step every weight moves back towards its
-    value at the start by ``anchor`` times the learning rate of its share (a decoupled L2-SP: a
-    fine-tune that keeps near what it starts from). Returns the mean cross-entropy per epoch.
+    take a line of their own). Returns the mean cross-entropy per epoch.
     """
     for p in model.detector.parameters():
         p.requires_grad_(False)
@@ -245,7 +242,6 @@ def train_encoder_decoder(
     schedule = cosine_schedule(
         opt, (done_epochs + epochs) * steps_per_epoch, done_epochs * steps_per_epoch
     )
-    start = [p.detach().clone() for p in params] if anchor else None
     losses = []
     for epoch in range(epochs):
         model.train()
@@ -256,7 +252,7 @@ def train_encoder_decoder(
             f"{bar[0]} {epoch + 1}/{epochs}",
             position=bar[1],
         )
-        step = partial(_step, model, params, opt, schedule, rng, word_dropout, start, anchor)
+        step = partial(_step, model, params, opt, schedule, rng, word_dropout)
         total = sum(step([cached[int(j)] for j in rows]) for rows in batches)
         losses.append(total / len(cached))
         log({"stage": "encoder_decoder", "epoch": epoch + 1, "loss": losses[-1]})
@@ -266,7 +262,7 @@ def train_encoder_decoder(
     return losses
 
 
-def _step(model, params, opt, schedule, rng, word_dropout, start, anchor, items) -> float:
+def _step(model, params, opt, schedule, rng, word_dropout: float, items: list[Cached]) -> float:
     """One optimiser step of stage two on ``items``; their summed loss (mean times count)."""
     pooled, boxes, classes, rel, words, busy, carrying, motion, t_in, t_out, _ = collate(items)
     words = mask_words(words, rng, UNK_ID, word_dropout, PAD_ID)  # (B, L)
@@ -276,10 +272,5 @@ def _step(model, params, opt, schedule, rng, word_dropout, start, anchor, items)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(params, 1.0)
     opt.step()
-    if start is not None:
-        with torch.no_grad():
-            pull = anchor * opt.param_groups[0]["lr"]
-            for p, p0 in zip(params, start, strict=True):
-                p.add_(p0 - p, alpha=min(pull, 1.0))
     schedule.step()
     return loss.item() * len(t_in)
