@@ -128,22 +128,22 @@ def main(argv=None) -> None:
     timed = {r["seed"]: r for r in _earlier_seeds(summary_file)}
     runs = []
     for seed in range(args.adapt_seeds):
-        done = seed_file(args.out, seed, copy=False).is_file()  # written last: a finished run
         adapted = seed_file(args.out, seed, copy=not args.no_adapt)
+        done = adapted.is_file()  # written last: a finished run
+        earlier = timed.get(seed, {}) if done else {}
         command = [sys.executable, "-m", "hri_demo.train", "--adapt", str(args.checkpoint)]
         command += ["--tasks", str(args.task), "--out", str(adapted), "--seed", str(seed)]
         command += args.train_options
         if done:  # run again it would be rewritten, and its rows would be of another file
             print(f"seed {seed}: {adapted} is there already, not adapted again")
-            minutes = timed.get(seed, {}).get("adapt_minutes")
+            minutes = earlier.get("adapt_minutes")
         else:  # (--no-adapt refused a missing one above)
             print(" ".join(command[1:]))
             t0 = time.perf_counter()
             subprocess.run(command, check=True)
             minutes = (time.perf_counter() - t0) / 60
         extra = load_checkpoint(adapted)[1]["extra"]
-        seconds = timed.get(seed, {}).get("adapt_seconds") if done else None
-        seconds = seconds or extra.get("adapt_seconds")
+        seconds = earlier.get("adapt_seconds") or extra.get("adapt_seconds")
         print(f"seed {seed}: adapt options {extra.get('adapt_options')}")
         wall = "not timed in this run" if minutes is None else f"{minutes:.1f} min wall"
         print(f"seed {seed}: adapt {wall} ({seconds} s inside train --adapt)  target <= 15 min")
