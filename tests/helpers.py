@@ -18,6 +18,7 @@ from hri_demo.model.vilingmmt import ViLingMMT, save_checkpoint
 from hri_demo.model.vocabulary import SPECIALS
 from hri_demo.policies.learned import ViLingPolicy
 from hri_demo.tasks.loader import TASK_FILES_VAR
+from hri_demo.vocab import paths as locations
 
 #: the distribution's Chromium, which Playwright's client drives (``playwright install`` cannot
 #: download here); without it the browser tests skip
@@ -69,6 +70,15 @@ class Reached(Exception):
 
 def stop(*args, **kwargs):
     raise Reached
+
+
+def write_renamed(folder: Path, source: str, name: str) -> Path:
+    """The shipped task ``source``'s file as ``folder/NAME.toml``, renamed ``name``: a valid task
+    file outside ``tasks/``."""
+    text = (locations.TASKS_DIR / f"{source}.toml").read_text()
+    path = folder / f"{name}.toml"
+    path.write_text(text.replace(f'"{source}"', f'"{name}"'))
+    return path
 
 
 def stub_the_work(monkeypatch) -> None:

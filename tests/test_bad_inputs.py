@@ -16,7 +16,14 @@ import sys
 from pathlib import Path
 
 import pytest
-from helpers import Reached, stop, stub_the_work, write_frames, write_tiny_checkpoint
+from helpers import (
+    Reached,
+    stop,
+    stub_the_work,
+    write_frames,
+    write_renamed,
+    write_tiny_checkpoint,
+)
 
 from hri_demo.cli import describe, evaluate, run
 from hri_demo.cli import tasks as tasks_cli
@@ -205,13 +212,6 @@ def test_task_listing_shows_the_broken_file_and_its_reason(stubs, capsys, task_f
     assert code == 0 and err == ""
     assert "make_tea: 7 steps, 'making tea'" in out
     assert f"BROKEN {task_folder / 'wip.toml'}: field 'objects': missing required field" in out
-
-
-def write_renamed(folder: Path, source: str, name: str) -> Path:
-    text = (locations.TASKS_DIR / f"{source}.toml").read_text()
-    path = folder / f"{name}.toml"
-    path.write_text(text.replace(f'"{source}"', f'"{name}"'))
-    return path
 
 
 def test_run_takes_a_task_file_anywhere(stubs, capsys, tmp_path, monkeypatch):

@@ -421,7 +421,7 @@ def test_rows_of_a_learned_policy_name_its_checkpoint_and_another_file_is_refuse
 
 
 def test_rows_name_their_task_file_and_a_changed_file_is_refused(tmp_path, monkeypatch):
-    monkeypatch.delenv(TASK_FILES_VAR, raising=False)
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the file added to the registry: undone after
     path = tmp_path / "my_tea.toml"
     text = (TASKS_DIR / "make_tea.toml").read_text().replace('"make_tea"', '"my_tea"')
     path.write_text(text)

@@ -95,6 +95,21 @@ def test_new_file_appears_in_the_registry(tmp_path):
     assert load_tasks(tmp_path)["brew_tea"].path == tmp_path / "brew_tea.toml"
 
 
+def test_a_file_rewritten_in_place_is_read_anew(tmp_path):
+    """Loading again is cached on the file's bytes, never on its name or time: the same size,
+    written within one clock tick, still gives the new task, and a file broken since is refused."""
+    path = tmp_path / "make_tea.toml"
+    text = (locations.TASKS_DIR / "make_tea.toml").read_text()
+    path.write_text(text)
+    first = load_task(path)
+    path.write_text(text.replace('"making tea"', '"making tee"'))
+    assert (first.intent, load_task(path).intent) == ("making tea", "making tee")
+    assert load_task(path) == load_task(tmp_path / "." / "make_tea.toml")
+    path.write_text(text.replace('"making tea"', "making tea"))
+    with pytest.raises(TaskFileError, match="not valid TOML"):
+        load_task(path)
+
+
 def test_readme_example_loads(tmp_path):
     readme = (locations.TASKS_DIR / "README.md").read_text()
     example = re.search(r"```toml\n(.*?)```", readme, re.DOTALL).group(1)

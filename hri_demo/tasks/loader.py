@@ -14,6 +14,7 @@ registry of this process and of the processes it starts through :func:`add_task_
 """
 
 import difflib
+import functools
 import math
 import os
 import tomllib
@@ -157,10 +158,20 @@ def add_task_file(path: Path) -> Task:
 
 
 def load_task(path: Path) -> Task:
-    """Read and validate one task file; raises :class:`TaskFileError` on any problem."""
+    """Read and validate one task file; raises :class:`TaskFileError` on any problem.
+
+    The file is read each time; bytes this process validated before at the same path are not
+    parsed again (a registry of library files is listed once per episode)."""
     path = Path(path)
     where = _Where(display_path(path))
-    data = _read_toml(path, where)
+    return _task(str(path), where.file, _read_bytes(path, where))
+
+
+@functools.lru_cache(maxsize=1024)  # the library is 200; at most 64 MiB of bytes held
+def _task(path_text: str, shown: str, raw: bytes) -> Task:
+    """:func:`load_task` of these bytes (a :class:`TaskFileError` is raised, not cached)."""
+    path, where = Path(path_text), _Where(shown)
+    data = _read_toml(raw, where)
     _check_keys(data, TASK_FIELDS, TASK_REQUIRED, where)
     name = _name(data["name"], where, "name")
     if name != path.stem:
@@ -202,9 +213,9 @@ def display_path(path: Path) -> str:
         return str(path)
 
 
-def _read_toml(path: Path, where: _Where) -> dict[str, Any]:
+def _read_toml(raw: bytes, where: _Where) -> dict[str, Any]:
     """The file's TOML, bounded first (:mod:`hri_demo.tasks.limits`)."""
-    text = _read_text(path, where)
+    text = _text(raw, where)
     problem = limits.text_problem(text)
     if problem:
         raise where.error(None, f"{problem}: not a task file")
@@ -214,8 +225,8 @@ def _read_toml(path: Path, where: _Where) -> dict[str, Any]:
         raise where.error(None, f"not valid TOML: {exc}") from None
 
 
-def _read_text(path: Path, where: _Where) -> str:
-    """At most :data:`limits.MAX_FILE_BYTES` of a regular file, as UTF-8 text."""
+def _read_bytes(path: Path, where: _Where) -> bytes:
+    """At most :data:`limits.MAX_FILE_BYTES` of a regular file."""
     try:
         if path.exists() and not path.is_file():  # a folder, a pipe that would block, a device
             what = "a folder" if path.is_dir() else "not a regular file"
@@ -227,6 +238,11 @@ def _read_text(path: Path, where: _Where) -> str:
     if len(raw) > limits.MAX_FILE_BYTES:
         kib = limits.MAX_FILE_BYTES // 1024
         raise where.error(None, f"larger than {kib} KiB, far more than a task file needs")
+    return raw
+
+
+def _text(raw: bytes, where: _Where) -> str:
+    """The file's bytes as UTF-8 text."""
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
