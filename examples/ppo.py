@@ -3,6 +3,8 @@
     pip install -e '.[rl]'
     python examples/ppo.py --task make_tea --steps 4096 --envs 2 --out runs/ppo
 
+``--task`` is a task's name or the path of a task file anywhere, as ``run --task`` takes.
+
 ``--obs image`` (default) gives the agent what the learned policy sees: the camera image, the
 utterances as token ids and whether the robot is busy (``MultiInputPolicy``: a CNN on the image,
 an MLP on the rest). ``--obs state`` renders nothing: the token ids, the busy flag and where each
@@ -19,8 +21,8 @@ from pathlib import Path
 
 import hri_demo  # noqa: F401  (registers the env)
 from hri_demo.cli.errors import ArgumentParser, fail
-from hri_demo.tasks.loader import task_names
-from hri_demo.tasks.schema import TaskFileError
+from hri_demo.cli.tasks import resolve_task, scan_or_fail
+from hri_demo.tasks.loader import user_path
 from hri_demo.vocab.paths import RUNS_DIR
 
 ENV_ID = "hri_demo:hri_demo/Collab-v0"  # "module:id": each env worker process imports hri_demo
@@ -31,12 +33,12 @@ OBSERVATIONS = {
 
 
 def parse_args(argv):
-    try:
-        names = task_names()
-    except TaskFileError as err:
-        fail(str(err))
+    scan = scan_or_fail()
     ap = ArgumentParser(prog="python examples/ppo.py", description=__doc__.splitlines()[0])
-    ap.add_argument("--task", default="make_tea", choices=names, metavar="TASK")
+    names = ", ".join(scan.tasks)
+    ap.add_argument(
+        "--task", default="make_tea", metavar="TASK", help=f"one of: {names}; or a task file"
+    )
     ap.add_argument("--steps", type=int, default=4096, help="env steps in all (default 4096)")
     ap.add_argument("--envs", type=int, default=2, help="envs stepped in parallel (default 2)")
     ap.add_argument("--obs", choices=list(OBSERVATIONS), default="image")
@@ -45,6 +47,12 @@ def parse_args(argv):
     ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     ap.add_argument("--out", type=Path, default=RUNS_DIR / "ppo")
     args = ap.parse_args(argv)
+    # a task file goes to each env as its absolute path: a worker process may have started
+    # before the file joined this process's registry, in another folder (a forkserver keeps the
+    # environment and folder it began with)
+    name = resolve_task(args.task, scan, "--task")
+    args.env_task = str(user_path(args.task).resolve()) if args.task.endswith(".toml") else name
+    args.task = name
     for flag in ("steps", "envs", "n_steps", "threads"):
         if getattr(args, flag) < 1:
             fail(f"--{flag.replace('_', '-')}: must be >= 1")
@@ -67,7 +75,7 @@ def train(args) -> Path:
         ENV_ID,
         n_envs=args.envs,
         seed=args.seed,
-        env_kwargs={"task": args.task, **OBSERVATIONS[args.obs]},
+        env_kwargs={"task": args.env_task, **OBSERVATIONS[args.obs]},
         monitor_dir=str(args.out),
         vec_env_cls=SubprocVecEnv if args.envs > 1 else DummyVecEnv,
     )

@@ -10,11 +10,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import write_renamed
 
 import hri_demo  # noqa: F401  (registers the env)
 from hri_demo.envs.collab import LOCATION_CODES, TOKEN_IDS, token_id, utterance_tokens
 from hri_demo.sim.world import World
-from hri_demo.tasks.loader import load_tasks, task_names
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_tasks, task_names
 from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
 from hri_demo.vocab.text import tokenize
 
@@ -147,6 +148,23 @@ def test_the_ppo_example_trains_and_saves_an_agent(tmp_path):
     agent = ppo.load(tmp_path / "ppo.zip", device="cpu")
     assert agent.num_timesteps == 64
     assert (tmp_path / "progress.csv").exists()
+
+
+def test_the_ppo_example_takes_a_task_file_anywhere_or_names_the_bad_one(
+    tmp_path, capsys, monkeypatch
+):
+    pytest.importorskip("stable_baselines3")
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the file added to the registry: undone after
+    task = write_renamed(tmp_path, "make_tea", "brew_tea")
+    argv = ["--steps", "8", "--n-steps", "4", "--envs", "2", "--obs", "state", "--task", str(task)]
+    assert _example().main([*argv, "--out", str(tmp_path / "ppo")]) == 0  # envs in 2 workers
+    assert "trained PPO on brew_tea" in capsys.readouterr().out
+    task.write_text('name = "brew_tea"\nsteps = 3\n')
+    with pytest.raises(SystemExit):
+        _example().main([*argv, "--out", str(tmp_path / "again")])
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: argument --task: ") and "brew_tea.toml" in err, err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "again").exists()
 
 
 @pytest.mark.slow
