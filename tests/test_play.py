@@ -20,7 +20,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from helpers import CHROMIUM, CHROMIUM_ARGS
+from helpers import CHROMIUM, CHROMIUM_ARGS, write_renamed
 
 from hri_demo.cli.play import main as play_main
 from hri_demo.cli.play import parse_args, same_origin
@@ -37,7 +37,7 @@ from hri_demo.harness.play import (
 )
 from hri_demo.policies.registry import learned_policies
 from hri_demo.scoring.outcomes import Counts
-from hri_demo.tasks.loader import load_tasks
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_tasks
 
 ROOT = Path(__file__).resolve().parent.parent
 WAIT_S = 120.0  # the longest any one wait for the simulation may take
@@ -149,6 +149,29 @@ def test_a_replay_with_the_same_policy_reproduces_the_human_session(tea_session,
     assert again["interventions"] == record["interventions"]
     assert again["steps"] == record["steps"]
     assert again["person"] == "replayed human"
+
+
+def test_a_session_of_a_task_file_replays_once_the_file_is_given(
+    tea_session, tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the file added to the registry: undone after
+    out, _ = tea_session
+    task = write_renamed(tmp_path, "make_tea", "brew_tea")
+    session = tmp_path / "brew" / "episode.json"
+    session.parent.mkdir()
+    record = json.loads((out / "episode.json").read_text())
+    session.write_text(json.dumps({**record, "task": "brew_tea"}))
+    argv = ["--replay", str(session), "--policy", "oracle", "--no-baseline"]
+    argv += ["--out", str(tmp_path)]
+    with pytest.raises(SystemExit):
+        play_main(argv)
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'brew_tea' is not a known task" in err, err
+    assert "--task" in err
+    assert play_main([*argv, "--task", str(task)]) == 0
+    assert json.loads((tmp_path / "brew-replay-oracle" / "episode.json").read_text())["task"] == (
+        "brew_tea"
+    )
 
 
 @pytest.mark.slow  # runs to make_tea's time limit (150 simulated s)
@@ -308,6 +331,8 @@ def test_only_the_servers_own_page_may_open_an_episode_socket():
         (["--speed", "-1"], "--speed"),
         (["--policy", "nobody"], "--policy"),
         (["--replay", "/nonexistent/episode.json"], "--replay"),
+        (["--task", "/nonexistent/brew_tea.toml"], "--task"),
+        (["--task", "no_such_task"], "--task"),
     ],
 )
 def test_bad_command_lines_give_one_line_errors(argv, says, capsys):
@@ -322,9 +347,9 @@ def test_bad_command_lines_give_one_line_errors(argv, says, capsys):
 class Server:
     """``python -m hri_demo.play`` on a free port of 127.0.0.1, as a user starts it."""
 
-    def __init__(self, out: Path, policy: str = "oracle") -> None:
+    def __init__(self, out: Path, policy: str = "oracle", *flags: str) -> None:
         cmd = [sys.executable, "-m", "hri_demo.play", "--policy", policy, "--port", "0"]
-        cmd += ["--speed", "0", "--out", str(out)]
+        cmd += ["--speed", "0", "--out", str(out), *flags]
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
         self.proc = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
@@ -402,6 +427,19 @@ def wait_for_file(path: Path) -> dict:
             return json.loads(path.read_text())
         time.sleep(0.1)
     raise AssertionError(f"{path} was not written")
+
+
+def test_a_task_file_anywhere_is_played(tmp_path):
+    pytest.importorskip("uvicorn", reason="the 'play' extra is not installed")
+    pytest.importorskip("websockets", reason="the 'play' extra is not installed")
+    task = write_renamed(tmp_path, "make_tea", "brew_tea")
+    s = Server(tmp_path / "out", "oracle", "--task", str(task))
+    try:
+        with connect(s.url) as ws:
+            hello = Socket(ws).hello
+    finally:
+        s.stop()
+    assert hello["task"] == "brew_tea" and hello["intent"] == "making tea"
 
 
 def test_malformed_messages_get_an_error_and_the_session_carries_on(server):

@@ -25,13 +25,12 @@ import torch
 
 from hri_demo.cli.errors import ArgumentParser, fail, interruptible
 from hri_demo.cli.run import add_seed_flags, resolve_seed
+from hri_demo.cli.tasks import resolve_task, scan_or_fail
 from hri_demo.harness.play import PlayOptions, PlaySession, SessionFileError, replay
 from hri_demo.harness.timeline import format_summary
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import DEFAULT_POLICY, make_policy, policy_names
 from hri_demo.scoring.splits import SPLITS
-from hri_demo.tasks.loader import load_tasks
-from hri_demo.tasks.schema import TaskFileError
 from hri_demo.vocab.errors import HriError, reason
 from hri_demo.vocab.paths import RUNS_DIR
 
@@ -198,9 +197,9 @@ def parse_args(argv, task_names) -> argparse.Namespace:
     ap.add_argument(
         "--task",
         default="make_tea",
-        choices=task_names,
         metavar="TASK",
-        help="one of: " + ", ".join(task_names) + " (default make_tea)",
+        help="one of: " + ", ".join(task_names) + "; or the path of a task file anywhere"
+        " (default make_tea)",
     )
     ap.add_argument(
         "--policy",
@@ -349,11 +348,9 @@ def paired_lines(a: dict, b: dict) -> list[str]:
 
 @interruptible()
 def main(argv=None) -> int:
-    try:
-        tasks = load_tasks()
-    except TaskFileError as err:
-        fail(str(err))
-    args = parse_args(argv, list(tasks))
+    scan = scan_or_fail()
+    args = parse_args(argv, list(scan.tasks))
+    args.task = resolve_task(args.task, scan, "--task")
     try:
         make_policy(args.policy)
     except UnknownPolicyError as err:

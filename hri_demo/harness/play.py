@@ -636,7 +636,10 @@ def read_session(path: Path) -> tuple[PlayOptions, tuple[Command, ...]]:
     tasks = load_tasks()
     task, seed, split = record.get("task"), record.get("seed"), record.get("split")
     if not isinstance(task, str) or task not in tasks:
-        raise SessionFileError(f"{path}: task: {str(task)[:40]!r} is not a known task")
+        raise SessionFileError(
+            f"{path}: task: {str(task)[:40]!r} is not a known task (a task file's session: give"
+            " that file as --task too)"
+        )
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise SessionFileError(f"{path}: seed: must be an integer >= 0")
     if split not in SPLITS:
