@@ -774,15 +774,37 @@ def test_an_adapted_checkpoint_runs_the_new_task(adapted):
     assert record["task"] == "picnic_basket" and record["captions"]
 
 
-def test_adapting_again_with_the_same_command_resumes_to_the_same_weights(adapted, capsys):
+def test_adapting_again_with_the_same_command_leaves_the_file_or_resumes_to_its_weights(
+    adapted, capsys
+):
     _, _, out, args = adapted
+    written = out.read_bytes()
     first = load_checkpoint(out)[0].state_dict()
     capsys.readouterr()
-    assert train(args) == 0  # episodes and the member's epochs are on disk: nothing to redo
-    said = capsys.readouterr().err.splitlines()[0]  # before the progress bars: what it will do
-    assert said.startswith("train --adapt: teaching ") and "picnic_basket" in said, said
-    again = load_checkpoint(out)[0].state_dict()
-    assert all(torch.equal(first[k], again[k]) for k in first)
+    assert train([*args, "--threads", "2"]) == 0  # done: threads do not change the weights
+    said = capsys.readouterr().err.splitlines()
+    assert len(said) == 1 and "left as it is" in said[0] and str(out) in said[0], said
+    assert out.read_bytes() == written  # its digest still matches what was scored on it
+    out.unlink()  # the work folder stays: episodes and the member's epochs are on disk
+    try:
+        assert train(args) == 0
+        said = capsys.readouterr().err.splitlines()[0]  # before the progress bars
+        assert said.startswith("train --adapt: teaching ") and "picnic_basket" in said, said
+        again = load_checkpoint(out)[0].state_dict()
+        assert all(torch.equal(first[k], again[k]) for k in first)
+    finally:
+        if not out.exists():
+            out.write_bytes(written)
+
+
+def test_adapting_with_other_flags_onto_a_finished_file_writes_it_again(adapted, tmp_path):
+    _, _, out, args = adapted
+    other = tmp_path / "again.pt"
+    copy_episodes(out, other)
+    shutil.copy(out, other)
+    flags = [str(other) if a == str(out) else a for a in args]
+    assert train([*flags, "--word-dropout", "0.9"]) == 0
+    assert load_checkpoint(other)[1]["extra"]["adapt_options"]["word_dropout"] == 0.9
 
 
 def copy_episodes(out: Path, other: Path) -> None:
@@ -902,7 +924,7 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
     "extra, message",
     [
         (["--tasks", "make_tea"], "--adapt, --tasks and --out go together"),
-        (["--adapt", "missing.pt", "--tasks", "make_tea", "--out", "o.pt"], "--adapt: missing.pt"),
+        (["--adapt", "missing.pt", "--tasks", "make_tea", "--out", "o.pt"], "--adapt missing.pt:"),
         (["--adapt", "CKPT", "--tasks", "nope", "--out", "o.pt"], "--tasks: unknown nope"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--dagger", "d"], "--dagger"),
         (["--adapt", "CKPT", "--tasks", "BROKEN", "--out", "o.pt"], "broken.toml"),

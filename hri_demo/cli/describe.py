@@ -25,7 +25,6 @@ from hri_demo.cli.loading import checkpoint_message
 from hri_demo.model.vilingmmt import CHECKPOINT_ERRORS
 from hri_demo.model.word_neighbours import EmbeddingMissingError
 from hri_demo.policies.learned import CHECKPOINTS, ViLingPolicy
-from hri_demo.vocab.errors import CheckpointError
 from hri_demo.vocab.paths import RUNS_DIR
 from hri_demo.vocab.quiet import quiet_stderr
 from hri_demo.vocab.text import tokenize
@@ -97,10 +96,6 @@ def load_policy(checkpoint: Path) -> ViLingPolicy:
     except EmbeddingMissingError as err:
         fail(str(err))
     except CHECKPOINT_ERRORS as err:
-        text = str(err)
-        if isinstance(err, CheckpointError):  # the loader's words, which name the file
-            head = f"{checkpoint}: "
-            fail(f"--checkpoint {text}" if text.startswith(head) else f"--checkpoint {head}{text}")
         fail(checkpoint_message(err, checkpoint, "--checkpoint"))
 
 

@@ -16,10 +16,11 @@ from hri_demo.vocab.errors import CheckpointError, reason
 
 
 def checkpoint_message(err: BaseException, path: Path, flag: str) -> str:
-    """The one line for a checkpoint that does not load: the loader's own words where it has
-    them (:class:`CheckpointError` names the file and what is wrong)."""
+    """The one line for a checkpoint that does not load, ``FLAG FILE: what is wrong``: the
+    loader's own words where it has them (:class:`CheckpointError` names the file first)."""
     if isinstance(err, CheckpointError):
-        return f"{flag}: {err}"
+        text, head = str(err), f"{path}: "
+        return f"{flag} {text}" if text.startswith(head) else f"{flag} {head}{text}"
     return f"{flag} {path}: not a readable ViLing-MMT checkpoint ({reason(err)})"
 
 

@@ -21,7 +21,7 @@ from hri_demo.cli.errors import RESUMES, ArgumentParser, fail, file_or_fail, int
 from hri_demo.cli.loading import checkpoint_or_fail
 from hri_demo.cli.tasks import resolve_tasks, trainable_or_fail
 from hri_demo.tasks.loader import scan_tasks
-from hri_demo.training.adapt import AdaptOptions, adapt, check_adapt
+from hri_demo.training.adapt import AdaptOptions, adapt, already_adapted, check_adapt
 from hri_demo.training.recipes import CONFIGS
 from hri_demo.training.train import Options, ship, train
 from hri_demo.vocab.errors import HriError
@@ -215,6 +215,14 @@ def adapt_main(args) -> int:
     detector = f"{epochs} detector epoch{'s' * (epochs > 1)}, " if epochs else ""
     try:
         work = check_adapt(args.out, options)
+        if already_adapted(args.adapt, tasks, args.out, options):
+            print(
+                f"train --adapt: {args.out} already holds {args.adapt} taught these tasks with"
+                " these flags: left as it is (delete it to adapt afresh)",
+                file=sys.stderr,
+            )
+            print(json.dumps({"adapted": str(args.out), "tasks": tasks}))
+            return 0
         print(
             f"train --adapt: teaching {args.adapt} {listed(tasks)}: {options.episodes} new"
             f" episodes, {options.replay} replayed, {detector}{options.epochs} epochs a member,"

@@ -10,8 +10,10 @@ its utterance words masked at a per-sample rate from U(0, ``options.word_dropout
 checkpoint's frozen detector; with a thread for each (``options.threads``), the members train side
 by side, one process each, as ``train`` trains an ensemble. The data go to ``OUT.adapt/`` beside
 the output; running the same command again resumes: episodes on disk are kept and each member's
-epochs so far too. ``options.seed`` (``--seed``) draws the fine-tuning's batches, word masks and
-dropout; the episodes do not depend on it.
+epochs so far too. Once ``OUT`` is written, the same command leaves it as it is
+(:func:`already_adapted`), so results scored on that file still match its digest.
+``options.seed`` (``--seed``) draws the fine-tuning's batches, word masks and dropout; the
+episodes do not depend on it.
 
 With ``options.detector_epochs`` the shared detector first fine-tunes that many stage-one epochs
 on every third frame of both (new and replay), half of them randomised in image space as stage
@@ -80,8 +82,11 @@ class AdaptOptions:
 
 
 def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions = AdaptOptions()):
-    """Write ``out``: ``checkpoint`` taught the registry's tasks ``tasks`` (see the module)."""
+    """Write ``out``: ``checkpoint`` taught the registry's tasks ``tasks`` (see the module);
+    an ``out`` this call already wrote is left as it is."""
     work = check_adapt(out, options)
+    if already_adapted(checkpoint, tasks, out, options):
+        return out
     started = time.perf_counter()
     torch.set_num_threads(options.threads)
     try:
@@ -126,6 +131,30 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
     }
     save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
     return out
+
+
+#: options that do not change the weights (side by side or in turn, the same episodes)
+_HOW_FAST = ("threads", "workers")
+
+
+def already_adapted(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions) -> bool:
+    """Whether ``out`` is a readable checkpoint that :func:`adapt` wrote from ``checkpoint``
+    for ``tasks`` with these options (but for threads and workers): nothing left to do."""
+    if not Path(out).is_file():
+        return False
+    try:
+        extra = load_checkpoint(Path(out))[1]["extra"]
+    except CHECKPOINT_ERRORS:
+        return False
+    done, asked = dict(extra.get("adapt_options") or {}), asdict(options)
+    for key in _HOW_FAST:
+        done.pop(key, None)
+        asked.pop(key)
+    return (
+        extra.get("adapted_from") == str(checkpoint)
+        and extra.get("adapted_tasks") == list(tasks)
+        and done == asked
+    )
 
 
 def check_adapt(out: Path, options: AdaptOptions) -> Path:
