@@ -12,6 +12,7 @@ import sys
 import time
 
 import pytest
+from helpers import write_renamed
 
 from hri_demo.cli.backend import check_address
 from hri_demo.cli.evaluate import main as evaluate
@@ -23,6 +24,7 @@ from hri_demo.harness.episode import policy_rng
 from hri_demo.harness.ray_backend import RayStartError, check_reachable, ray_map
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.registry import make_policy
+from hri_demo.tasks.loader import TASK_FILES_VAR
 from hri_demo.vocab.actions import encode
 
 needs_checkpoint = pytest.mark.skipif(
@@ -62,6 +64,20 @@ def test_ray_gives_the_process_backends_rows_and_summary_and_resumes(
     assert not ray_shut_down.is_initialized()  # the command shut down the Ray it started
     assert _sorted_rows(on_ray) == _sorted_rows(here)
     assert (on_ray / "summary.json").read_text() == (here / "summary.json").read_text()
+
+
+def test_a_task_file_runs_on_a_ray_started_before_it_was_added(
+    ray_shut_down, tmp_path, monkeypatch
+):
+    """Ray's workers keep the environment their node began with (a cluster's: another
+    machine's), so the task files a command adds go with each task."""
+    monkeypatch.setenv(TASK_FILES_VAR, "")  # the file added to the registry: undone after
+    ray_shut_down.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    task = write_renamed(tmp_path, "make_tea", "brew_tea")
+    args = ["--tasks", str(task), "--policies", "oracle", "--seeds", "0", "--split", "test"]
+    assert evaluate([*args, "--backend", "ray", "--out", str(tmp_path / "out")]) == 0
+    rows = read_rows(tmp_path / "out" / "results.jsonl")
+    assert {(r["task"], r["status"]) for r in rows} == {("brew_tea", "ok")}, rows
 
 
 def test_an_episode_that_raises_on_ray_leaves_the_process_backends_error_row(

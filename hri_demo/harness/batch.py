@@ -223,9 +223,15 @@ def set_threads(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-def _start_worker(threads: int, task_files: str) -> None:
-    """A worker's start: its torch threads, and the task files the parent added to the registry
-    (``add_task_file``) now, not when the fork server started."""
+def worker_start(threads: int) -> tuple[int, str]:
+    """What :func:`start_worker` is given: ``threads`` and the task files this process has added
+    to the registry (``add_task_file``) by now."""
+    return threads, os.environ.get(TASK_FILES_VAR, "")
+
+
+def start_worker(threads: int, task_files: str) -> None:
+    """A worker's start (a pool's process, a Ray task): its torch threads, and the task files the
+    parent added to the registry now, not when the fork server or the Ray node started."""
     set_threads(threads)
     os.environ[TASK_FILES_VAR] = task_files
 
@@ -241,8 +247,7 @@ def process_map(workers: int, threads: int = 1) -> MapJobs:
             yield from map(fn, jobs)
             return
         context = multiprocessing.get_context("forkserver")
-        start = (threads, os.environ.get(TASK_FILES_VAR, ""))
-        with worker_pool(workers, context, _start_worker, start) as pool:
+        with worker_pool(workers, context, start_worker, worker_start(threads)) as pool:
             for future in as_completed([pool.submit(fn, j) for j in jobs]):
                 yield future.result()
 

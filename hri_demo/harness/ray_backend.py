@@ -10,9 +10,11 @@ package afresh and loads a learned policy once, into its module-level cache
 By default the map starts a local Ray with ``cpus`` CPUs (``--workers``) and no dashboard, and
 shuts it down when done; with ``address`` it joins that cluster (``"auto"``, ``"HOST:PORT"`` or
 ``"ray://HOST:10001"``), whose nodes must have this package installed and the task and checkpoint
-files at the same paths. A ``HOST:PORT`` where nothing accepts a connection is one error within
-``REACH_TIMEOUT_S`` (:func:`check_reachable`), before Ray starts retrying it. Ray is an optional
-extra: ``pip install -e '.[ray]'``.
+files at the same paths. Each task carries the task files this process added to its registry
+(``--tasks FILE``, :data:`hri_demo.tasks.loader.TASK_FILES_VAR`): a worker started before
+they were added, or by another machine, would not know their tasks. A ``HOST:PORT`` where
+nothing accepts a connection is one error within ``REACH_TIMEOUT_S`` (:func:`check_reachable`),
+before Ray starts retrying it. Ray is an optional extra: ``pip install -e '.[ray]'``.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import socket
 from collections.abc import Callable, Iterable, Iterator
 from urllib.parse import urlsplit
 
-from hri_demo.harness.batch import MapJobs, set_threads
+from hri_demo.harness.batch import MapJobs, start_worker, worker_start
 from hri_demo.vocab.errors import HriError, reason
 
 RAY_EXTRA = "pip install -e '.[ray]'"
@@ -60,9 +62,10 @@ def check_reachable(address: str, timeout: float = REACH_TIMEOUT_S) -> None:
         raise RayStartError(message) from None
 
 
-def in_worker(fn: Callable, job, threads: int):
-    """One job in a Ray worker, with ``threads`` torch threads (Ray gives the task one CPU)."""
-    set_threads(threads)
+def in_worker(fn: Callable, job, start: tuple[int, str]):
+    """One job in a Ray worker, started as a pool's worker is (:func:`start_worker`: its torch
+    threads, Ray giving the task one CPU, and the caller's added task files)."""
+    start_worker(*start)
     return fn(job)
 
 
@@ -99,7 +102,8 @@ def ray_map(address: str | None = None, cpus: int = 2, threads: int = 1) -> MapJ
         pending: list = []
         try:
             task = ray.remote(num_cpus=1)(in_worker)
-            pending = [task.remote(fn, job, threads) for job in jobs]
+            start = worker_start(threads)
+            pending = [task.remote(fn, job, start) for job in jobs]
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 yield ray.get(done[0])
