@@ -20,8 +20,9 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from helpers import CHROMIUM, CHROMIUM_ARGS, write_renamed
+from helpers import CHROMIUM, CHROMIUM_ARGS, stop, write_renamed
 
+from hri_demo.cli import play as play_cli
 from hri_demo.cli.play import main as play_main
 from hri_demo.cli.play import parse_args, same_origin
 from hri_demo.harness.play import (
@@ -335,7 +336,8 @@ def test_only_the_servers_own_page_may_open_an_episode_socket():
         (["--task", "no_such_task"], "--task"),
     ],
 )
-def test_bad_command_lines_give_one_line_errors(argv, says, capsys):
+def test_bad_command_lines_give_one_line_errors(argv, says, capsys, monkeypatch):
+    monkeypatch.setattr(play_cli, "serve", stop)  # a line taken as good fails here, not serves
     with pytest.raises(SystemExit) as exit_:
         play_main(["--policy", "oracle", *argv])
     assert exit_.value.code == 2

@@ -90,6 +90,7 @@ def test_an_episode_that_raises_on_ray_leaves_the_process_backends_error_row(
     assert "unknown policy 'psychic'" in here[0]["error"]
 
 
+@pytest.mark.slow  # generates the same episodes twice; the default suite's ray tests cover the map
 def test_generate_data_on_ray_writes_the_process_backends_episodes(ray_shut_down, tmp_path):
     args = ["--split", "val", "--episodes", "2", "--workers", "2"]
     assert generate_data([*args, "--out", str(tmp_path / "process")]) == 0
