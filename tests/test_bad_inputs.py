@@ -361,6 +361,23 @@ def test_argument_holding_a_nul_is_one_line(stubs, capsys, tmp_path):
 
 
 @pytest.mark.parametrize(
+    ("argv", "near"),
+    [
+        (["--task", "make_tea"], "--tasks"),
+        (["--seed", "3"], "--seeds"),
+        (["--polices", "x"], "--policies"),
+    ],
+    ids=["task", "seed", "misspelt"],
+)
+def test_a_flag_is_never_taken_by_its_start(stubs, capsys, tmp_path, argv, near):
+    """``evaluate --task make_tea`` once ran as ``--tasks`` (argparse's abbreviations): the
+    default 50 episodes of every task when a user meant one."""
+    code, _, err = call(evaluate.main, [*argv, "--out", tmp_path], capsys)
+    one_line(code, err, f"unrecognized arguments: {argv[0]}", f"(did you mean {near}?)")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
     ("argv", "names"),
     [
         (["--policies", "oracle:agree=1"], ["--policies", "'oracle:agree=1'", "no options"]),

@@ -30,6 +30,14 @@ def evaluation(tmp_path_factory):
     return out
 
 
+def test_the_report_counts_the_videos_it_shows_and_names_the_runs_it_does_not(evaluation, capsys):
+    assert report.main(["--eval", str(evaluation), "--runs", str(evaluation / "runs")]) == 0
+    out, err = capsys.readouterr()
+    assert "; 2 videos from --runs)" in out, out  # oracle's and none's; vilingmmt ran --no-video
+    assert err.count("\n") == 1 and err.startswith("warning: --runs: 1 of 3 run folders"), err
+    assert str(evaluation / "runs" / "vilingmmt") in err and "run --episode N" in err
+
+
 class _Page(HTMLParser):
     """The summary cells (data-* attributes and text) and every src of a page."""
 

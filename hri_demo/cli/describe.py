@@ -111,12 +111,18 @@ def main(argv=None) -> int:
         help="words said so far, the same for every frame (the model reads the last"
         " max_utterance_tokens of them, 64 for the shipped checkpoints)",
     )
-    ap.add_argument("--checkpoint", type=Path, default=CHECKPOINTS["vilingmmt"])
+    ap.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=CHECKPOINTS["vilingmmt"],
+        help="a ViLing-MMT checkpoint (default: the shipped policies/vilingmmt.pt)",
+    )
     ap.add_argument(
         "--out",
         type=Path,
         default=RUNS_DIR / "describe.json",
-        help="the JSON file written (its 'suggestion': the model's proposal, not the robot's move)",
+        help="the JSON file written (its 'suggestion': the model's proposal, not the robot's move;"
+        " default runs/describe.json)",
     )
     args = ap.parse_args(argv)
     # a failure is our one line, not OpenCV's warnings before it

@@ -10,6 +10,7 @@ folders are in :mod:`hri_demo.cli.loading`.
 from __future__ import annotations
 
 import argparse
+import difflib
 import functools
 import os
 import signal
@@ -77,9 +78,23 @@ def interruptible(kept: str | None = None) -> Callable:
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse with its errors as one line naming the flag (``--help`` still shows usage)."""
+    """argparse with its errors as one line naming the flag (``--help`` still shows usage).
+
+    A flag is taken whole, never by its start: ``evaluate --task X`` is refused with "did you
+    mean --tasks?", not run as ``--tasks X``."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
+        unknown = "unrecognized arguments: "
+        if message.startswith(unknown):
+            flags = [a.split("=")[0] for a in message[len(unknown) :].split() if a[:2] == "--"]
+            known = [o for o in self._option_string_actions if o.startswith("--")]
+            near = difflib.get_close_matches(flags[0], known, n=1) if flags else []
+            if near:
+                message += f" (did you mean {near[0]}?)"
         fail(message)
 
     def parse_args(self, args=None, namespace=None):

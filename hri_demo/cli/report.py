@@ -12,9 +12,9 @@ import json
 import sys
 from pathlib import Path
 
-from hri_demo.cli.errors import ArgumentParser, fail, interruptible
+from hri_demo.cli.errors import ArgumentParser, fail, interruptible, warn
 from hri_demo.cli.loading import checkpoint_or_fail, results_or_fail
-from hri_demo.harness.report import FILES, find_runs, write_report
+from hri_demo.harness.report import FILES, find_runs, unshown_runs, write_report
 from hri_demo.model.relation import CooccurrenceCounts
 from hri_demo.policies.registry import learned_policies
 from hri_demo.vocab.errors import EvaluationError, reason
@@ -82,8 +82,16 @@ def main(argv=None) -> int:
         fail(str(err))
     except (KeyError, TypeError) as err:
         fail(f"--eval {args.eval}: a results row or summary entry lacks a field ({reason(err)})")
-    videos = f"; videos of {len(runs)} --runs folders" if args.runs else ""
+    unshown = unshown_runs(summary, rows, runs)
+    videos = f"; {len(runs) - len(unshown)} videos from --runs" if args.runs else ""
     print(f"wrote {page} and {page.parent / FILES}/ ({len(rows)} episodes{videos})")
+    if unshown:
+        listed = ", ".join(map(str, unshown[:3])) + (", …" if len(unshown) > 3 else "")
+        warn(
+            f"--runs: {len(unshown)} of {len(runs)} run folders show no video ({listed}): a run"
+            " shows beside the evaluated episode of its task, policy and split with `run"
+            " --episode N` (evaluate's seed N), and without --no-video"
+        )
     return 0
 
 

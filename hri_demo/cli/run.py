@@ -66,14 +66,15 @@ def parse_args(argv, task_names) -> argparse.Namespace:
         default=DEFAULT_POLICY,
         metavar="POLICY",
         help="one of: " + ", ".join(policy_names()) + f" (default {DEFAULT_POLICY}); "
-        "vilingmmt=PATH runs a learned checkpoint",
+        "vilingmmt=PATH runs a learned checkpoint, vilingmmt:OPTION=V[+…] sets its decision rules"
+        " (an unknown OPTION is answered with the list)",
     )
     add_seed_flags(ap)
     ap.add_argument(
         "--split",
         choices=list(EPISODE_SPLITS),
         default="test",
-        help="paraphrases, layouts and looks the episode uses (evaluation.splits; default test)",
+        help="paraphrases, layouts and looks the episode uses (scoring/splits.py; default test)",
     )
     ap.add_argument("--out", type=Path, help="output folder (default runs/TASK-POLICY-sSEED)")
     ap.add_argument("--gui", action="store_true", help="open the PyBullet window")

@@ -31,7 +31,7 @@ class EpisodeConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     person: PersonConfig = field(default_factory=PersonConfig)
     pace: PersonPace = field(default_factory=PersonPace)
-    split: str = "train"  # a split of evaluation.splits: paraphrases and layout family
+    split: str = "train"  # a split of scoring/splits.py: paraphrases and layout family
     cue_step: str | None = None  # step from which the intent can be known (tasks.cues)
     # what the shifted splits change (sim.appearance.FACTORS: colour, light, camera)
     shift_factors: tuple[str, ...] = SHIFT_FACTORS

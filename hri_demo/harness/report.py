@@ -101,6 +101,18 @@ def find_runs(paths: Iterable[Path]) -> dict[tuple, Path]:
     return found
 
 
+def shown_rows(summary: dict, rows: list[dict]) -> list[dict]:
+    """The rows the page shows: the latest of each episode, of the summary's splits and policies."""
+    wanted = {(split, pol) for split, by_policy in summary.items() for pol in by_policy}
+    return [r for r in latest_rows(rows) if (r["split"], r["policy"]) in wanted]
+
+
+def unshown_runs(summary: dict, rows: list[dict], runs: dict[tuple, Path]) -> list[Path]:
+    """The ``runs`` folders whose episode the page does not show, or that hold no video."""
+    shown = {key_of(r) for r in shown_rows(summary, rows)}
+    return [p for k, p in runs.items() if k not in shown or not (p / "video.webm").is_file()]
+
+
 def write_report(
     folder: Path,
     summary: dict,
@@ -117,8 +129,7 @@ def write_report(
     folder = Path(folder)
     files = folder / FILES
     files.mkdir(parents=True, exist_ok=True)
-    wanted = {(split, pol) for split, by_policy in summary.items() for pol in by_policy}
-    rows = [r for r in latest_rows(rows) if (r["split"], r["policy"]) in wanted]
+    rows = shown_rows(summary, rows)
     parts = [
         "<h1>Evaluation report</h1>",
         f"<p class=note>{html.escape(folder.resolve().name)}: {len(rows)} episodes</p>",
