@@ -97,6 +97,31 @@ def test_ctrl_c_stops_evaluates_workers_quietly_and_keeps_its_rows(tmp_path):
     assert results.read_text() == rows and 1 <= rows.count("\n") < 20  # 10 seeds x (oracle, none)
 
 
+def _catches_sigterm(pid: int) -> bool:
+    """Whether process ``pid`` has a handler of its own for SIGTERM (``SigCgt`` in /proc)."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    caught = int(next(ln.split()[1] for ln in status.splitlines() if ln.startswith("SigCgt")), 16)
+    return bool(caught >> (signal.SIGTERM - 1) & 1)
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux's /proc")
+@pytest.mark.parametrize("how", ["ctrl-c", "term"])
+def test_an_interrupt_while_the_command_imports_is_one_line(tmp_path, how):
+    """Torch takes seconds to import: a Ctrl-C then once printed a traceback from inside it."""
+    argv = ["-m", "hri_demo.run", "--task", "make_tea", "--no-video", "--out", str(tmp_path)]
+    proc = _start(argv)
+    _wait_for(lambda: _catches_sigterm(proc.pid), proc, seconds=30)  # hri_demo.cli.errors is in
+    if how == "ctrl-c":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    name, code = ("Ctrl-C", 130) if how == "ctrl-c" else ("SIGTERM", 143)
+    assert proc.returncode == code, err
+    assert err == f"error: interrupted ({name}) while starting: nothing was done\n"
+    assert not list(tmp_path.iterdir())
+
+
 def test_training_members_processes_end_with_the_command():
     """``train``'s members side by side (``in_processes``) are terminated, not left training."""
     program = textwrap.dedent(

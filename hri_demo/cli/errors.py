@@ -4,7 +4,8 @@ Every entry point imports this module before anything else of the package, so py
 imported here first, with its build-time banner (printed on stderr by the C library) held back:
 an error must be the only line on stderr. It imports neither torch nor the policies, so that
 ``tasks``, ``--help`` and a refused flag answer at once; the readers of checkpoints and evaluation
-folders are in :mod:`hri_demo.cli.loading`.
+folders are in :mod:`hri_demo.cli.loading`. Imported by ``python -m hri_demo.X``, it also ends
+the process with one line if Ctrl-C or SIGTERM comes while the rest is still being imported.
 """
 
 from __future__ import annotations
@@ -46,6 +47,33 @@ def _terminated(signum, frame) -> NoReturn:
     raise Terminated
 
 
+def _starting(signum, frame) -> NoReturn:
+    """Ctrl-C or SIGTERM before the command's ``main`` runs (torch takes seconds to import)."""
+    name = "SIGTERM" if signum == signal.SIGTERM else "Ctrl-C"
+    print(f"error: interrupted ({name}) while starting: nothing was done", file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(128 + signum)  # nothing is open yet, and an import half done must not go on
+
+
+def _guard_the_start() -> None:
+    """Ends a ``python -m hri_demo.X`` process interrupted while it imports with one line, not
+    a traceback from inside an import; ``interruptible`` takes over once ``main`` runs. A signal
+    the process was started ignoring (``nohup``, a background job) stays ignored."""
+    main = sys.modules.get("__main__")
+    spec = getattr(main, "__spec__", None)
+    if spec is None or not spec.name.startswith("hri_demo."):
+        return
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _starting)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _starting)
+
+
+_guard_the_start()
+
+
 def interruptible(kept: str | None = None) -> Callable:
     """Decorates a command's ``main(argv)``: Ctrl-C (SIGINT) or SIGTERM end it with one line,
     ``error: interrupted`` and ``kept`` (what stays and how to go on), exit code 130 or 143,
@@ -58,6 +86,10 @@ def interruptible(kept: str | None = None) -> Callable:
         def run(argv=None):
             main_thread = threading.current_thread() is threading.main_thread()
             before = signal.signal(signal.SIGTERM, _terminated) if main_thread else None
+            if before is _starting:
+                before = signal.SIG_DFL
+            if main_thread and signal.getsignal(signal.SIGINT) is _starting:
+                signal.signal(signal.SIGINT, signal.default_int_handler)
             try:
                 return main(argv)
             except KeyboardInterrupt as err:
