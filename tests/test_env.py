@@ -1,5 +1,9 @@
 """The gymnasium env: API checks over the task registry, determinism, independent worlds."""
 
+import re
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -144,3 +148,11 @@ def test_two_worlds_in_one_process_do_not_interfere():
     finally:
         a.close()
         b.close()
+
+
+def test_the_readme_snippet_prints_nothing_on_stderr():
+    """pybullet prints a build-time banner when imported; ``import hri_demo`` holds it back."""
+    readme = (ROOT / "README.md").read_text()
+    snippet = re.search(r"```python\n(import gymnasium.*?)```", readme, re.DOTALL).group(1)
+    done = subprocess.run([sys.executable, "-c", snippet], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stderr == "", done.stderr

@@ -1,11 +1,11 @@
 """One-line errors for the command-line entry points (no tracebacks, no usage blocks).
 
-Every entry point imports this module before anything else of the package, so pybullet is
-imported here first, with its build-time banner (printed on stderr by the C library) held back:
-an error must be the only line on stderr. It imports neither torch nor the policies, so that
-``tasks``, ``--help`` and a refused flag answer at once; the readers of checkpoints and evaluation
-folders are in :mod:`hri_demo.cli.loading`. Imported by ``python -m hri_demo.X``, it also ends
-the process with one line if Ctrl-C or SIGTERM comes while the rest is still being imported.
+Every entry point imports this module before anything else of the package (pybullet's
+build-time banner is held back by ``hri_demo/__init__.py``: an error must be the only line on
+stderr). It imports neither torch nor the policies, so that ``tasks``, ``--help`` and a refused
+flag answer at once; the readers of checkpoints and evaluation folders are in
+:mod:`hri_demo.cli.loading`. Imported by ``python -m hri_demo.X``, it also ends the process with
+one line if Ctrl-C or SIGTERM comes while the rest is still being imported.
 """
 
 from __future__ import annotations
@@ -22,12 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
-from hri_demo.vocab.quiet import quiet_stderr
-
-with quiet_stderr():
-    import pybullet  # noqa: F401 - imported first for its banner; the package imports it below
-
-from hri_demo.vocab.errors import reason  # noqa: E402
+from hri_demo.vocab.errors import reason
 
 
 def fail(message: str, code: int = 2) -> NoReturn:

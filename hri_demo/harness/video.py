@@ -195,14 +195,8 @@ def _section(img: np.ndarray, title: str, body: str, y: int) -> int:
     return y + 4
 
 
-#: the overview renderer's program: pybullet imported first, its build-time banner held back
-RENDERER = (
-    "from hri_demo.vocab.quiet import quiet_stderr\n"
-    "with quiet_stderr():\n"
-    "    import pybullet\n"
-    "from hri_demo.harness.video import _render\n"
-    "_render()\n"
-)
+#: the overview renderer's program (the package holds back pybullet's build-time banner)
+RENDERER = "from hri_demo.harness.video import _render\n_render()\n"
 
 
 class OverviewRecorder:
