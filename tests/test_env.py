@@ -151,7 +151,7 @@ def test_two_worlds_in_one_process_do_not_interfere():
 
 
 def test_the_readme_snippet_prints_nothing_on_stderr():
-    """pybullet prints a build-time banner when imported; ``import hri_demo`` holds it back."""
+    """pybullet prints a build-time banner when imported; ``hri_demo.sim`` holds it back."""
     readme = (ROOT / "README.md").read_text()
     snippet = re.search(r"```python\n(import gymnasium.*?)```", readme, re.DOTALL).group(1)
     done = subprocess.run([sys.executable, "-c", snippet], capture_output=True, text=True)

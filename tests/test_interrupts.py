@@ -49,13 +49,20 @@ def _pgrep(which: str, pid: int) -> list[str]:
     return found.stdout.split()
 
 
-def _signal_and_check(proc: subprocess.Popen, how: str, kept: str | None) -> None:
-    """Signals ``proc`` (``how``: "ctrl-c" its whole group, "term" it alone) and checks the end:
-    exit code, one line on stderr after the progress bar, no process of the group left."""
+def _interrupt(proc: subprocess.Popen, how: str) -> tuple[str, int]:
+    """Signals ``proc`` as a user does (``how``: "ctrl-c" its whole group, "term" it alone);
+    returns the signal's name in the command's line and the exit code it must end with."""
     if how == "ctrl-c":
         os.killpg(proc.pid, signal.SIGINT)
-    else:
-        proc.send_signal(signal.SIGTERM)
+        return "Ctrl-C", 130
+    proc.send_signal(signal.SIGTERM)
+    return "SIGTERM", 143
+
+
+def _signal_and_check(proc: subprocess.Popen, how: str, kept: str | None) -> None:
+    """Signals ``proc`` (:func:`_interrupt`) and checks the end: exit code, one line on stderr
+    after the progress bar, no process of the group left."""
+    name, code = _interrupt(proc, how)
     try:
         _, err = proc.communicate(timeout=60)
         end = time.monotonic() + 10  # multiprocessing's fork server and resource tracker end
@@ -65,7 +72,6 @@ def _signal_and_check(proc: subprocess.Popen, how: str, kept: str | None) -> Non
         left = _pgrep("-g", proc.pid)
         for pid in left:  # never leave one behind, whatever the test finds
             os.kill(int(pid), signal.SIGKILL)
-    name, code = ("Ctrl-C", 130) if how == "ctrl-c" else ("SIGTERM", 143)
     assert proc.returncode == code, err
     assert "Traceback" not in err, err
     last = err.replace("\r", "\n").strip().splitlines()[-1]
@@ -111,12 +117,8 @@ def test_an_interrupt_while_the_command_imports_is_one_line(tmp_path, how):
     argv = ["-m", "hri_demo.run", "--task", "make_tea", "--no-video", "--out", str(tmp_path)]
     proc = _start(argv)
     _wait_for(lambda: _catches_sigterm(proc.pid), proc, seconds=30)  # hri_demo.cli.errors is in
-    if how == "ctrl-c":
-        os.killpg(proc.pid, signal.SIGINT)
-    else:
-        proc.send_signal(signal.SIGTERM)
+    name, code = _interrupt(proc, how)
     _, err = proc.communicate(timeout=60)
-    name, code = ("Ctrl-C", 130) if how == "ctrl-c" else ("SIGTERM", 143)
     assert proc.returncode == code, err
     assert err == f"error: interrupted ({name}) while starting: nothing was done\n"
     assert not list(tmp_path.iterdir())

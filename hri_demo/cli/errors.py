@@ -1,7 +1,7 @@
 """One-line errors for the command-line entry points (no tracebacks, no usage blocks).
 
 Every entry point imports this module before anything else of the package (pybullet's
-build-time banner is held back by ``hri_demo/__init__.py``: an error must be the only line on
+build-time banner is held back by ``hri_demo/sim/__init__.py``: an error must be the only line on
 stderr). It imports neither torch nor the policies, so that ``tasks``, ``--help`` and a refused
 flag answer at once; the readers of checkpoints and evaluation folders are in
 :mod:`hri_demo.cli.loading`. Imported by ``python -m hri_demo.X``, it also ends the process with
