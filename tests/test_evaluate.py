@@ -206,6 +206,51 @@ def test_breakdown_counts_each_bad_move_and_missed_window_by_task(tmp_path, caps
     assert "--exclude 'make_tea': expected TASK:OBJECT" in capsys.readouterr().err
 
 
+def test_breakdown_wrong_sorts_each_wrong_move_by_what_it_did_against_the_file_it_ran(
+    tmp_path, capsys
+):
+    # gen_000_toast: plate counter_left, bread counter_right (the person's), napkin tray
+    # (helpable), jam counter_left (asked for), ..., knife counter_left (helpable)
+    text = (TASKS_DIR / "generated" / "gen_000_toast.toml").read_text()
+    mine = tmp_path / "tasks" / "gen_000_toast.toml"
+    mine.parent.mkdir()
+    mine.write_text("# a copy outside tasks/: only --tasks finds it\n" + text)
+    digest = hashlib.sha256(mine.read_bytes()).hexdigest()
+    moves = [
+        (5.0, "plate", "counter_left"),  # the person's step, its place
+        (5.5, "bread", "counter_left"),  # the person's step, another place
+        (6.0, "jam", "counter_right"),  # asked for at 20.0: before the ask
+        (21.0, "jam", "counter_right"),  # after the ask, another place
+        (7.0, "knife", "tray"),  # a helpable step's object, another place
+        (8.0, "mug", "tray"),  # not in the task
+        (9.0, "napkin", "tray"),  # correct: not a wrong move
+    ]
+    row = {
+        "status": "ok", "split": "unseen", "task": "gen_000_toast", "policy": "p", "seed": 0,
+        "task_sha256": digest, "opportunities": [],
+        "steps": [{"step": "get_jam", "started": 20.0}, {"step": "get_plate", "started": None}],
+        "interventions": [
+            {"t": t, "object": o, "destination": d, "outcome": "correct" if o == "napkin"
+             else "wrong"} for t, o, d in moves
+        ],
+    }  # fmt: skip
+    (tmp_path / "results.jsonl").write_text(json.dumps(row) + "\n")
+    assert breakdown_main(["--eval", str(tmp_path), "--wrong", "--tasks", str(mine.parent)]) == 0
+    out = capsys.readouterr().out
+    assert "| unseen | p | 6 | 1 | 1 | 1 | 1 | 1 | 1 |" in out
+    assert "| split | policy | wrong | the person's step, its place |" in out
+    assert breakdown_main(["--eval", str(tmp_path), "--wrong"]) == 0  # the copy is not found
+    out = capsys.readouterr().out
+    assert "| unseen | p | 6 | 6 |" in out and "give those outside tasks/ with --tasks" in out
+    for argv, line in (
+        (["--wrong", "--tasks", str(tmp_path / "no.toml")], "no such task file or folder"),
+        (["--tasks", str(mine)], "--tasks: only with --wrong"),
+    ):
+        with pytest.raises(SystemExit):
+            breakdown_main(["--eval", str(tmp_path), *argv])
+        assert line in capsys.readouterr().err
+
+
 def test_breakdown_facts_tabulates_each_kind_of_fact_per_policy(tmp_path):
     state = {
         "t": 0.0, "at_places": {"stove": ["kettle"]}, "person_activity": "carrying",

@@ -10,15 +10,22 @@ gives how long after its window opened each move that matched a window started: 
 lands just after the opening on val may land before it where the person moves differently
 (the napkin of ``docs/decisions.md``). :func:`facts_markdown` gives each describing policy's
 description facts by kind (scene, person, robot, intent; :func:`hri_demo.scoring.facts.fact_kinds`)
-and, where the person clause names the wrong object, which one it names.
+and, where the person clause names the wrong object, which one it names. :func:`wrong_moves`
+sorts each ``wrong`` move by what it did against the steps of its task's file (the version the
+row ran, by its ``task_sha256``): one of the person's own steps at its place or another, a step
+the person asks for before asking or after (to another place), a helpable step's object to
+another place, or an object the task does not use.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import statistics
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from hri_demo.harness.summary import fact_intents
 from hri_demo.scoring.facts import (
@@ -31,6 +38,8 @@ from hri_demo.scoring.facts import (
     scene_state_from_json,
 )
 from hri_demo.scoring.outcomes import Counts, DecisionMetrics, decision_metrics
+from hri_demo.tasks.loader import load_task
+from hri_demo.tasks.schema import Task, TaskFileError
 
 POOLED = "pooled"  # decision_scores' split name for the sum over the splits
 
@@ -216,3 +225,85 @@ def facts_markdown(rows: list[dict], top: int = 5) -> list[str]:
 def _parsed(caps: list[dict], intents: list[str]) -> list:
     states = [scene_state_from_json(c["state"]) for c in caps]
     return parsed_facts([c.get("generated") for c in caps], states, intents)
+
+
+#: what a wrong move did, in :func:`wrong_moves`' order, with its column heading
+WRONG_KINDS = {
+    "own_here": "the person's step, its place",
+    "own_elsewhere": "the person's step, another place",
+    "asked_early": "a step asked for, before the ask",
+    "asked_elsewhere": "a step asked for, another place",
+    "helpable_elsewhere": "a helpable step's object, another place",
+    "foreign": "an object the task does not use",
+    "no_file": "task file not found",
+}
+
+
+def wrong_kind(task: Task | None, move: dict, started: dict[str, float | None]) -> str:
+    """What a ``wrong`` move (``t``, ``object``, ``destination``) did against ``task``'s steps
+    (a key of :data:`WRONG_KINDS`); ``started``: when the person started each step (asked, for a
+    request step; None: never). A wrong move matches no window, so its object is a step's of the
+    person's own, a helpable step's taken elsewhere, or none of the task's."""
+    if task is None:
+        return "no_file"
+    step = next((st for st in task.steps if st.object == move["object"]), None)
+    if step is None:
+        return "foreign"
+    here = step.destination == move["destination"]
+    if step.helpable:
+        return "helpable_elsewhere"  # at its own place it would have matched the step's window
+    if step.request:
+        asked = started.get(step.id)
+        return "asked_early" if asked is None or move["t"] < asked else "asked_elsewhere"
+    return "own_here" if here else "own_elsewhere"
+
+
+def tasks_by_digest(paths: Iterable[Path]) -> dict[str, Task]:
+    """The task files among ``paths`` that load, by the SHA-256 of their bytes (a broken file
+    is left out: no row ran it as it is)."""
+    out = {}
+    for path in paths:
+        try:
+            task = load_task(path)
+        except TaskFileError:
+            continue
+        out[hashlib.sha256(path.read_bytes()).hexdigest()] = task
+    return out
+
+
+def wrong_moves(rows: list[dict], tasks: dict[str, Task]) -> dict[tuple[str, str], Counter]:
+    """(split, policy) -> :data:`WRONG_KINDS` key -> wrong moves; ``tasks``: task files by the
+    SHA-256 of their bytes (a row's task is the file of its ``task_sha256``)."""
+    out: dict[tuple[str, str], Counter] = {}
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        found = out.setdefault((r["split"], r["policy"]), Counter())
+        task = tasks.get(r.get("task_sha256") or "")
+        started = {s["step"]: s.get("started") for s in r.get("steps", [])}
+        for move in r["interventions"]:
+            if move["outcome"] == "wrong":
+                found[wrong_kind(task, move, started)] += 1
+    return out
+
+
+def wrong_markdown(rows: list[dict], tasks: dict[str, Task]) -> list[str]:
+    """A table of each (split, policy)'s wrong moves by :data:`WRONG_KINDS` (policies that
+    moved; the kinds no row has are left out)."""
+    found = {k: c for k, c in wrong_moves(rows, tasks).items() if c}
+    if not found:
+        return ["No wrong moves."]
+    kinds = [k for k in WRONG_KINDS if any(c[k] for c in found.values())]
+    lines = [
+        "| split | policy | wrong | " + " | ".join(WRONG_KINDS[k] for k in kinds) + " |",
+        "|" + "---|" * (3 + len(kinds)),
+    ]
+    for (split, policy), c in sorted(found.items()):
+        counts = "".join(f" {c[k]} |" for k in kinds)
+        lines.append(f"| {split} | {policy} | {sum(c.values())} |{counts}")
+    if "no_file" in kinds:
+        lines += [
+            "",
+            "A row's task file is found by its SHA-256: give those outside tasks/ with --tasks.",
+        ]
+    return lines
