@@ -42,10 +42,11 @@ from hri_demo.policies.learned import ViLingPolicy
 from hri_demo.policies.registry import make_policy
 from hri_demo.scoring.outcomes import Counts, decision_metrics
 from hri_demo.scoring.splits import library_files
-from hri_demo.tasks.loader import TASK_FILES_VAR, load_task
+from hri_demo.tasks.loader import TASK_FILES_VAR, load_task, scan_tasks
 from hri_demo.training import stages
 from hri_demo.training.adapt import FINE_TUNED, AdaptOptions, _word_dropouts
 from hri_demo.training.augment import Randomisation
+from hri_demo.training.moves import intent_key
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 from hri_demo.training.stages import (
     IGNORED,
@@ -58,7 +59,7 @@ from hri_demo.training.stages import (
 from hri_demo.training.train import member_path, thread_shares
 from hri_demo.vocab.actions import encode
 from hri_demo.vocab.errors import TrainingError
-from hri_demo.vocab.paths import ROOT
+from hri_demo.vocab.paths import ROOT, TASKS_DIR
 from hri_demo.vocab.text import tokenize
 
 
@@ -79,6 +80,16 @@ def trained(data, tmp_path_factory):
     return out
 
 
+def _table(blob) -> set[tuple[str, str, str]]:
+    return {(i, o, d) for i, moves in blob["extra"]["intent_moves"].items() for o, d in moves}
+
+
+def _helpable(tasks) -> set[tuple[str, str, str]]:
+    return {
+        (intent_key(t.intent), s.object, s.destination) for t in tasks for s in t.helpable_steps
+    }
+
+
 def _log(path):
     return [json.loads(line) for line in path.with_suffix(".log.jsonl").read_text().splitlines()]
 
@@ -90,6 +101,8 @@ def test_tiny_config_trains_and_its_loss_falls(data, trained):
     model, blob = load_checkpoint(trained)
     assert blob["extra"]["epoch"] == 8 and model.config.use_graph
     assert blob["extra"]["train_seconds"] > 0
+    moves = _table(blob)  # what the oracle did unasked: helpable steps of the six only
+    assert moves and moves <= _helpable(scan_tasks(TASKS_DIR).tasks.values())
     (report,) = [r for r in rows if r.get("stage") == "detector_map"]  # on the test split
     assert report["split"] == "test" and set(report["ap"]) == set(CLASSES)
     assert all(ap is None or 0 <= ap <= 1 for ap in report["ap"].values())
@@ -763,6 +776,8 @@ def test_adapting_grows_the_vocabulary_and_keeps_the_old_ids(adapted):
     assert after["extra"]["adapted_tasks"] == ["picnic_basket"]
     assert after["extra"]["adapted_from"] == str(trained)
     assert after["extra"]["known_words"] == len(old)  # what the policy's old_words reads first
+    helpable = _helpable([*scan_tasks(TASKS_DIR).tasks.values(), load_task(new)])
+    assert _table(before) <= _table(after) <= helpable  # the old table, and the new episode's
     assert ViLingPolicy(out).nearest.known == tuple(w for w in old if w not in SPECIALS)
     assert ViLingPolicy(out, old_words=False).nearest.known == ()
 

@@ -24,6 +24,10 @@ from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.model.word_neighbours import NearestWords, dictionary
 from hri_demo.policies.base import Attention, Decision, Policy
 from hri_demo.policies.options import LEARNED_NAMES, count_range, in_count_range
+from hri_demo.policies.requests import asked
+from hri_demo.vocab.actions import Move
+from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
+from hri_demo.vocab.errors import CheckpointError
 from hri_demo.vocab.paths import POLICIES_DIR
 
 #: Learned policies and the checkpoints they ship with (registered when the file exists).
@@ -33,8 +37,29 @@ CHECKPOINTS = {name: POLICIES_DIR / f"{name}.pt" for name in LEARNED_NAMES}
 BUSY = "busy"  # an ``agree`` window's entry for a decision taken while the robot was busy
 
 
+def _intent_moves(extra: dict, wanted: bool | None) -> dict[str, frozenset[Move]] | None:
+    """The checkpoint's ``intent_moves`` table (:mod:`hri_demo.training.moves`) as intent ->
+    moves; None when ``wanted`` is False, or None (the default) and the checkpoint has none."""
+    table = extra.get("intent_moves")
+    if wanted is False or (wanted is None and table is None):
+        return None
+    if table is None:
+        raise CheckpointError("it holds no intent_moves table (intent_moves=1 needs one)")
+    try:
+        out = {i: frozenset(Move(o, d) for o, d in moves) for i, moves in table.items()}
+    except (AttributeError, TypeError, ValueError):
+        out = None
+    if out is None or not all(isinstance(i, str) and all(map(_known, m)) for i, m in out.items()):
+        raise CheckpointError("its intent_moves table is not {intent: [[object, place], ...]}")
+    return out
+
+
+def _known(move: Move) -> bool:
+    return move.object in OBJECTS and move.destination in DESTINATIONS
+
+
 class ViLingPolicy(Policy):
-    """The model's suggestion becomes the robot's move, with three rules on the model's own output
+    """The model's suggestion becomes the robot's move, with four rules on the model's own output
     and memory (the model still decides every move; no rule reads the scene):
 
     * ``intent_first``: no move while the model's own intent says it is not yet clear what the
@@ -46,7 +71,13 @@ class ViLingPolicy(Policy):
       window opens; with ``busy_agrees`` (default on) decisions taken while the robot was busy
       count as agreeing (the model's move there is never acted on, and training leaves it out of
       the loss), so a move that waited for the robot starts as soon as it is idle.
-      ``agree=2`` with ``busy_agrees`` was chosen on the val splits (``docs/decisions.md``).
+      ``agree=2`` with ``busy_agrees`` was chosen on the val splits (``docs/decisions.md``);
+    * ``intent_moves``: a move is started only when the checkpoint's ``intent_moves`` table
+      (:mod:`hri_demo.training.moves`: what its teacher did unasked under each intent) holds it
+      under the model's own intent, or when the last sentence asks for it (object and place,
+      :func:`hri_demo.policies.requests.asked`). On by default for a checkpoint that holds the
+      table (``train`` and ``train --adapt`` write one); the shipped pair, trained before it,
+      holds none and decides without it; ``intent_moves=1`` with no table is an error.
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
@@ -80,6 +111,7 @@ class ViLingPolicy(Policy):
         clean_speech: bool = True,
         typo_words: bool = True,
         old_words: bool = True,
+        intent_moves: bool | None = None,
     ) -> None:
         counts = {"agree": agree, "near_words": near_words}
         for key, value in counts.items():  # the ranges the registry's option parser allows
@@ -101,6 +133,7 @@ class ViLingPolicy(Policy):
         self.nearest, self.misspelt = nearest, misspelt  # the readers (None: off)
         self.near = misspelt or nearest  # what reads a word the vocabulary and stems do not
         self.checkpoint = Path(checkpoint)
+        self.moves_of = _intent_moves(blob["extra"], intent_moves)
         self.unparsed = 0  # outputs whose suggestion did not parse (counted as no action)
         self.attention: Attention | None = None  # the last decision's (with keep_attention)
 
@@ -201,6 +234,11 @@ class ViLingPolicy(Policy):
         move = None if busy else out.move
         if self.intent_first and not out.intent:
             move = None
+        if move is not None and self.moves_of is not None:
+            if move not in self.moves_of.get(out.intent, ()) and not asked(
+                move, observation["utterances"]
+            ):
+                move = None
         entry = BUSY if busy and self.busy_agrees else move
         self.proposed = [*self.proposed, entry][-self.agree :]
         if len(self.proposed) < self.agree or {p for p in self.proposed if p is not BUSY} != {move}:

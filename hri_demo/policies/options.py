@@ -23,6 +23,7 @@ LEARNED_OPTIONS = (
     "clean_speech",
     "typo_words",
     "old_words",
+    "intent_moves",
 )
 #: name -> (smallest, largest or None): agree is a count of decisions, near_words a percentage
 LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {

@@ -29,10 +29,11 @@ def _contains(words: str, phrase: str) -> bool:
     return f" {phrase} " in f" {words} "
 
 
-def parse_request(sentence: str) -> Move | None:
-    """The move a sentence asks the robot for, or None if it asks for no single move."""
+def parse_request(sentence: str, markers: bool = True) -> Move | None:
+    """The move a sentence asks the robot for, or None if it asks for no single move
+    (``markers=False``: any sentence naming one object and one place)."""
     words = " ".join(tokenize(sentence))
-    if not any(_contains(words, m) for m in REQUEST_MARKERS):
+    if markers and not any(_contains(words, m) for m in REQUEST_MARKERS):
         return None
     objects = [o for o in OBJECTS if _contains(words, " ".join(tokenize(o)))]
     places = [
@@ -46,3 +47,10 @@ def parse_request(sentence: str) -> Move | None:
 def sentences(utterances: str) -> list[str]:
     """Split the observation's utterance text into sentences."""
     return [s for s in _SENTENCE_END.split(utterances.strip()) if s]
+
+
+def asked(move: Move, utterances: str) -> bool:
+    """Whether the last sentence of ``utterances`` names ``move``'s object and its place, as a
+    request does (with or without a request's words: "I'd like the jam on the left counter")."""
+    said = sentences(utterances)
+    return bool(said) and parse_request(said[-1], markers=False) == move

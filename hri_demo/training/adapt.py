@@ -43,6 +43,7 @@ from hri_demo.model.vilingmmt import (
 from hri_demo.model.vocabulary import SPECIALS, Vocabulary
 from hri_demo.tasks.loader import scan_tasks
 from hri_demo.training.augment import Randomisation
+from hri_demo.training.moves import merged, unasked_moves
 from hri_demo.training.recipes import TrainConfig
 from hri_demo.training.stages import (
     cache_split,
@@ -129,6 +130,9 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
         "adapt_options": asdict(options),
         "adapt_seconds": round(time.perf_counter() - started, 1),
     }
+    before = blob["extra"].get("intent_moves")
+    if before is not None or options.replay:  # else the own tasks' moves would be missing
+        extra["intent_moves"] = merged(before, unasked_moves(data.episodes))
     save_checkpoint(out, members[0], vocab.to_json(), prior.to_dict(), extra, members=members[1:])
     return out
 

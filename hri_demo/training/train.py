@@ -39,6 +39,7 @@ from hri_demo.model.vilingmmt import (
 )
 from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.training.detection import detector_map
+from hri_demo.training.moves import unasked_moves
 from hri_demo.training.recipes import (
     CONFIGS,
     TrainConfig,
@@ -449,6 +450,7 @@ def _extra(cfg: TrainConfig, options: Options, data: Data) -> dict:
     """What a checkpoint records of its training beside the weights (``extra``)."""
     extra = {"train_config": recipe_of(cfg), "config_name": options.config}
     extra["data_digests"] = data.digests
+    extra["intent_moves"] = unasked_moves(data.stage_two.episodes)  # the policy's intent_moves
     if data.dagger:
         extra["dagger"] = data.dagger
     return extra
