@@ -236,7 +236,7 @@ class ViLingPolicy(Policy):
             move = None
         if move is not None and self.moves_of is not None:
             if move not in self.moves_of.get(out.intent, ()) and not asked(
-                move, observation["utterances"]
+                move, self.heard(observation["utterances"])
             ):
                 move = None
         entry = BUSY if busy and self.busy_agrees else move
