@@ -19,7 +19,6 @@ another place, or an object the task does not use.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import statistics
 from collections import Counter
@@ -27,6 +26,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hri_demo.harness.batch import file_digest
 from hri_demo.harness.summary import fact_intents
 from hri_demo.scoring.facts import (
     KINDS,
@@ -249,25 +249,25 @@ def wrong_kind(task: Task | None, move: dict, started: dict[str, float | None]) 
     step = next((st for st in task.steps if st.object == move["object"]), None)
     if step is None:
         return "foreign"
-    here = step.destination == move["destination"]
     if step.helpable:
         return "helpable_elsewhere"  # at its own place it would have matched the step's window
     if step.request:
         asked = started.get(step.id)
         return "asked_early" if asked is None or move["t"] < asked else "asked_elsewhere"
-    return "own_here" if here else "own_elsewhere"
+    return "own_here" if step.destination == move["destination"] else "own_elsewhere"
 
 
 def tasks_by_digest(paths: Iterable[Path]) -> dict[str, Task]:
-    """The task files among ``paths`` that load, by the SHA-256 of their bytes (a broken file
-    is left out: no row ran it as it is)."""
+    """The task files among ``paths`` that load, by the SHA-256 ``evaluate`` records of a row's
+    task file (:func:`~hri_demo.harness.batch.file_digest`; a broken file is left out: no row
+    ran it as it is)."""
     out = {}
     for path in paths:
         try:
             task = load_task(path)
         except TaskFileError:
             continue
-        out[hashlib.sha256(path.read_bytes()).hexdigest()] = task
+        out[file_digest(path)] = task
     return out
 
 
