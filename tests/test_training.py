@@ -395,6 +395,48 @@ def test_results_refuse_a_retrain_of_another_recipe_or_a_seed_twice(
     assert not (tmp_path / "r.md").exists()
 
 
+def _adapted(trained, path, seed, **changes):
+    """A copy of ``trained`` that says ``train --adapt --seed SEED`` wrote it (and ``changes``)."""
+    blob = torch.load(trained, map_location="cpu", weights_only=True)
+    options = {"episodes": 8, "replay": 4, "threads": 1, "seed": seed, **changes}
+    blob["extra"] |= {"adapt_options": options, "adapted_tasks": ["gen_001_lunch"]}
+    torch.save(blob, path)
+    return path
+
+
+def test_results_tell_adapt_seeds_of_one_base_file_apart(data, trained, tea_rows, tmp_path, capsys):
+    """Files ``train --adapt`` wrote from one base differ in their adapt ``--seed``: those are
+    the retrains (the base's training seed is the same for each), and an adapt of other
+    options, or a file that was not adapted, is another recipe."""
+    shipped = _adapted(trained, tmp_path / "shipped.pt", 0)
+    files = [_adapted(trained, tmp_path / f"a{s}.pt", s, threads=2) for s in (1, 2)]
+    rows = {"eval": [{**tea_rows[0], "policy": "vilingmmt"}, tea_rows[1]]}
+    rows["retrains"] = [{**tea_rows[0], "policy": f"vilingmmt={f}"} for f in files]
+    for name, mine in rows.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in mine))
+    args = ["--eval", str(tmp_path / "eval"), "--checkpoint", str(shipped), "--data", str(data)]
+    out, retrains = tmp_path / "r.md", ["--retrains", str(tmp_path / "retrains")]
+    assert results([*args, "--out", str(out), *retrains]) == 0
+    text = out.read_text()
+    assert "proactive F1, mean of 3 adapt seeds (sd 0.000)" in text  # the same weights
+    assert "## How much a retrain varies (adapt seeds)" in text
+    assert [r["seed"] for r in json.loads(out.with_suffix(".json").read_text())["retrains"]] == [
+        0,
+        1,
+        2,
+    ]
+    for write, message in (
+        (lambda: _adapted(trained, files[0], 1, episodes=16), "adapt 'episodes' differs from"),
+        (lambda: shutil.copy(trained, files[0]), "not written by train --adapt, as"),
+    ):
+        write()
+        with pytest.raises(SystemExit) as exit_:
+            results([*args, "--out", str(tmp_path / "x.md"), *retrains])
+        err = capsys.readouterr().err.splitlines()[-1]
+        assert exit_.value.code == 2 and message in err and str(files[0]) in err, err
+
+
 def test_stage_one_runs_on_randomised_frames(data, trained):
     """``--config default``'s detector trains on randomised frames and boxes."""
 
@@ -812,6 +854,21 @@ def test_adapting_again_with_the_same_command_leaves_the_file_or_resumes_to_its_
             out.write_bytes(written)
 
 
+def test_adapt_ships_the_compact_copy_of_what_it_adapted(adapted, tmp_path, capsys):
+    _, _, out, args = adapted
+    shipped = tmp_path / "policies" / "vilingmmt.pt"
+    shipped.parent.mkdir()
+    assert train([*args, "--ship", str(shipped)]) == 0  # done already: shipped all the same
+    said = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert said[-1] == {"shipped": str(shipped), "bytes": shipped.stat().st_size}
+    (model, blob), (_, full) = load_checkpoint(shipped), load_checkpoint(out)
+    assert blob["extra"] == full["extra"] and blob["vocab"] == full["vocab"]
+    assert all(
+        v.dtype == torch.float16 for v in blob["state_dict"].values() if v.is_floating_point()
+    )
+    assert len(load_members(model, blob)) == len(load_members(*load_checkpoint(out)))
+
+
 def test_adapting_with_other_flags_onto_a_finished_file_writes_it_again(adapted, tmp_path):
     _, _, out, args = adapted
     other = tmp_path / "again.pt"
@@ -946,6 +1003,7 @@ def test_adapting_an_ensemble_side_by_side_gives_the_weights_of_one_thread_in_tu
         (["--adapt", "CKPT", "--tasks", "library:unseen", "--out", "o.pt"], "(unseen)"),
         (["--adapt", "CKPT", "--tasks", "library:test", "--out", "o.pt"], "library:unseen)"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "."], "is a folder"),
+        (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--ship", "."], "--ship .:"),
         (["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--seed", "-1"], "--seed"),
         (
             ["--adapt", "CKPT", "--tasks", "make_tea", "--out", "o.pt", "--episodes", "0"],

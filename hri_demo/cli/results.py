@@ -81,10 +81,15 @@ def targets_table(summary: dict, retrains: list[dict] | None = None) -> list[str
             values = [measure(r["summary"].get(split, {}), key) for r in retrains or ()]
             if policy == "vilingmmt" and seeds > 1 and None not in values:
                 mean, sd = _mean_sd(values)
-                over = f"{label}, mean of {seeds} training seeds (sd {sd:.3f})"
+                over = f"{label}, mean of {seeds} {_seeds_word(retrains)} (sd {sd:.3f})"
                 rows.append((over, policy, mean))
             out += [_target_row(split, *r, sense, threshold) for r in rows]
     return out
+
+
+def _seeds_word(retrains: list[dict]) -> str:
+    """What the retrains' seeds are: an adapt's (one base file) or the whole training's."""
+    return "adapt seeds" if retrains[0].get("adapted") else "training seeds"
 
 
 def _target_row(split, label, policy, value, sense, threshold) -> str:
@@ -100,6 +105,29 @@ def _recipe(blob: dict) -> dict:
     return (blob.get("extra") or {}).get("train_config", {})
 
 
+#: ``adapt_options`` fields that do not change what an adapt learns (how many processes ran it)
+#: or that tell its retrains apart (the seed).
+_NOT_RECIPE = ("seed", "threads", "workers")
+
+
+def _adapt(blob: dict) -> dict | None:
+    """A ``train --adapt`` file's adapt recipe (its options but the seed, and the tasks it was
+    taught); ``None`` for a file ``train`` wrote."""
+    extra = blob.get("extra") or {}
+    if "adapt_options" not in extra:
+        return None
+    options = {k: v for k, v in extra["adapt_options"].items() if k not in _NOT_RECIPE}
+    return {**options, "tasks": list(extra.get("adapted_tasks", ()))}
+
+
+def _seed(blob: dict) -> int | None:
+    """The seed that tells a file from its retrains: an adapted file's ``--seed`` (its base is
+    the same file for each), else its training seed."""
+    if _adapt(blob) is not None:
+        return blob["extra"]["adapt_options"].get("seed")
+    return _recipe(blob).get("seed")
+
+
 def retrain_runs(
     folder: Path, rows: list[dict], summary: dict, shipped: dict, checkpoint: Path
 ) -> list[dict]:
@@ -112,23 +140,36 @@ def retrain_runs(
     flag = f"--retrains {folder}"
     theirs = latest_rows(evaluation_or_fail(folder, "--retrains"))
 
-    recipe = dict(_recipe(shipped), seed=None)
-    runs = [
-        {"policy": "vilingmmt", "file": shown(checkpoint), "seed": _recipe(shipped).get("seed")}
-    ]
+    recipe, adapt = dict(_recipe(shipped), seed=None), _adapt(shipped)
+    if adapt is not None:  # the adapts' seeds vary; the base file's training seed does not
+        recipe["seed"] = _recipe(shipped).get("seed")
+    runs = [{"policy": "vilingmmt", "file": shown(checkpoint), "seed": _seed(shipped)}]
     for policy in sorted({r["policy"] for r in theirs} - {"none"}):  # none: evaluate's baseline
         base, _, path = policy.partition("=")
         if base != "vilingmmt" or not path or ":" in path:
             fail(f"{flag}: policy {policy!r} is not vilingmmt=FILE (a retrain of the shipped file)")
         _, blob = checkpoint_or_fail(Path(path), "--retrains")
-        config = dict(_recipe(blob), seed=None)
+        config = dict(_recipe(blob), seed=None if adapt is None else _recipe(blob).get("seed"))
         if not same_recipe(recipe, config):
             differ = sorted(
                 k for k in recipe.keys() | config.keys() if recipe.get(k) != config.get(k)
             )
             field = f"train_config {differ[0]!r}" if differ else "train_config"
             fail(f"{flag}: {path}: {field} differs from {checkpoint}'s recipe")
-        seed = _recipe(blob).get("seed")
+        theirs_adapt = _adapt(blob)
+        if (theirs_adapt is None) != (adapt is None):
+            was = (
+                "not written by train --adapt, as" if adapt else "written by train --adapt, not as"
+            )
+            fail(f"{flag}: {path}: {was} {checkpoint} is")
+        if adapt is not None and json.dumps(theirs_adapt, sort_keys=True) != json.dumps(
+            adapt, sort_keys=True
+        ):
+            key = min(
+                k for k in adapt.keys() | theirs_adapt.keys() if adapt.get(k) != theirs_adapt.get(k)
+            )
+            fail(f"{flag}: {path}: adapt {key!r} differs from {checkpoint}'s recipe")
+        seed = _seed(blob)
         twin = next((r["file"] for r in runs if r["seed"] == seed), None)
         if twin is not None:
             fail(f"{flag}: {path} has training seed {seed}, as {twin} does")
@@ -136,6 +177,8 @@ def retrain_runs(
             if _episodes(theirs, split, policy) != _episodes(rows, split):
                 fail(f"{flag}: {policy} ran other {split} episodes than vilingmmt in --eval")
         runs.append({"policy": policy, "file": path, "seed": seed})
+    for run in runs:
+        run["adapted"] = adapt is not None
     ran = sorted({r["split"] for r in theirs})
     by_policy = summarize(theirs)
     for run in runs:
@@ -204,14 +247,9 @@ def commands(rows: list[dict], args, retrains: list[dict] | None = None) -> list
     ``retrains`` the one that evaluated them."""
     evaluate = _evaluates(rows, args.eval)
     if retrains:
-        tasks = sorted({t for s in retrains[0]["summary"] for t, _ in _episodes(rows, s)})
-        indices = sorted({i for s in retrains[0]["summary"] for _, i in _episodes(rows, s)})
-        evaluate.append(
-            f"python -m hri_demo.evaluate --tasks {','.join(tasks)} --policies "
-            + ",".join(r["policy"] for r in retrains[1:])
-            + f" --seeds {_span(indices)} --split {','.join(retrains[0]['summary'])}"
-            f" --out {args.retrains}"
-        )
+        splits, theirs = retrains[0]["summary"], [r["policy"] for r in retrains[1:]]
+        mine = [r for r in rows if r["policy"] == "vilingmmt" and r["split"] in splits]
+        evaluate += _evaluates([dict(r, policy=p) for r in mine for p in theirs], args.retrains)
     also = f" --retrains {args.retrains}" if retrains else ""
     if args.out != default_out(args.eval):
         also += f" --out {shown(args.out)}"
@@ -261,11 +299,15 @@ def _evaluates(rows: list[dict], folder: Path) -> list[str]:
 
 def _spread_section(retrains: list[dict]) -> list[str]:
     files = ", ".join(f"seed {r['seed']}: `{r['file']}`" for r in retrains)
+    if retrains[0].get("adapted"):
+        how = f"The shipped file's adapt run with {len(retrains)} seeds on one base file and"
+    else:
+        how = f"The shipped file's recipe trained with {len(retrains)} seeds on"
     return [
-        "## How much a retrain varies (training seeds)",
+        f"## How much a retrain varies ({_seeds_word(retrains)})",
         "",
-        f"The shipped file's recipe trained with {len(retrains)} seeds on the same data, each"
-        f" evaluated on the shipped file's episodes ({files}); sd over the seeds.",
+        f"{how} the same data, each evaluated on the shipped file's episodes ({files}); sd over"
+        " the seeds.",
         "",
         *spread_lines(retrains),
         "",

@@ -43,7 +43,7 @@ def parser() -> ArgumentParser:
         const="",
         metavar="FILE",
         help="also write the compact (float16) copy, by default to policies/NAME.pt (the shipped"
-        " checkpoint)",
+        " checkpoint; with --adapt, NAME is the base file's: vilingmmt or vilingmmt_nograph)",
     )
     _stage_flags(ap)
     _adapt_flags(ap)
@@ -145,7 +145,6 @@ RECIPE_FLAGS = (
     "detector_only",
     "dagger",
     "members_in_turn",
-    "ship",
 )
 
 
@@ -197,10 +196,15 @@ def adapt_main(args) -> int:
     given = [f for f in RECIPE_FLAGS if getattr(args, f) not in (None, False, [])]
     if given:
         fail(f"--adapt: --{given[0].replace('_', '-')} does not go with it (it keeps the recipe)")
-    checkpoint_or_fail(args.adapt, "--adapt")
+    base, _ = checkpoint_or_fail(args.adapt, "--adapt")
     tasks = resolve_tasks(args.tasks, scan_tasks(), "--tasks")
     trainable_or_fail(tasks, "--tasks")
     file_or_fail(args.out, "--out")
+    shipped = None
+    if args.ship is not None:  # the adapted file's compact copy, as the base's name by default
+        name = "vilingmmt" if base.config.use_graph else "vilingmmt_nograph"
+        shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
+        file_or_fail(shipped, "--ship")
     options = AdaptOptions(
         episodes=args.episodes,
         replay=args.replay,
@@ -222,7 +226,7 @@ def adapt_main(args) -> int:
                 file=sys.stderr,
             )
             print(json.dumps({"adapted": str(args.out), "tasks": tasks}))
-            return 0
+            return _ship_adapted(args.out, shipped)
         print(
             f"train --adapt: teaching {args.adapt} {listed(tasks)}: {options.episodes} new"
             f" episodes, {options.replay} replayed, {detector}{options.epochs} epochs a member,"
@@ -234,4 +238,14 @@ def adapt_main(args) -> int:
     except HriError as err:
         fail(str(err))
     print(json.dumps({"adapted": str(out), "tasks": tasks}))
+    return _ship_adapted(out, shipped)
+
+
+def _ship_adapted(out: Path, shipped: Path | None) -> int:
+    """``--ship`` after ``--adapt``: the compact copy of the adapted ``out``."""
+    if shipped is not None:
+        try:
+            print(json.dumps({"shipped": str(shipped), "bytes": ship(out, shipped)}))
+        except HriError as err:
+            fail(str(err))
     return 0
