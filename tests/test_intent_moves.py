@@ -10,9 +10,12 @@ from hri_demo.model.suggestion import ParsedOutput
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import make_policy
-from hri_demo.policies.requests import asked
+from hri_demo.policies.requests import asked, parse_request, sentences
+from hri_demo.scoring.splits import LIBRARY_DIR
+from hri_demo.tasks.loader import load_tasks
 from hri_demo.training.moves import merged, unasked_moves
 from hri_demo.vocab.actions import Move
+from hri_demo.vocab.paths import ROOT, TASKS_DIR
 
 CUP, MUG, MILK = (
     Move("cup", "counter_left"),
@@ -99,12 +102,44 @@ def test_a_move_outside_the_table_waits_until_the_person_asks_for_it(with_table,
 
 
 def test_a_checkpoint_without_a_table_decides_as_before_and_refuses_intent_moves_1(tmp_path, tasks):
-    assert make_policy("vilingmmt").moves_of is None  # the shipped pair holds no table
-    with pytest.raises(UnknownPolicyError, match="holds no intent_moves table"):
-        make_policy("vilingmmt:intent_moves=1")
+    assert make_policy("vilingmmt").moves_of is not None  # the shipped pair holds a table
+    assert make_policy("vilingmmt:intent_moves=0").moves_of is None
     blob = torch.load(CHECKPOINTS["vilingmmt"], weights_only=True)
+    del blob["extra"]["intent_moves"]
+    torch.save(blob, tmp_path / "none.pt")
+    assert make_policy(f"vilingmmt={tmp_path / 'none.pt'}").moves_of is None
+    with pytest.raises(UnknownPolicyError, match="holds no intent_moves table"):
+        make_policy(f"vilingmmt={tmp_path / 'none.pt'}:intent_moves=1")
     for bad in ({"making tea": [["cup"]]}, {"making tea": [["teapot", "tray"]]}, ["cup"]):
         blob["extra"]["intent_moves"] = bad
         torch.save(blob, tmp_path / "bad.pt")
         with pytest.raises(UnknownPolicyError, match="intent_moves table is not"):
             make_policy(f"vilingmmt={tmp_path / 'bad.pt'}")
+
+
+def test_a_request_with_slips_is_read_as_the_model_reads_its_words(with_table, tasks):
+    """Speech noise in a request ("mlik", "rihgt") does not hold its move back: the sentence is
+    also read word by word as the model reads it (``typo_words``); with every reader off, not."""
+    ask = "Tea. Could you put the mlik on the rihgt coutner?"
+    assert _started(f"vilingmmt={with_table}:agree=1", [(MILK, ask)], tasks) == [MILK]
+    off = f"vilingmmt={with_table}:agree=1+near_words=0+stem_words=0"
+    assert _started(off, [(MILK, ask)], tasks) == [None]
+
+
+def test_read_word_by_word_no_clean_sentence_asks_for_another_move():
+    """Every sentence the shipped tasks, the library and the examples say, read as the model
+    reads its words, asks for no move it does not ask for as said: on clean speech the rule
+    decides as the sentence alone does (the held-out clean splits' figures stand)."""
+    policy = make_policy("vilingmmt")
+    said = set()
+    for folder in (TASKS_DIR, LIBRARY_DIR, ROOT / "examples" / "tasks"):
+        for task in load_tasks(folder).values():
+            for step in task.steps:
+                for u in (*step.utterances, *step.test_utterances, *step.val_utterances):
+                    said.update(sentences(u))
+    assert len(said) > 500
+    for sentence in said:
+        as_said = parse_request(sentence, markers=False)
+        ids = policy.vocab.encode(sentence, policy.stem_words, policy.near)
+        read = parse_request(" ".join(policy.vocab.words[i] for i in ids), markers=False)
+        assert read in (None, as_said), sentence

@@ -22,7 +22,9 @@ RESULTS_JSON = ROOT / "docs" / "results.json"
 TABLE_HEADER = "| policy | split | F1 | BLEU-4 | completed | speedup |"
 #: the table's number columns and the docs/results.json summary field each one shows
 COLUMNS = {"F1": "f1", "BLEU-4": "bleu4", "completed": "completion_rate", "speedup": "mean_speedup"}
-TABLE_ROWS = {(p, s) for p in ("vilingmmt", "vilingmmt_nograph") for s in ("test", "shifted")}
+TABLE_ROWS = {
+    (p, s) for p in ("vilingmmt", "vilingmmt_nograph") for s in ("test", "shifted", "unseen")
+}
 
 
 def cells(line: str) -> list[str]:
@@ -61,11 +63,14 @@ def test_readme_performance_table_matches_docs_results_json():
 
 
 def test_readme_seed_spread_matches_docs_results_json():
-    """README's "Over N training seeds" line shows the mean ± sd of docs/results.json's retrains."""
+    """README's "Over N training (or adapt) seeds" line shows the mean ± sd of
+    docs/results.json's retrains on each split they ran."""
     runs = json.loads(RESULTS_JSON.read_text(encoding="utf-8"))["retrains"]
-    line = next(x for x in README.read_text(encoding="utf-8").splitlines() if "training seeds" in x)
-    assert line.startswith(f"Over {len(runs)} training seeds:")
-    for split, label in (("test", "test F1"), ("shifted", "shifted")):
+    start = f"Over {len(runs)} {'adapt' if runs[0].get('adapted') else 'training'} seeds"
+    line = next(x for x in README.read_text(encoding="utf-8").splitlines() if x.startswith("Over"))
+    assert line.startswith(start), line
+    splits = (("test", "test F1"), ("shifted", "shifted"), ("unseen", "unseen"))
+    for split, label in (s for s in splits if s[0] in runs[0]["summary"]):
         f1 = [r["summary"][split]["f1"] for r in runs]
         shown = f"{label} {statistics.fmean(f1):.3f} ± {statistics.stdev(f1):.3f}"
         assert shown in line

@@ -16,6 +16,7 @@ from hri_demo.harness.regression import RESULTS_JSON, compact_row, compare, reco
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.registry import DEFAULT_POLICY, policy_names
+from hri_demo.scoring.splits import TASK_SPLITS, library_files
 from hri_demo.training.recipes import CONFIGS, recipe_of, same_recipe
 
 MB = 1 << 20
@@ -59,6 +60,20 @@ def test_the_pair_shares_its_detector_and_its_dagger_round():
     mine, theirs = graph.detector.state_dict(), nograph.detector.state_dict()
     assert mine.keys() == theirs.keys()
     assert all(torch.equal(mine[k], theirs[k]) for k in mine)
+
+
+def test_the_pair_was_taught_the_library_train_tasks_only_alike():
+    """The shipped pair is the base recipe's taught the library's ``train`` tasks by one
+    ``train --adapt`` each, with the same flags: no ``val`` or ``unseen`` task (nor its seeds)
+    reached training, and each holds the table of moves its teacher made unasked."""
+    taught = {p.stem for p in library_files("train")}
+    held_out = {p.stem for split in TASK_SPLITS if split != "train" for p in library_files(split)}
+    extras = [load_checkpoint(path)[1]["extra"] for path in CHECKPOINTS.values()]
+    for extra in extras:
+        assert set(extra["adapted_tasks"]) == taught and not taught & held_out
+        assert extra["intent_moves"] and extra["adapt_options"]["replay"] > 0
+    assert extras[0]["adapt_options"] == extras[1]["adapt_options"]
+    assert extras[0]["intent_moves"] == extras[1]["intent_moves"]  # counted on the same episodes
 
 
 def test_run_make_tea_defaults_to_the_learned_policy(tmp_path):
@@ -145,7 +160,8 @@ def test_agree_starts_a_move_only_after_that_many_proposals_in_a_row(tasks):
     idle = [False] * len(proposals)
     for agree, expected in ((1, [cup, mug, None, None, None, None, None]),
                             (2, [None, None, mug, None, None, cup, None])):  # fmt: skip
-        moves = _moves_started(f"vilingmmt:agree={agree}", tasks, proposals, idle)
+        # intent_moves=0: the mug is no move of making tea; these tests are of agreeing alone
+        moves = _moves_started(f"vilingmmt:agree={agree}+intent_moves=0", tasks, proposals, idle)
         assert moves == expected
 
 
@@ -171,7 +187,7 @@ def test_while_busy_the_policy_tells_the_model_the_object_of_its_own_move(tasks)
     from hri_demo.policies.registry import make_policy
     from hri_demo.vocab.actions import Move
 
-    policy = make_policy("vilingmmt:agree=1")
+    policy = make_policy("vilingmmt:agree=1+intent_moves=0")  # the kettle: no move of tea's
     policy.reset(tasks["make_tea"], np.random.default_rng(0))
     proposals = iter([Move("cup", "counter_left"), None, None, Move("kettle", "stove"), None])
     seen = []
@@ -198,5 +214,6 @@ def test_with_busy_agrees_a_decision_while_the_robot_was_busy_counts_as_agreeing
     idle = [None] * 5
     for option, expected in (("busy_agrees=1", [*idle, cup, None, None, mug]),
                              ("busy_agrees=0", [*idle, None, None, None, mug])):  # fmt: skip
-        moves = _moves_started(f"vilingmmt:agree=2+{option}", tasks, proposals, busy)
+        name = f"vilingmmt:agree=2+{option}+intent_moves=0"  # the mug: no move of tea's
+        moves = _moves_started(name, tasks, proposals, busy)
         assert moves == expected, option

@@ -24,7 +24,7 @@ from hri_demo.model.vocabulary import Vocabulary
 from hri_demo.model.word_neighbours import NearestWords, dictionary
 from hri_demo.policies.base import Attention, Decision, Policy
 from hri_demo.policies.options import LEARNED_NAMES, count_range, in_count_range
-from hri_demo.policies.requests import asked
+from hri_demo.policies.requests import asked, sentences
 from hri_demo.vocab.actions import Move
 from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
 from hri_demo.vocab.errors import CheckpointError
@@ -76,8 +76,8 @@ class ViLingPolicy(Policy):
       (:mod:`hri_demo.training.moves`: what its teacher did unasked under each intent) holds it
       under the model's own intent, or when the last sentence asks for it (object and place,
       :func:`hri_demo.policies.requests.asked`). On by default for a checkpoint that holds the
-      table (``train`` and ``train --adapt`` write one); the shipped pair, trained before it,
-      holds none and decides without it; ``intent_moves=1`` with no table is an error.
+      table (``train`` and ``train --adapt`` write one; the shipped pair holds its library
+      adapt's); a file without one decides without it; ``intent_moves=1`` there is an error.
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
@@ -178,6 +178,16 @@ class ViLingPolicy(Policy):
         """The words the policy reads of ``utterances``: without disfluencies (``clean_speech``)."""
         return without_disfluencies(utterances) if self.clean_speech else utterances
 
+    def asks_for(self, move: Move, utterances: str) -> bool:
+        """Whether the last sentence the policy hears asks for ``move`` (:func:`asked`): as said,
+        or with each word read as the model reads it (a slip, a stem, a neighbour: "mlik" milk)."""
+        heard = self.heard(utterances)
+        if asked(move, heard):
+            return True
+        said = sentences(heard)
+        ids = self.vocab.encode(said[-1], self.stem_words, self.near) if said else []
+        return bool(ids) and asked(move, " ".join(self.vocab.words[i] for i in ids))
+
     def read(self, utterances: str) -> list[int]:
         """The vocabulary ids the policy reads ``utterances`` as (all of them, unlimited)."""
         return self.vocab.encode(self.heard(utterances), self.stem_words, self.near)
@@ -235,8 +245,8 @@ class ViLingPolicy(Policy):
         if self.intent_first and not out.intent:
             move = None
         if move is not None and self.moves_of is not None:
-            if move not in self.moves_of.get(out.intent, ()) and not asked(
-                move, self.heard(observation["utterances"])
+            if move not in self.moves_of.get(out.intent, ()) and not self.asks_for(
+                move, observation["utterances"]
             ):
                 move = None
         entry = BUSY if busy and self.busy_agrees else move
