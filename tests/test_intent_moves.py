@@ -140,6 +140,5 @@ def test_read_word_by_word_no_clean_sentence_asks_for_another_move():
     assert len(said) > 500
     for sentence in said:
         as_said = parse_request(sentence, markers=False)
-        ids = policy.vocab.encode(sentence, policy.stem_words, policy.near)
-        read = parse_request(" ".join(policy.vocab.words[i] for i in ids), markers=False)
+        read = parse_request(policy.words_read(sentence), markers=False)
         assert read in (None, as_said), sentence

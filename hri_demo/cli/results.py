@@ -28,6 +28,7 @@ from hri_demo.harness.summary import latest_rows, summarize, to_markdown
 from hri_demo.policies.options import LEARNED_NAMES
 from hri_demo.scoring.splits import LIBRARY_DIR, UNSEEN_SPLITS, split_task_files
 from hri_demo.tasks.loader import task_names
+from hri_demo.training.adapt import HOW_FAST
 from hri_demo.training.detection import detector_map
 from hri_demo.training.recipes import same_recipe
 from hri_demo.vocab.paths import POLICIES_DIR, RUNS_DIR, shown
@@ -107,7 +108,7 @@ def _recipe(blob: dict) -> dict:
 
 #: ``adapt_options`` fields that do not change what an adapt learns (how many processes ran it)
 #: or that tell its retrains apart (the seed).
-_NOT_RECIPE = ("seed", "threads", "workers")
+_NOT_RECIPE = ("seed", *HOW_FAST)
 
 
 def _adapt(blob: dict) -> dict | None:
@@ -118,6 +119,21 @@ def _adapt(blob: dict) -> dict | None:
         return None
     options = {k: v for k, v in extra["adapt_options"].items() if k not in _NOT_RECIPE}
     return {**options, "tasks": list(extra.get("adapted_tasks", ()))}
+
+
+def _compared(blob: dict, adapted: bool) -> dict:
+    """The training config retrains must share: without its seed, unless they are adapts of one
+    base file (whose training seed each holds)."""
+    return _recipe(blob) if adapted else dict(_recipe(blob), seed=None)
+
+
+def _differing(a: dict, b: dict) -> list[str]:
+    """The fields whose values differ between ``a`` and ``b`` (tuples and lists alike), sorted."""
+
+    def text(d: dict, key: str) -> str:
+        return json.dumps(d.get(key), sort_keys=True)
+
+    return sorted(k for k in a.keys() | b.keys() if text(a, k) != text(b, k))
 
 
 def _seed(blob: dict) -> int | None:
@@ -140,20 +156,17 @@ def retrain_runs(
     flag = f"--retrains {folder}"
     theirs = latest_rows(evaluation_or_fail(folder, "--retrains"))
 
-    recipe, adapt = dict(_recipe(shipped), seed=None), _adapt(shipped)
-    if adapt is not None:  # the adapts' seeds vary; the base file's training seed does not
-        recipe["seed"] = _recipe(shipped).get("seed")
+    adapt = _adapt(shipped)
+    recipe = _compared(shipped, adapt is not None)
     runs = [{"policy": "vilingmmt", "file": shown(checkpoint), "seed": _seed(shipped)}]
     for policy in sorted({r["policy"] for r in theirs} - {"none"}):  # none: evaluate's baseline
         base, _, path = policy.partition("=")
         if base != "vilingmmt" or not path or ":" in path:
             fail(f"{flag}: policy {policy!r} is not vilingmmt=FILE (a retrain of the shipped file)")
         _, blob = checkpoint_or_fail(Path(path), "--retrains")
-        config = dict(_recipe(blob), seed=None if adapt is None else _recipe(blob).get("seed"))
+        config = _compared(blob, adapt is not None)
         if not same_recipe(recipe, config):
-            differ = sorted(
-                k for k in recipe.keys() | config.keys() if recipe.get(k) != config.get(k)
-            )
+            differ = _differing(recipe, config)
             field = f"train_config {differ[0]!r}" if differ else "train_config"
             fail(f"{flag}: {path}: {field} differs from {checkpoint}'s recipe")
         theirs_adapt = _adapt(blob)
@@ -162,13 +175,8 @@ def retrain_runs(
                 "not written by train --adapt, as" if adapt else "written by train --adapt, not as"
             )
             fail(f"{flag}: {path}: {was} {checkpoint} is")
-        if adapt is not None and json.dumps(theirs_adapt, sort_keys=True) != json.dumps(
-            adapt, sort_keys=True
-        ):
-            key = min(
-                k for k in adapt.keys() | theirs_adapt.keys() if adapt.get(k) != theirs_adapt.get(k)
-            )
-            fail(f"{flag}: {path}: adapt {key!r} differs from {checkpoint}'s recipe")
+        if adapt is not None and (differ := _differing(adapt, theirs_adapt)):
+            fail(f"{flag}: {path}: adapt {differ[0]!r} differs from {checkpoint}'s recipe")
         seed = _seed(blob)
         twin = next((r["file"] for r in runs if r["seed"] == seed), None)
         if twin is not None:

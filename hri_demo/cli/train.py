@@ -174,11 +174,25 @@ def main(argv=None) -> int:
     )
     try:
         train(args.data, out, options, tuple(args.dagger))
-        if args.ship is not None and not args.detector_only:
-            shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
-            print(json.dumps({"shipped": str(shipped), "bytes": ship(out, shipped)}))
     except HriError as err:
         fail(str(err))
+    if args.ship is not None and not args.detector_only:
+        return _ship_copy(out, shipped_path(args.ship, name))
+    return 0
+
+
+def shipped_path(ship_arg: str, name: str) -> Path:
+    """Where ``--ship [FILE]`` writes the compact copy: FILE, else ``policies/NAME.pt``."""
+    return Path(ship_arg) if ship_arg else POLICIES_DIR / f"{name}.pt"
+
+
+def _ship_copy(out: Path, shipped: Path | None) -> int:
+    """``--ship``: the compact copy of the trained or adapted ``out`` (none: nothing to do)."""
+    if shipped is not None:
+        try:
+            print(json.dumps({"shipped": str(shipped), "bytes": ship(out, shipped)}))
+        except HriError as err:
+            fail(str(err))
     return 0
 
 
@@ -203,8 +217,7 @@ def adapt_main(args) -> int:
     shipped = None
     if args.ship is not None:  # the adapted file's compact copy, as the base's name by default
         name = "vilingmmt" if base.config.use_graph else "vilingmmt_nograph"
-        shipped = Path(args.ship) if args.ship else POLICIES_DIR / f"{name}.pt"
-        file_or_fail(shipped, "--ship")
+        shipped = file_or_fail(shipped_path(args.ship, name), "--ship")
     options = AdaptOptions(
         episodes=args.episodes,
         replay=args.replay,
@@ -226,7 +239,7 @@ def adapt_main(args) -> int:
                 file=sys.stderr,
             )
             print(json.dumps({"adapted": str(args.out), "tasks": tasks}))
-            return _ship_adapted(args.out, shipped)
+            return _ship_copy(args.out, shipped)
         print(
             f"train --adapt: teaching {args.adapt} {listed(tasks)}: {options.episodes} new"
             f" episodes, {options.replay} replayed, {detector}{options.epochs} epochs a member,"
@@ -238,14 +251,4 @@ def adapt_main(args) -> int:
     except HriError as err:
         fail(str(err))
     print(json.dumps({"adapted": str(out), "tasks": tasks}))
-    return _ship_adapted(out, shipped)
-
-
-def _ship_adapted(out: Path, shipped: Path | None) -> int:
-    """``--ship`` after ``--adapt``: the compact copy of the adapted ``out``."""
-    if shipped is not None:
-        try:
-            print(json.dumps({"shipped": str(shipped), "bytes": ship(out, shipped)}))
-        except HriError as err:
-            fail(str(err))
-    return 0
+    return _ship_copy(out, shipped)

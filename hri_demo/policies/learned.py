@@ -180,13 +180,15 @@ class ViLingPolicy(Policy):
 
     def asks_for(self, move: Move, utterances: str) -> bool:
         """Whether the last sentence the policy hears asks for ``move`` (:func:`asked`): as said,
-        or with each word read as the model reads it (a slip, a stem, a neighbour: "mlik" milk)."""
-        heard = self.heard(utterances)
-        if asked(move, heard):
-            return True
-        said = sentences(heard)
-        ids = self.vocab.encode(said[-1], self.stem_words, self.near) if said else []
-        return bool(ids) and asked(move, " ".join(self.vocab.words[i] for i in ids))
+        or as :meth:`words_read` (a slip, a stem, a neighbour: "mlik" as milk)."""
+        said = sentences(self.heard(utterances))
+        return bool(said) and (asked(move, said[-1]) or asked(move, self.words_read(said[-1])))
+
+    def words_read(self, text: str) -> str:
+        """``text`` as the vocabulary words the model reads it as, each word as :meth:`read`
+        reads it (``<unk>`` where none passes)."""
+        ids = self.vocab.encode(text, self.stem_words, self.near)
+        return " ".join(self.vocab.words[i] for i in ids)
 
     def read(self, utterances: str) -> list[int]:
         """The vocabulary ids the policy reads ``utterances`` as (all of them, unlimited)."""

@@ -138,7 +138,7 @@ def adapt(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions =
 
 
 #: options that do not change the weights (side by side or in turn, the same episodes)
-_HOW_FAST = ("threads", "workers")
+HOW_FAST = ("threads", "workers")
 
 
 def already_adapted(checkpoint: Path, tasks: list[str], out: Path, options: AdaptOptions) -> bool:
@@ -151,7 +151,7 @@ def already_adapted(checkpoint: Path, tasks: list[str], out: Path, options: Adap
     except CHECKPOINT_ERRORS:
         return False
     done, asked = dict(extra.get("adapt_options") or {}), asdict(options)
-    for key in _HOW_FAST:
+    for key in HOW_FAST:
         done.pop(key, None)
         asked.pop(key)
     return (
