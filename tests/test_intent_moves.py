@@ -119,10 +119,11 @@ def test_a_checkpoint_without_a_table_decides_as_before_and_refuses_intent_moves
 
 def test_a_request_with_slips_is_read_as_the_model_reads_its_words(with_table, tasks):
     """Speech noise in a request ("mlik", "rihgt") does not hold its move back: the sentence is
-    also read word by word as the model reads it (``typo_words``); with every reader off, not."""
+    also read word by word as the model reads it (``typo_words``); with every reader off (and
+    ``requests_first``, which reads typing slips itself), not."""
     ask = "Tea. Could you put the mlik on the rihgt coutner?"
     assert _started(f"vilingmmt={with_table}:agree=1", [(MILK, ask)], tasks) == [MILK]
-    off = f"vilingmmt={with_table}:agree=1+near_words=0+stem_words=0"
+    off = f"vilingmmt={with_table}:agree=1+near_words=0+stem_words=0+requests_first=0"
     assert _started(off, [(MILK, ask)], tasks) == [None]
 
 

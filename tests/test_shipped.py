@@ -134,6 +134,8 @@ def test_decision_rules_can_be_switched_by_name():
     assert make_policy("vilingmmt").agree == 2 and make_policy("vilingmmt:agree=3").agree == 3
     assert make_policy("vilingmmt").busy_agrees  # the defaults chosen on val
     assert not make_policy("vilingmmt:busy_agrees=0").busy_agrees
+    assert make_policy("vilingmmt").requests_first  # chosen on the val splits
+    assert not make_policy("vilingmmt:requests_first=0").requests_first
     with pytest.raises(UnknownPolicyError, match="policy option 'agree=0'"):
         make_policy("vilingmmt:agree=0")
     assert make_policy("vilingmmt:agree=150").agree == 150  # a count: no upper bound

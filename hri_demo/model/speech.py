@@ -1,7 +1,7 @@
 """Reading speech as a speech-to-text engine writes it: disfluencies left out, misspelt words read
 as the word they are one slip away from.
 
-Two rules of the learned policy's word reading (``hri_demo.policies.learned``), both general
+Three rules of the learned policy's word reading (``hri_demo.policies.learned``), all general
 knowledge of spoken English and of typing, not of our tasks or of the harness's noise:
 
 * :func:`without_disfluencies` leaves out filled pauses (:data:`FILLED_PAUSES`: "um", "uh",
@@ -21,12 +21,17 @@ knowledge of spoken English and of typing, not of our tasks or of the harness's 
   :data:`MIN_LETTERS` letters, and a slip is never read as an opposite or without its negation
   (``word_neighbours.may_read_as``); unlike a neighbour in meaning it may be read as a place word
   ("snik" -> "sink").
+* :func:`typing_slip_of` reads a word of an explicit request as the one vocabulary word it is one
+  slip of the finger from (a neighbouring key on a QWERTY keyboard, a letter left out or
+  doubled, two letters swapped: "iam" -> "jam"). Only a request is read so, where the words must
+  name one object and one place, so a word English has may be read too ("eight" -> "right").
 """
 
 from __future__ import annotations
 
 from hri_demo.model.vocabulary import Vocabulary, porter_stem
 from hri_demo.model.word_neighbours import may_read_as
+from hri_demo.vocab.keyboard import KEYBOARD_NEIGHBOURS
 from hri_demo.vocab.text import tokenize
 
 #: Filled pauses: sounds a speaker makes while thinking, never a word of the request.
@@ -168,4 +173,28 @@ def _one_edit_away(word: str, candidates) -> str | None:
     """The one member of ``candidates`` (a set or a dict's keys) one edit from ``word``;
     ``None`` when there is none or more than one."""
     found = [c for c in one_edit(word) if c in candidates]
+    return found[0] if len(found) == 1 else None
+
+
+def typing_slips(word: str) -> set[str]:
+    """The words a typist who wrote ``word`` may have meant by one slip of the finger
+    (:data:`~hri_demo.vocab.keyboard.KEYBOARD_NEIGHBOURS`): a letter hit on a neighbouring key
+    ("iam" <- "jam"), a letter left out ("mil" <- "milk"), a letter doubled ("jamm" <- "jam") or
+    two neighbouring letters swapped ("mlik" <- "milk")."""
+    splits = [(word[:i], word[i:]) for i in range(len(word) + 1)]
+    out = {a + c + b[1:] for a, b in splits if b for c in KEYBOARD_NEIGHBOURS.get(b[0], "")}
+    out |= {a + c + b for a, b in splits for c in _LETTERS}
+    out |= {a + b[1:] for a, b in splits if len(b) > 1 and b[0] == b[1]}
+    out |= {a + b[1] + b[0] + b[2:] for a, b in splits if len(b) > 1}
+    out.discard(word)
+    return out
+
+
+def typing_slip_of(word: str, words) -> str | None:
+    """The one member of ``words`` (a set or a dict's keys) that ``word`` is one typing slip of
+    (:func:`typing_slips`), English word or not ("eight" <- "right"); ``None`` when there is none
+    or more than one, or ``word`` is shorter than :data:`MIN_LETTERS` letters."""
+    if len(word) < MIN_LETTERS:
+        return None
+    found = [w for w in typing_slips(word) if w in words]
     return found[0] if len(found) == 1 else None

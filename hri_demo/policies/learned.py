@@ -17,18 +17,19 @@ from hri_demo.model.decoder import greedy_decode
 from hri_demo.model.inputs import CLASSES, class_index, detections, utterance_ids
 from hri_demo.model.regions import motion_features
 from hri_demo.model.relation import CooccurrenceCounts, relation_matrix
-from hri_demo.model.speech import Misspellings, without_disfluencies
+from hri_demo.model.speech import Misspellings, typing_slip_of, without_disfluencies
 from hri_demo.model.suggestion import decode_words, parse_output
 from hri_demo.model.vilingmmt import load_checkpoint, load_members
 from hri_demo.model.vocabulary import Vocabulary
-from hri_demo.model.word_neighbours import NearestWords, dictionary
+from hri_demo.model.word_neighbours import NearestWords, dictionary, may_read_as
 from hri_demo.policies.base import Attention, Decision, Policy
 from hri_demo.policies.options import LEARNED_NAMES, count_range, in_count_range
-from hri_demo.policies.requests import asked, sentences
+from hri_demo.policies.requests import asked, has_request_words, parse_request, sentences
 from hri_demo.vocab.actions import Move
 from hri_demo.vocab.catalog import DESTINATIONS, OBJECTS
 from hri_demo.vocab.errors import CheckpointError
 from hri_demo.vocab.paths import POLICIES_DIR
+from hri_demo.vocab.text import tokenize
 
 #: Learned policies and the checkpoints they ship with (registered when the file exists).
 CHECKPOINTS = {name: POLICIES_DIR / f"{name}.pt" for name in LEARNED_NAMES}
@@ -58,9 +59,20 @@ def _known(move: Move) -> bool:
     return move.object in OBJECTS and move.destination in DESTINATIONS
 
 
+def _said_since(before: str, now: str) -> str:
+    """The words of the utterance text ``now`` that were not in ``before`` (the same text at the
+    previous decision; once the text outgrows its length limit its oldest words fall off)."""
+    if now.startswith(before):
+        return now[len(before) :]
+    tail = before[-100:]
+    at = now.rfind(tail) if tail else -1
+    return now[at + len(tail) :] if at >= 0 else now
+
+
 class ViLingPolicy(Policy):
     """The model's suggestion becomes the robot's move, with four rules on the model's own output
-    and memory (the model still decides every move; no rule reads the scene):
+    and memory, and one on the words heard (the model decides every move it makes unasked; no
+    rule reads the scene):
 
     * ``intent_first``: no move while the model's own intent says it is not yet clear what the
       person is doing (tasks share their openings, so a move before the cue is a guess);
@@ -77,7 +89,11 @@ class ViLingPolicy(Policy):
       under the model's own intent, or when the last sentence asks for it (object and place,
       :func:`hri_demo.policies.requests.asked`). On by default for a checkpoint that holds the
       table (``train`` and ``train --adapt`` write one; the shipped pair holds its library
-      adapt's); a file without one decides without it; ``intent_moves=1`` there is an error.
+      adapt's); a file without one decides without it; ``intent_moves=1`` there is an error;
+    * ``requests_first`` (on by default; chosen on the val splits, ``docs/decisions.md``): an
+      explicit request heard (:meth:`request_in`) is the robot's next move once it is idle, as
+      the ``reactive`` and ``handcrafted`` baselines do, before the model's own move; each
+      request once, and not when the policy started that move already.
 
     One option changes what the model reads: ``stem_words`` gives a word outside the vocabulary
     the id of a vocabulary word with the same Porter stem ("glasses" -> "glass") instead of
@@ -112,6 +128,7 @@ class ViLingPolicy(Policy):
         typo_words: bool = True,
         old_words: bool = True,
         intent_moves: bool | None = None,
+        requests_first: bool = True,
     ) -> None:
         counts = {"agree": agree, "near_words": near_words}
         for key, value in counts.items():  # the ranges the registry's option parser allows
@@ -119,6 +136,7 @@ class ViLingPolicy(Policy):
                 raise ValueError(f"{key} must be {count_range(key)}, got {value}")
         self.once_per_move, self.intent_first, self.agree = once_per_move, intent_first, agree
         self.busy_agrees, self.stem_words = busy_agrees, stem_words
+        self.requests_first = requests_first
         self.model, blob = load_checkpoint(checkpoint)
         self.members = load_members(self.model, blob)  # [model] or an ensemble on its detector
         fuse_batchnorm(self.model.detector)  # inference only from here on (shared by members)
@@ -145,6 +163,8 @@ class ViLingPolicy(Policy):
         self.previous: list[int] = []  # the last output's ids: the next decoding's draft
         self.proposed: list = []  # the moves the rules let through at the last decisions
         self.last_object: str | None = None  # object of the last move this policy started
+        self.text_read = ""  # the utterance text already read for requests
+        self.requests: list[Move] = []  # moves asked for and not yet started, oldest first
 
     @torch.no_grad()
     def describe(
@@ -183,6 +203,31 @@ class ViLingPolicy(Policy):
         or as :meth:`words_read` (a slip, a stem, a neighbour: "mlik" as milk)."""
         said = sentences(self.heard(utterances))
         return bool(said) and (asked(move, said[-1]) or asked(move, self.words_read(said[-1])))
+
+    def request_in(self, sentence: str) -> Move | None:
+        """The move an explicit request asks for: a request's words (:func:`has_request_words`)
+        as said or as :meth:`typed`, and one object and one place (:func:`parse_request`) as
+        said, as :meth:`words_read` or as :meth:`typed`; ``None`` when there is no such move.
+        (A neighbour in meaning makes no request: "if you could" reads "would you could".)"""
+        said = self.heard(sentence)
+        typed = self.typed(said)
+        if not (has_request_words(said) or has_request_words(typed)):
+            return None
+        for text in (said, self.words_read(said), typed):
+            if (move := parse_request(text, markers=False)) is not None:
+                return move
+        return None
+
+    def typed(self, text: str) -> str:
+        """``text`` with each word outside the vocabulary that is one typing slip of exactly one
+        vocabulary word (:func:`typing_slip_of`, English word or not: "the eight counter")
+        written as that word; never as an opposite or without its negation."""
+        out = []
+        for word in tokenize(text):
+            meant = None if word in self.vocab.ids else typing_slip_of(word, self.vocab.ids)
+            ok = meant is not None and may_read_as(word, meant, places=True)
+            out.append(meant if ok else word)
+        return " ".join(out)
 
     def words_read(self, text: str) -> str:
         """``text`` as the vocabulary words the model reads it as, each word as :meth:`read`
@@ -243,6 +288,12 @@ class ViLingPolicy(Policy):
         busy = bool(observation.get("robot_busy"))
         carrying = self.last_object if busy else None  # its own move, which it remembers
         out = self.describe(observation["image"], observation["utterances"], busy, carrying)
+        asked_for = self._requested(observation["utterances"], busy)
+        attention = self.attention if self.keep_attention else None
+        if asked_for is not None:
+            self.started.add(asked_for)
+            self.last_object = asked_for.object
+            return Decision(asked_for, out.description, out.intent, attention)
         move = None if busy else out.move
         if self.intent_first and not out.intent:
             move = None
@@ -262,5 +313,16 @@ class ViLingPolicy(Policy):
                 self.started.add(move)
         if move is not None:
             self.last_object = move.object
-        attention = self.attention if self.keep_attention else None
         return Decision(move, out.description, out.intent, attention)
+
+    def _requested(self, utterances: str, busy: bool) -> Move | None:
+        """With ``requests_first``: the oldest move asked for (:meth:`request_in`, in the words
+        said since the last decision, each sentence read once: speech-to-text may drop the
+        full stop between two utterances) and not yet started, once the robot is idle."""
+        if not self.requests_first:
+            return None
+        new = _said_since(self.text_read, utterances)
+        self.text_read = utterances
+        self.requests += [m for s in sentences(new) if (m := self.request_in(s))]
+        self.requests = [m for m in self.requests if m not in self.started]
+        return None if busy or not self.requests else self.requests.pop(0)

@@ -24,6 +24,7 @@ LEARNED_OPTIONS = (
     "typo_words",
     "old_words",
     "intent_moves",
+    "requests_first",
 )
 #: name -> (smallest, largest or None): agree is a count of decisions, near_words a percentage
 LEARNED_COUNTS: dict[str, tuple[int, int | None]] = {

@@ -14,7 +14,7 @@ from hri_demo.vocab.actions import Move
 from hri_demo.vocab.catalog import OBJECTS
 from hri_demo.vocab.text import tokenize
 
-REQUEST_MARKERS = ("could you", "can you", "would you", "please")
+REQUEST_MARKERS = ("could you", "can you", "would you", "please", "ask you")
 PLACE_PHRASES = {
     "sink": ("sink",),
     "stove": ("stove", "hob"),
@@ -29,12 +29,18 @@ def _contains(words: str, phrase: str) -> bool:
     return f" {phrase} " in f" {words} "
 
 
+def has_request_words(sentence: str) -> bool:
+    """Whether ``sentence`` holds one of :data:`REQUEST_MARKERS` ("could you", "please", ...)."""
+    words = " ".join(tokenize(sentence))
+    return any(_contains(words, m) for m in REQUEST_MARKERS)
+
+
 def parse_request(sentence: str, markers: bool = True) -> Move | None:
     """The move a sentence asks the robot for, or None if it asks for no single move
     (``markers=False``: any sentence naming one object and one place)."""
-    words = " ".join(tokenize(sentence))
-    if markers and not any(_contains(words, m) for m in REQUEST_MARKERS):
+    if markers and not has_request_words(sentence):
         return None
+    words = " ".join(tokenize(sentence))
     objects = [o for o in OBJECTS if _contains(words, " ".join(tokenize(o)))]
     places = [
         p for p, phrases in PLACE_PHRASES.items() if any(_contains(words, x) for x in phrases)

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hri_demo.vocab.keyboard import KEYBOARD_NEIGHBOURS
+
 #: Probability that a word of at least MIN_LETTERS letters gets one keyboard-adjacent typo.
 TYPO_RATE = 0.05
 #: Probability that such a word loses one letter.
@@ -46,27 +48,6 @@ PUNCTUATION_DROP_RATE = 0.3
 MIN_LETTERS = 3
 FILLERS: tuple[str, ...] = ("um", "uh", "you know", "like")
 PUNCTUATION = ".,;:!?"
-
-_ROWS = ("qwertyuiop", "asdfghjkl", "zxcvbnm")
-
-
-def _keyboard_neighbours() -> dict[str, str]:
-    """Each letter's neighbours on a QWERTY keyboard: left and right in its row, and the keys
-    touching it in the rows above and below (a row is offset half a key to the right)."""
-    out = {}
-    for r, row in enumerate(_ROWS):
-        for i, ch in enumerate(row):
-            near = [row[j] for j in (i - 1, i + 1) if 0 <= j < len(row)]
-            if r > 0:  # the row above: keys i and i + 1
-                near += [_ROWS[r - 1][j] for j in (i, i + 1) if j < len(_ROWS[r - 1])]
-            if r < len(_ROWS) - 1:  # the row below: keys i - 1 and i
-                near += [_ROWS[r + 1][j] for j in (i - 1, i) if 0 <= j < len(_ROWS[r + 1])]
-            out[ch] = "".join(sorted(set(near)))
-    return out
-
-
-#: letter -> its QWERTY neighbours ("s" -> "adewxz").
-KEYBOARD_NEIGHBOURS: dict[str, str] = _keyboard_neighbours()
 
 
 @dataclass(frozen=True)
