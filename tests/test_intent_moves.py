@@ -10,12 +10,9 @@ from hri_demo.model.suggestion import ParsedOutput
 from hri_demo.policies.learned import CHECKPOINTS
 from hri_demo.policies.options import UnknownPolicyError
 from hri_demo.policies.registry import make_policy
-from hri_demo.policies.requests import asked, parse_request, sentences
-from hri_demo.scoring.splits import LIBRARY_DIR
-from hri_demo.tasks.loader import load_tasks
+from hri_demo.policies.requests import asked, parse_request
 from hri_demo.training.moves import merged, unasked_moves
 from hri_demo.vocab.actions import Move
-from hri_demo.vocab.paths import ROOT, TASKS_DIR
 
 CUP, MUG, MILK = (
     Move("cup", "counter_left"),
@@ -127,19 +124,12 @@ def test_a_request_with_slips_is_read_as_the_model_reads_its_words(with_table, t
     assert _started(off, [(MILK, ask)], tasks) == [None]
 
 
-def test_read_word_by_word_no_clean_sentence_asks_for_another_move():
+def test_read_word_by_word_no_clean_sentence_asks_for_another_move(clean_sentences):
     """Every sentence the shipped tasks, the library and the examples say, read as the model
     reads its words, asks for no move it does not ask for as said: on clean speech the rule
     decides as the sentence alone does (the held-out clean splits' figures stand)."""
     policy = make_policy("vilingmmt")
-    said = set()
-    for folder in (TASKS_DIR, LIBRARY_DIR, ROOT / "examples" / "tasks"):
-        for task in load_tasks(folder).values():
-            for step in task.steps:
-                for u in (*step.utterances, *step.test_utterances, *step.val_utterances):
-                    said.update(sentences(u))
-    assert len(said) > 500
-    for sentence in said:
+    for sentence in clean_sentences:
         as_said = parse_request(sentence, markers=False)
         read = parse_request(policy.words_read(sentence), markers=False)
         assert read in (None, as_said), sentence

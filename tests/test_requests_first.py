@@ -11,13 +11,10 @@ from hri_demo.model.suggestion import ParsedOutput
 from hri_demo.model.word_neighbours import OPPOSITES
 from hri_demo.policies.learned import _said_since
 from hri_demo.policies.registry import make_policy
-from hri_demo.policies.requests import parse_request, sentences
+from hri_demo.policies.requests import parse_request
 from hri_demo.run import main as run_main
-from hri_demo.scoring.splits import LIBRARY_DIR
-from hri_demo.tasks.loader import load_tasks
 from hri_demo.vocab.actions import Move
 from hri_demo.vocab.keyboard import KEYBOARD_NEIGHBOURS
-from hri_demo.vocab.paths import ROOT, TASKS_DIR
 
 JAM, NAPKIN = Move("jam", "counter_right"), Move("napkin", "tray")
 
@@ -74,17 +71,12 @@ def test_noisy_requests_are_read_as_asked(policy):
     assert policy.request_in("Put the jam on the right counter.") is None  # no request's words
 
 
-def test_no_clean_sentence_is_read_as_another_request_and_no_word_as_its_opposite(policy):
+def test_no_clean_sentence_is_read_as_another_request_and_no_word_as_its_opposite(
+    policy, clean_sentences
+):
     """Every sentence the shipped tasks, the library and the examples say is read as the request
     it is as said (or as none): on clean speech the rule acts as the reactive baseline does."""
-    said = set()
-    for folder in (TASKS_DIR, LIBRARY_DIR, ROOT / "examples" / "tasks"):
-        for task in load_tasks(folder).values():
-            for step in task.steps:
-                for u in (*step.utterances, *step.test_utterances, *step.val_utterances):
-                    said.update(sentences(u))
-    assert len(said) > 500
-    for sentence in said:
+    for sentence in clean_sentences:
         assert policy.request_in(sentence) == parse_request(sentence), sentence
     for one, other in OPPOSITES:
         for word in one:
