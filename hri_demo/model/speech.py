@@ -160,13 +160,23 @@ _LETTERS = "abcdefghijklmnopqrstuvwxyz'"
 def one_edit(word: str) -> set[str]:
     """Every string one edit from ``word``: a letter left out, two neighbours swapped, a letter
     replaced or a letter added (Damerau-Levenshtein distance 1; letters a-z and the apostrophe)."""
-    splits = [(word[:i], word[i:]) for i in range(len(word) + 1)]
+    splits = _splits(word)
     out = {a + b[1:] for a, b in splits if b}
-    out |= {a + b[1] + b[0] + b[2:] for a, b in splits if len(b) > 1}
     out |= {a + c + b[1:] for a, b in splits if b for c in _LETTERS}
-    out |= {a + c + b for a, b in splits for c in _LETTERS}
+    out |= _swapped_or_added(splits)
     out.discard(word)
     return out
+
+
+def _splits(word: str) -> list[tuple[str, str]]:
+    """``word`` cut in two at every position, ends included."""
+    return [(word[:i], word[i:]) for i in range(len(word) + 1)]
+
+
+def _swapped_or_added(splits: list[tuple[str, str]]) -> set[str]:
+    """The word of ``splits`` with two neighbouring letters swapped, or with one letter added."""
+    out = {a + b[1] + b[0] + b[2:] for a, b in splits if len(b) > 1}
+    return out | {a + c + b for a, b in splits for c in _LETTERS}
 
 
 def _one_edit_away(word: str, candidates) -> str | None:
@@ -181,11 +191,10 @@ def typing_slips(word: str) -> set[str]:
     (:data:`~hri_demo.vocab.keyboard.KEYBOARD_NEIGHBOURS`): a letter hit on a neighbouring key
     ("iam" <- "jam"), a letter left out ("mil" <- "milk"), a letter doubled ("jamm" <- "jam") or
     two neighbouring letters swapped ("mlik" <- "milk")."""
-    splits = [(word[:i], word[i:]) for i in range(len(word) + 1)]
+    splits = _splits(word)
     out = {a + c + b[1:] for a, b in splits if b for c in KEYBOARD_NEIGHBOURS.get(b[0], "")}
-    out |= {a + c + b for a, b in splits for c in _LETTERS}
     out |= {a + b[1:] for a, b in splits if len(b) > 1 and b[0] == b[1]}
-    out |= {a + b[1] + b[0] + b[2:] for a, b in splits if len(b) > 1}
+    out |= _swapped_or_added(splits)
     out.discard(word)
     return out
 
